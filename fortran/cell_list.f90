@@ -1,0 +1,80 @@
+!> Cell-linked list for the neighbour search: square cells of side kappa d, so every
+!> neighbour of a particle lies in its own cell or one of the eight around it.
+!>
+!> The list is a counting sort (O(N)): order(cell_start(c) : cell_start(c+1)-1) are the
+!> particles of cell c, in ascending index, so the result does not depend on threads.
+!> Cells are numbered row by row, c = cz*ncx + cx + 1, so the three cells cx-1..cx+1 of
+!> one row are contiguous in `order` and a particle's candidates are three index ranges.
+module weirsph_cell_list
+  use weirsph_kinds, only: dp, ik
+  implicit none
+  private
+  public :: build_cell_list, row_range
+
+contains
+
+  !> Bin n particles into the grid and sort them by cell.
+  !>
+  !> status = 0 on success; otherwise the index of the first particle outside the grid
+  !> (it left the domain: an instability or a leak through a wall).
+  subroutine build_cell_list(n, x, z, xmin, zmin, cell_size, ncx, ncz, cell_of, cell_start, order, status)
+    integer(ik), intent(in) :: n, ncx, ncz
+    real(dp), intent(in) :: x(*), z(*)
+    real(dp), intent(in) :: xmin, zmin, cell_size
+    integer(ik), intent(out) :: cell_of(*), cell_start(*), order(*)
+    integer(ik), intent(out) :: status
+    integer(ik) :: i, c, cx, cz, ncell
+    real(dp) :: inv_h, sx, sz
+
+    ncell = ncx*ncz
+    inv_h = 1.0_dp/cell_size
+    status = 0
+    cell_start(1:ncell + 1) = 0
+    do i = 1, n
+      sx = (x(i) - xmin)*inv_h
+      sz = (z(i) - zmin)*inv_h
+      ! written so that NaN coordinates fail the test too
+      if (.not. (sx >= 0.0_dp .and. sx < real(ncx, dp) .and. sz >= 0.0_dp .and. sz < real(ncz, dp))) then
+        status = i
+        return
+      end if
+      cx = int(sx, ik)
+      cz = int(sz, ik)
+      c = cz*ncx + cx + 1
+      cell_of(i) = c
+      cell_start(c + 1) = cell_start(c + 1) + 1
+    end do
+    ! cell_start(c+1) becomes one past the end of cell c
+    cell_start(1) = 1
+    do c = 1, ncell
+      cell_start(c + 1) = cell_start(c + 1) + cell_start(c)
+    end do
+    ! fill backwards, decrementing each cell's end: stable, and cell_start(c+1) ends at the start of c
+    do i = n, 1, -1
+      c = cell_of(i)
+      cell_start(c + 1) = cell_start(c + 1) - 1
+      order(cell_start(c + 1)) = i
+    end do
+    do c = 1, ncell
+      cell_start(c) = cell_start(c + 1)
+    end do
+    cell_start(ncell + 1) = n + 1
+  end subroutine build_cell_list
+
+  !> Index range kfirst:klast in `order` of the up-to-three cells of row cz around column cx.
+  !> An empty range (klast < kfirst) is returned for a row outside the grid.
+  pure subroutine row_range(cx, cz, ncx, ncz, cell_start, kfirst, klast)
+    integer(ik), intent(in) :: cx, cz, ncx, ncz
+    integer(ik), intent(in) :: cell_start(*)
+    integer(ik), intent(out) :: kfirst, klast
+    integer(ik) :: row
+    if (cz < 0 .or. cz >= ncz) then
+      kfirst = 1
+      klast = 0
+      return
+    end if
+    row = cz*ncx
+    kfirst = cell_start(row + max(cx - 1, 0_ik) + 1)
+    klast = cell_start(row + min(cx + 1, ncx - 1_ik) + 2) - 1
+  end subroutine row_range
+end module weirsph_cell_list

@@ -1,0 +1,32 @@
+!> Plain parameter records passed between the internal modules (never module state).
+!>
+!> Field layout of the arrays Python owns (column indices, Fortran order, shape (cap, ncol)):
+!>   state(:, 1:5) = x, z, u, w, rho      rates(:, 1:5) = dx/dt, dz/dt, du/dt, dw/dt, drho/dt
+!>   aux(:, 1:4)   = p, c, V = m/rho, rho/c^2
+module weirsph_sph_types
+  use weirsph_kinds, only: dp, ik
+  implicit none
+  private
+  public :: sph_params, cell_grid
+  public :: ix, iz, iu, iw, irho, ip, ic, ivol, irc2, nstate, naux
+
+  integer, parameter :: ix = 1, iz = 2, iu = 3, iw = 4, irho = 5, nstate = 5
+  integer, parameter :: ip = 1, ic = 2, ivol = 3, irc2 = 4, naux = 4
+
+  !> Physical and numerical constants of one run (METHOD §1-4).
+  type :: sph_params
+    real(dp) :: dx = 0.0_dp            !< initial spacing = smoothing length d [m]
+    real(dp) :: rho0 = 1000.0_dp       !< reference density [kg/m^3]
+    real(dp) :: c0 = 0.0_dp            !< reference sound speed [m/s]
+    real(dp) :: gx = 0.0_dp, gz = 0.0_dp   !< gravity [m/s^2]
+    real(dp) :: repulsion_d = 0.0_dp   !< wall repulsion strength D [m^2/s^2]
+    real(dp) :: correction = 1.0_dp    !< 1: hydrostatic correction Pi_ij on, 0: Ferrari's original
+    logical :: wall_repulsion = .true. !< first-layer repulsion on/off
+  end type sph_params
+
+  !> Uniform cell grid covering the domain.
+  type :: cell_grid
+    real(dp) :: xmin = 0.0_dp, zmin = 0.0_dp, size = 0.0_dp
+    integer(ik) :: ncx = 0, ncz = 0
+  end type cell_grid
+end module weirsph_sph_types

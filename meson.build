@@ -1,0 +1,81 @@
+project('weirsph', 'c', 'fortran',
+  version: '0.1.0',
+  license: 'BSD-3-Clause',
+  meson_version: '>= 1.1.0',
+  default_options: ['buildtype=release', 'b_ndebug=if-release', 'b_lto=true', 'warning_level=1'],
+)
+
+py = import('python').find_installation(pure: false)
+py_dep = py.dependency()
+omp_dep = dependency('openmp', language: 'fortran', required: true)
+
+# numpy and f2py include directories, relative to this directory: Meson refuses absolute
+# include paths inside the source tree (a virtual environment inside the checkout).
+incdir_numpy = run_command(py,
+  ['-c', 'import os, sys, numpy; print(os.path.relpath(numpy.get_include(), sys.argv[1]))',
+   meson.current_source_dir()], check: true).stdout().strip()
+incdir_f2py = run_command(py,
+  ['-c', 'import os, sys, numpy.f2py; print(os.path.relpath(numpy.f2py.get_include(), sys.argv[1]))',
+   meson.current_source_dir()], check: true).stdout().strip()
+inc_np = include_directories(incdir_numpy, incdir_f2py)
+fortranobject_c = incdir_f2py / 'fortranobject.c'
+
+fortran_args = ['-fno-range-check']
+if get_option('native')
+  fortran_args += ['-march=native']
+endif
+
+# Internal modules, in dependency order; f2py never sees them.
+core_lib = static_library('weirsph_fortran',
+  'fortran/kinds.f90',
+  'fortran/particle_kinds.f90',
+  'fortran/kernel.f90',
+  'fortran/eos.f90',
+  'fortran/cell_list.f90',
+  'fortran/sph_types.f90',
+  'fortran/walls.f90',
+  'fortran/pair_sums.f90',
+  'fortran/sweep.f90',
+  'fortran/time_stages.f90',
+  fortran_args: fortran_args,
+  dependencies: omp_dep,
+  pic: true,
+)
+
+core_source = custom_target('_coremodule',
+  input: 'fortran/api.f90',
+  output: ['_coremodule.c', '_core-f2pywrappers.f'],
+  command: [py, '-m', 'numpy.f2py', '@INPUT@', '-m', '_core', '--lower', '--build-dir', '@OUTDIR@'],
+)
+
+py.extension_module('_core',
+  ['fortran/api.f90', core_source, fortranobject_c],
+  include_directories: inc_np,
+  link_with: core_lib,
+  fortran_args: fortran_args,
+  # F2PY_REPORT_ON_ARRAY_COPY makes every silent array copy print a line: tests assert none.
+  c_args: ['-DF2PY_REPORT_ON_ARRAY_COPY=1', '-DNPY_NO_DEPRECATED_API=NPY_1_7_API_VERSION'],
+  dependencies: [py_dep, omp_dep],
+  install: true,
+  subdir: 'weirsph',
+)
+
+py.install_sources(
+  'python/weirsph/__init__.py',
+  'python/weirsph/particles.py',
+  'python/weirsph/scene.py',
+  'python/weirsph/compile.py',
+  'python/weirsph/solver.py',
+  'python/weirsph/output.py',
+  'python/weirsph/plots.py',
+  'python/weirsph/cli.py',
+  'python/weirsph/progress.py',
+  'python/weirsph/analysis.py',
+  subdir: 'weirsph',
+)
+py.install_sources(
+  'python/weirsph/scenes/hydrostatic_tank.toml',
+  'python/weirsph/scenes/dam_break.toml',
+  'python/weirsph/scenes/tank_with_step.toml',
+  subdir: 'weirsph/scenes',
+)

@@ -1,0 +1,196 @@
+"""Compile a validated scene into particles, a cell grid and the effects that run.
+
+Everything sits on one lattice of spacing dx anchored at the domain's lower-left corner:
+each lattice cell is solid (its centre inside a wall), fluid (inside a fluid block) or
+open.  Fluid particles sit at fluid cell centres; dummy particles at solid cell centres
+within ``wall_layers`` cells of an open cell.  So the nearest fluid row is one full dx from
+the first dummy layer and fluid and walls form one uniform lattice across every interface
+(METHOD §4: otherwise the dummies over-weight the kernel sums and the bed pushes at ~7 g).
+The first dummy layer (solid cells touching an open cell) also carries the wall repulsion.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from matplotlib.path import Path as MPath
+
+from . import _core
+from .particles import FLUID, WALL, WALL_FIRST, ParticleStore
+from .scene import Scene, SceneError, max_depth, required_c0
+
+KAPPA = 3.0  # kernel support radius in units of d (fortran/kernel.f90)
+
+
+@dataclass
+class Grid:
+    """Cell grid of the neighbour search (cells of side kappa d)."""
+
+    xmin: float
+    zmin: float
+    cell_size: float
+    ncx: int
+    ncz: int
+
+    @property
+    def ncell(self) -> int:
+        return self.ncx * self.ncz
+
+    def args(self) -> tuple:
+        return (self.xmin, self.zmin, self.cell_size, self.ncx, self.ncz)
+
+
+@dataclass
+class Compiled:
+    """Everything the time loop needs, derived once from a scene."""
+
+    scene: Scene
+    dx: float
+    c0: float
+    rho0: float
+    gravity: tuple[float, float]
+    depth: float                 #: H of the 1 % rule and of t* = t sqrt(g/H) [m]
+    repulsion_d: float           #: D [m^2/s^2]
+    store: ParticleStore
+    grid: Grid
+    cell_start: np.ndarray
+    effects: list[str] = field(default_factory=list)  #: effects that actually run
+    n_initial: dict = field(default_factory=dict)
+
+    @property
+    def g(self) -> float:
+        return math.hypot(*self.gravity)
+
+    def parameters(self) -> dict:
+        """Resolved parameters, as written to the run's HDF5 file."""
+        s = self.scene
+        return {
+            "dx": self.dx,
+            "smoothing_length": self.dx,
+            "kappa": KAPPA,
+            "c0": self.c0,
+            "rho0": self.rho0,
+            "gamma": 7.0,
+            "gx": self.gravity[0],
+            "gz": self.gravity[1],
+            "depth": self.depth,
+            "resolution": float(s["resolution"]),
+            "courant": float(s["courant"]),
+            "t_end": float(s["t_end"]),
+            "output_interval": float(s["output_interval"]),
+            "series_interval": float(s["series_interval"]),
+            "repulsion_d": self.repulsion_d,
+            "hydrostatic_correction": bool(s.effects["hydrostatic_correction"]),
+            "wall_repulsion": bool(s.effects["wall_repulsion"]),
+            "datum_z": float(s["datum_z"]),
+            "wall_layers": int(s["wall_layers"]),
+            "n_fluid": self.n_initial.get("fluid", 0),
+            "n_wall": self.n_initial.get("wall", 0),
+            "effects": ",".join(self.effects),
+            "grid": [self.grid.xmin, self.grid.zmin, self.grid.cell_size, self.grid.ncx, self.grid.ncz],
+        }
+
+
+def _dilate(mask: np.ndarray) -> np.ndarray:
+    """One step of 8-neighbour (Chebyshev) dilation."""
+    p = np.pad(mask, 1)
+    out = np.zeros_like(mask)
+    for di in (0, 1, 2):
+        for dj in (0, 1, 2):
+            out |= p[di : di + mask.shape[0], dj : dj + mask.shape[1]]
+    return out
+
+
+def lattice(scene: Scene):
+    """Cell centres (xc, zc, 2-D arrays indexed [i, k]) of the scene's lattice."""
+    dx = scene.dx
+    (x0, x1), (z0, z1) = scene["domain"]["x"], scene["domain"]["z"]
+    nx = int(math.ceil((x1 - x0) / dx - 1e-9))
+    nz = int(math.ceil((z1 - z0) / dx - 1e-9))
+    xc = x0 + (np.arange(nx) + 0.5) * dx
+    zc = z0 + (np.arange(nz) + 0.5) * dx
+    return np.meshgrid(xc, zc, indexing="ij")
+
+
+def compile_scene(scene: Scene, capacity: int | None = None) -> Compiled:
+    """Particles, grid and effect list of a validated scene."""
+    dx = scene.dx
+    rho0 = float(scene["rho0"])
+    gx, gz = (float(v) for v in scene["gravity"])
+    g = math.hypot(gx, gz)
+    depth = max_depth(scene.data)
+    c0 = required_c0(scene.data) if scene["c0"] == "auto" else float(scene["c0"])
+    X, Z = lattice(scene)
+
+    solid = np.zeros(X.shape, dtype=bool)
+    for r in scene.wall_rects():
+        solid |= (X > r.x0) & (X < r.x1) & (Z > r.z0) & (Z < r.z1)
+    open_ = ~solid
+    # distance (in cells, Chebyshev) of solid cells from the nearest open cell
+    near = open_.copy()
+    layer = np.zeros(X.shape, dtype=np.int32)
+    for k in range(1, int(scene["wall_layers"]) + 1):
+        grown = _dilate(near)
+        layer[grown & ~near] = k
+        near = grown
+    dummy = solid & (layer > 0)
+
+    store = ParticleStore(capacity or 1024)
+    taken = np.zeros(X.shape, dtype=bool)
+    for k, b in enumerate(scene["fluid"]):
+        if b["shape"] == "rectangle":
+            (bx0, bx1), (bz0, bz1) = b["x"], b["z"]
+            inside = (X > bx0) & (X < bx1) & (Z > bz0) & (Z < bz1)
+            top = bz1
+        else:
+            path = MPath(np.asarray(b["points"], dtype=float))
+            inside = path.contains_points(np.column_stack([X.ravel(), Z.ravel()])).reshape(X.shape)
+            top = max(p[1] for p in b["points"])
+        inside &= ~solid & ~taken
+        if not inside.any():
+            raise SceneError(f"fluid[{k}]: no particle fits at dx = {dx:g} m (block smaller than one lattice cell)")
+        taken |= inside
+        xs, zs = X[inside], Z[inside]
+        if b["pressure"] == "hydrostatic":
+            surface = b["surface"] if b["surface"] is not None else top
+            p = np.maximum(rho0 * g * (surface - zs), 0.0)  # p = rho0 g (surface - z)
+        else:
+            p = np.zeros_like(xs)
+        rho = np.empty_like(p)
+        _core.eos_density(p, rho0, c0, rho)
+        u, w = b["velocity"]
+        store.add(xs, zs, u, w, rho, rho * dx * dx, FLUID)
+    n_fluid = store.n
+    first = dummy & (layer == 1)
+    for sel, kind in ((first, WALL_FIRST), (dummy & ~first, WALL)):
+        xs, zs = X[sel], Z[sel]
+        store.add(xs, zs, 0.0, 0.0, rho0, rho0 * dx * dx, kind)
+
+    (x0, x1), (z0, z1) = scene["domain"]["x"], scene["domain"]["z"]
+    h = KAPPA * dx
+    pad = h
+    grid = Grid(x0 - pad, z0 - pad, h, int(math.ceil((x1 - x0 + 2 * pad) / h)), int(math.ceil((z1 - z0 + 2 * pad) / h)))
+
+    effects = []
+    if store.count(WALL) + store.count(WALL_FIRST):
+        effects.append("wall_pressure")
+    if scene.effects["hydrostatic_correction"]:
+        effects.append("hydrostatic_correction")
+    if scene.effects["wall_repulsion"] and store.count(WALL_FIRST):
+        effects.append("wall_repulsion")
+    return Compiled(
+        scene=scene,
+        dx=dx,
+        c0=c0,
+        rho0=rho0,
+        gravity=(gx, gz),
+        depth=depth,
+        repulsion_d=float(scene["repulsion_coefficient"]) * 2.0 * g * depth,
+        store=store,
+        grid=grid,
+        cell_start=np.zeros(grid.ncell + 1, dtype=np.int32),
+        effects=effects,
+        n_initial={"fluid": n_fluid, "wall": store.n - n_fluid},
+    )

@@ -1,0 +1,140 @@
+"""HDF5 run files (h5py) and the XDMF index that lets ParaView open them.
+
+Layout of ``run.h5``::
+
+    /                 attrs: format="weirsph-run", version, status (running|complete|
+                      interrupted|unstable), scene_name, summary
+    /scene            attrs: toml (scene as given), resolved_toml (after overrides)
+    /parameters       attrs: every resolved parameter (dx, c0, ...)
+    /frames/NNNNNN    attrs: time, step; datasets x, z, u, w, rho, p, kind (one row per particle)
+                      and position = [x, z] (n, 2), the geometry of the XDMF index
+    /series/<name>    1-D time series sampled every series_interval (time, E_pot, E_kin, ...)
+
+Frames are flushed as they are written, so an interrupted run keeps every frame before
+the interruption.  Particle counts may differ between frames (open boundaries).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+FORMAT = "weirsph-run"
+VERSION = 1
+FRAME_FIELDS = ("x", "z", "u", "w", "rho", "p", "kind")
+
+
+class RunWriter:
+    """Writes one run into ``directory/run.h5`` and ``directory/run.xdmf``."""
+
+    def __init__(self, directory: str | os.PathLike, compiled, series_names: list[str]):
+        self.dir = Path(directory)
+        self.dir.mkdir(parents=True, exist_ok=True)
+        self.path = self.dir / "run.h5"
+        self.xdmf_path = self.dir / "run.xdmf"
+        self.file = h5py.File(self.path, "w")
+        f = self.file
+        f.attrs["format"] = FORMAT
+        f.attrs["version"] = VERSION
+        f.attrs["status"] = "running"
+        f.attrs["scene_name"] = compiled.scene.name
+        sc = f.create_group("scene")
+        sc.attrs["toml"] = compiled.scene.source
+        sc.attrs["resolved_toml"] = compiled.scene.to_toml()
+        sc.attrs["origin"] = compiled.scene.origin
+        prm = f.create_group("parameters")
+        for k, v in compiled.parameters().items():
+            prm.attrs[k] = v
+        f.create_group("frames")
+        ser = f.create_group("series")
+        for name in series_names:
+            ser.create_dataset(name, shape=(0,), maxshape=(None,), chunks=(1024,), dtype="f8")
+        self.frames: list[tuple[str, float, int]] = []
+        f.flush()
+
+    def write_frame(self, t: float, step: int, store) -> None:
+        name = f"{len(self.frames):06d}"
+        g = self.file["frames"].create_group(name)
+        g.attrs["time"] = t
+        g.attrs["step"] = step
+        for field in FRAME_FIELDS:
+            data = store.kinds if field == "kind" else store.field(field)
+            g.create_dataset(field, data=np.ascontiguousarray(data))
+        # (n, 2) copy of x, z: the XY geometry ParaView reads through the XDMF index
+        g.create_dataset("position", data=np.column_stack([store.x, store.z]))
+        self.frames.append((name, t, store.n))
+        self.file.flush()
+        self._write_xdmf()
+
+    def append_series(self, rows: dict[str, list]) -> None:
+        ser = self.file["series"]
+        for name, values in rows.items():
+            ds = ser[name]
+            k = ds.shape[0]
+            ds.resize((k + len(values),))
+            ds[k:] = values
+        self.file.flush()
+
+    def close(self, status: str, summary: str = "") -> None:
+        if self.file is None:
+            return
+        self.file.attrs["status"] = status
+        self.file.attrs["summary"] = summary
+        self.file.close()
+        self.file = None
+
+    def _write_xdmf(self) -> None:
+        """Rewrite the small XDMF index atomically (write, then rename)."""
+        h5 = self.path.name
+        grids = []
+        for name, t, n in self.frames:
+            def item(field, dtype="Float", prec=8):
+                return (
+                    f'<DataItem Dimensions="{n}" NumberType="{dtype}" Precision="{prec}" Format="HDF">'
+                    f"{h5}:/frames/{name}/{field}</DataItem>"
+                )
+
+            attrs = "".join(
+                f'<Attribute Name="{fld}" AttributeType="Scalar" Center="Node">{item(fld)}</Attribute>'
+                for fld in ("u", "w", "rho", "p")
+            )
+            attrs += f'<Attribute Name="kind" AttributeType="Scalar" Center="Node">{item("kind", "Int", 4)}</Attribute>'
+            grids.append(
+                f'<Grid Name="frame{name}" GridType="Uniform"><Time Value="{t:.9g}"/>'
+                f'<Topology TopologyType="Polyvertex" NumberOfElements="{n}"/>'
+                f'<Geometry GeometryType="XY"><DataItem Dimensions="{n} 2" NumberType="Float" Precision="8" '
+                f'Format="HDF">{h5}:/frames/{name}/position</DataItem></Geometry>{attrs}</Grid>'
+            )
+        text = (
+            '<?xml version="1.0" ?>\n<!DOCTYPE Xdmf SYSTEM "Xdmf.dtd" []>\n<Xdmf Version="2.0">\n<Domain>\n'
+            '<Grid Name="particles" GridType="Collection" CollectionType="Temporal">\n'
+            + "\n".join(grids)
+            + "\n</Grid>\n</Domain>\n</Xdmf>\n"
+        )
+        tmp = self.xdmf_path.with_suffix(".xdmf.tmp")
+        tmp.write_text(text)
+        os.replace(tmp, self.xdmf_path)
+
+
+class RunFileError(ValueError):
+    """A file that is not a readable weirsph run."""
+
+
+def open_run(path: str | os.PathLike) -> h5py.File:
+    """Open a run file read-only, refusing corrupt or foreign files with a clear message."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / "run.h5"
+    if not path.is_file():
+        raise RunFileError(f"{path}: no such file")
+    try:
+        f = h5py.File(path, "r")
+    except OSError as e:
+        raise RunFileError(f"{path}: not a readable HDF5 file ({e})") from None
+    if f.attrs.get("format") != FORMAT:
+        f.close()
+        raise RunFileError(f"{path}: an HDF5 file, but not a weirsph run (no format='{FORMAT}' attribute)")
+    return f

@@ -1,0 +1,102 @@
+"""The particle store: one Fortran-ordered block per field group, owned by Python.
+
+The Fortran core (``fortran/sph_types.f90``) reads the first ``n`` rows of blocks of shape
+``(capacity, k)``; the column layout below mirrors it.  Capacity grows by doubling, so
+adding particles inside the time loop reallocates at most log2(N) times.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# particle kinds (fortran/particle_kinds.f90)
+FLUID, WALL, WALL_FIRST, INFLOW, OUTFLOW = 0, 1, 2, 3, 4
+KIND_NAMES = {FLUID: "fluid", WALL: "wall", WALL_FIRST: "wall_first", INFLOW: "inflow", OUTFLOW: "outflow"}
+
+# state columns: x, z, u, w, rho; aux columns: p, c, V, rho/c^2
+STATE_FIELDS = ("x", "z", "u", "w", "rho")
+AUX_FIELDS = ("p", "c", "vol", "rho_c2")
+
+
+class ParticleStore:
+    """Fields of ``n`` particles inside arrays of ``capacity`` rows.
+
+    Attributes
+    ----------
+    state : (capacity, 5) float64, Fortran order. x [m], z [m], u [m/s], w [m/s], rho [kg/m^3].
+    rates : (capacity, 5) float64. Time derivatives of ``state``.
+    aux : (capacity, 4) float64. p [Pa], c [m/s], V [m^2], rho/c^2 [kg s^2/m^5].
+    y0, acc : (capacity, 5) float64. RK4 work arrays.
+    m : (capacity,) float64. Mass per unit width [kg/m].
+    kind : (capacity,) int32. Particle kind (FLUID, WALL, ...).
+    """
+
+    def __init__(self, capacity: int = 1024):
+        self.n = 0
+        self._allocate(max(int(capacity), 16))
+
+    def _allocate(self, capacity: int) -> None:
+        old = self.__dict__.get("state")
+        n = self.n
+        new = {
+            "state": np.zeros((capacity, 5), order="F"),
+            "rates": np.zeros((capacity, 5), order="F"),
+            "aux": np.zeros((capacity, 4), order="F"),
+            "y0": np.zeros((capacity, 5), order="F"),
+            "acc": np.zeros((capacity, 5), order="F"),
+            "m": np.zeros(capacity),
+            "kind": np.zeros(capacity, dtype=np.int32),
+            "cell_of": np.zeros(capacity, dtype=np.int32),
+            "order": np.zeros(capacity, dtype=np.int32),
+        }
+        if old is not None:
+            for name, arr in new.items():
+                arr[:n] = getattr(self, name)[:n]
+        self.__dict__.update(new)
+        self.capacity = capacity
+
+    def reserve(self, capacity: int) -> None:
+        """Make room for at least ``capacity`` particles (doubling)."""
+        if capacity > self.capacity:
+            new = self.capacity
+            while new < capacity:
+                new *= 2
+            self._allocate(new)
+
+    def add(self, x, z, u, w, rho, m, kind) -> slice:
+        """Append particles; returns the slice of rows they occupy."""
+        x = np.atleast_1d(np.asarray(x, dtype=float))
+        k = len(x)
+        self.reserve(self.n + k)
+        s = slice(self.n, self.n + k)
+        for col, val in enumerate((x, z, u, w, rho)):
+            self.state[s, col] = val
+        self.m[s] = m
+        self.kind[s] = kind
+        self.n += k
+        return s
+
+    # named views of the live rows
+    def field(self, name: str) -> np.ndarray:
+        if name in STATE_FIELDS:
+            return self.state[: self.n, STATE_FIELDS.index(name)]
+        if name in AUX_FIELDS:
+            return self.aux[: self.n, AUX_FIELDS.index(name)]
+        if name in ("m", "kind"):
+            return getattr(self, name)[: self.n]
+        raise KeyError(name)
+
+    x = property(lambda self: self.field("x"))
+    z = property(lambda self: self.field("z"))
+    u = property(lambda self: self.field("u"))
+    w = property(lambda self: self.field("w"))
+    rho = property(lambda self: self.field("rho"))
+    p = property(lambda self: self.field("p"))
+    kinds = property(lambda self: self.kind[: self.n])
+    masses = property(lambda self: self.m[: self.n])
+
+    def mask(self, kind: int) -> np.ndarray:
+        return self.kind[: self.n] == kind
+
+    def count(self, kind: int) -> int:
+        return int(np.count_nonzero(self.mask(kind)))

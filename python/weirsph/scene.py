@@ -1,0 +1,483 @@
+"""Scenes: a TOML file (or the same content as Python objects), validated once.
+
+A scene is plain data. :func:`validate` checks every key against :data:`SCHEMA` and the
+geometry against itself and the resolution, and returns a :class:`Scene` with defaults
+filled in.  Every error is a :class:`SceneError` naming the key, the value and the problem.
+:mod:`weirsph.compile` turns a valid scene into particles and the list of effects that run.
+
+Keys (units in brackets)::
+
+    name, description          text
+    depth                      reference water depth H [m]; resolution means H/dx
+    resolution                 H/dx [-]
+    t_end                      end time [s]
+    output_interval            time between particle frames [s]
+    series_interval            time between /series samples [s] (default output_interval/20)
+    courant                    acoustic Courant number Cr of dt = Cr dx/(c0 + |u|max) [-]
+    c0                         reference sound speed [m/s] or "auto" (10 max(|u|, sqrt(2 g H)))
+    rho0                       reference density [kg/m^3]
+    gravity                    [gx, gz] [m/s^2]
+    datum_z                    elevation of the potential-energy datum [m]
+    wall_layers                dummy layers behind each wall face (>= 4)
+    repulsion_coefficient      wall repulsion D = coefficient * 2 |g| H [-]
+    figures                    figure names drawn by `weirsph plot`
+    [domain]  x, z             [min, max] of the region particles may occupy [m]
+    [effects]                  hydrostatic_correction, wall_repulsion (true/false)
+    [[fluid]]                  shape = "rectangle" (x, z) or "polygon" (points);
+                               velocity [u, w] [m/s]; pressure = "hydrostatic" | "zero";
+                               surface: free-surface elevation for the hydrostatic start [m]
+    [[wall]]                   name, x, z: a solid rectangle [m]
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+__all__ = ["Scene", "SceneError", "load_scene", "validate", "builtin_scenes", "apply_overrides", "parse_value"]
+
+
+class SceneError(ValueError):
+    """A scene that cannot run, with the offending key and value in the message."""
+
+
+# ---------------------------------------------------------------------------- schema
+NUMBER = (int, float)
+
+
+def _positive(v):
+    return None if v > 0 else "must be > 0"
+
+
+def _nonnegative(v):
+    return None if v >= 0 else "must be >= 0"
+
+
+def _courant(v):
+    # RK4 on the acoustic waves of SPH is stable to roughly Cr = 1.5; beyond 1 the dt
+    # is no longer conservative, so refuse it (METHOD §3 suggests 0.5 to 0.75).
+    if not 0 < v <= 1.0:
+        return "must lie in (0, 1]; values above 1 are unstable with RK4 (0.5 to 0.75 recommended)"
+    return None
+
+
+def _layers(v):
+    return None if v >= 4 else "must be >= 4: four dummy layers are needed to cover the 3 dx kernel support"
+
+
+def _interval(v):
+    if len(v) != 2 or not all(isinstance(a, NUMBER) and not isinstance(a, bool) for a in v):
+        return "must be a pair of numbers [min, max]"
+    if not v[0] < v[1]:
+        return "must be increasing: [min, max] with min < max"
+    return None
+
+
+def _vector2(v):
+    if len(v) != 2 or not all(isinstance(a, NUMBER) and not isinstance(a, bool) for a in v):
+        return "must be a pair of numbers"
+    return None
+
+
+@dataclass(frozen=True)
+class Key:
+    types: tuple
+    default: Any = None
+    check: Any = None
+    required: bool = False
+    choices: tuple | None = None
+
+
+TOP = {
+    "name": Key((str,), "scene"),
+    "description": Key((str,), ""),
+    "depth": Key(NUMBER, required=True, check=_positive),
+    "resolution": Key(NUMBER, required=True, check=_positive),
+    "t_end": Key(NUMBER, required=True, check=_positive),
+    "output_interval": Key(NUMBER, required=True, check=_positive),
+    "series_interval": Key(NUMBER, None, check=_positive),
+    "courant": Key(NUMBER, 0.5, check=_courant),
+    "c0": Key(NUMBER + (str,), "auto"),
+    "rho0": Key(NUMBER, 1000.0, check=_positive),
+    "gravity": Key((list,), [0.0, -9.81], check=_vector2),
+    "datum_z": Key(NUMBER, 0.0),
+    "wall_layers": Key((int,), 4, check=_layers),
+    "repulsion_coefficient": Key(NUMBER, 1.0, check=_nonnegative),
+    "figures": Key((list,), ["pressure_snapshot", "energy_drift"]),
+    "domain": Key((dict,), required=True),
+    "effects": Key((dict,), {}),
+    "fluid": Key((list,), required=True),
+    "wall": Key((list,), []),
+}
+DOMAIN = {"x": Key((list,), required=True, check=_interval), "z": Key((list,), required=True, check=_interval)}
+EFFECTS = {
+    "hydrostatic_correction": Key((bool,), True),
+    "wall_repulsion": Key((bool,), True),
+}
+FLUID = {
+    "name": Key((str,), None),
+    "shape": Key((str,), "rectangle", choices=("rectangle", "polygon")),
+    "x": Key((list,), None, check=_interval),
+    "z": Key((list,), None, check=_interval),
+    "points": Key((list,), None),
+    "velocity": Key((list,), [0.0, 0.0], check=_vector2),
+    "pressure": Key((str,), "hydrostatic", choices=("hydrostatic", "zero")),
+    "surface": Key(NUMBER, None),
+}
+WALL = {
+    "name": Key((str,), None),
+    "x": Key((list,), required=True, check=_interval),
+    "z": Key((list,), required=True, check=_interval),
+}
+FIGURES = ("pressure_snapshot", "energy_drift")
+
+
+def _type_name(types):
+    names = {int: "integer", float: "number", str: "string", bool: "true/false", list: "array", dict: "table"}
+    return " or ".join(dict.fromkeys(names[t] for t in types))
+
+
+def _check_table(table: dict, schema: dict, where: str) -> dict:
+    if not isinstance(table, dict):
+        raise SceneError(f"{where or 'scene'}: expected a table, got {table!r}")
+    for key in table:
+        if key not in schema:
+            raise SceneError(
+                f"unknown key '{where + '.' if where else ''}{key}' (value {table[key]!r}); "
+                f"allowed keys here: {', '.join(sorted(schema))}"
+            )
+    out = {}
+    for key, spec in schema.items():
+        path = f"{where}.{key}" if where else key
+        if key not in table:
+            if spec.required:
+                raise SceneError(f"missing required key '{path}'")
+            out[key] = copy.deepcopy(spec.default)
+            continue
+        v = table[key]
+        ok = isinstance(v, spec.types) and not (isinstance(v, bool) and bool not in spec.types)
+        if not ok:
+            raise SceneError(f"key '{path}' = {v!r}: wrong type {type(v).__name__}, expected {_type_name(spec.types)}")
+        if isinstance(v, float) and not math.isfinite(v):
+            raise SceneError(f"key '{path}' = {v!r}: must be finite")
+        if spec.choices and v not in spec.choices:
+            raise SceneError(f"key '{path}' = {v!r}: must be one of {', '.join(map(repr, spec.choices))}")
+        if spec.check is not None:
+            msg = spec.check(v)
+            if msg:
+                raise SceneError(f"key '{path}' = {v!r}: {msg}")
+        out[key] = copy.deepcopy(v)
+    return out
+
+
+# ---------------------------------------------------------------------------- geometry
+@dataclass(frozen=True)
+class Rect:
+    x0: float
+    x1: float
+    z0: float
+    z1: float
+
+    def overlap_area(self, other: "Rect") -> float:
+        w = min(self.x1, other.x1) - max(self.x0, other.x0)
+        h = min(self.z1, other.z1) - max(self.z0, other.z0)
+        return max(w, 0.0) * max(h, 0.0)
+
+    def inside(self, other: "Rect", tol: float = 0.0) -> bool:
+        return (
+            self.x0 >= other.x0 - tol
+            and self.x1 <= other.x1 + tol
+            and self.z0 >= other.z0 - tol
+            and self.z1 <= other.z1 + tol
+        )
+
+
+def _polygon_area(pts) -> float:
+    a = 0.0
+    for (x0, z0), (x1, z1) in zip(pts, pts[1:] + pts[:1]):
+        a += x0 * z1 - x1 * z0
+    return 0.5 * a
+
+
+@dataclass
+class Scene:
+    """A validated scene: plain values with defaults filled in.
+
+    ``data`` holds the whole table; attributes give the derived quantities.
+    """
+
+    data: dict
+    source: str = ""          #: TOML text of the scene as given (before overrides)
+    origin: str = "<python>"  #: file path or built-in name
+
+    # derived
+    @property
+    def name(self) -> str:
+        return self.data["name"]
+
+    @property
+    def dx(self) -> float:
+        """Particle spacing = smoothing length d [m]: depth / resolution."""
+        return self.data["depth"] / self.data["resolution"]
+
+    @property
+    def effects(self) -> dict:
+        return self.data["effects"]
+
+    def __getitem__(self, key):
+        return self.data[key]
+
+    def with_values(self, **values) -> "Scene":
+        """A copy with top-level or effect keys replaced (e.g. resolution=30), re-validated."""
+        data = copy.deepcopy(self.data)
+        for k, v in values.items():
+            _set_key(data, k, v)
+        return validate(data, source=self.source, origin=self.origin)
+
+    def to_toml(self) -> str:
+        return dumps_toml(self.data)
+
+    def wall_rects(self) -> list[Rect]:
+        return [Rect(*w["x"], *w["z"]) for w in self.data["wall"]]
+
+    def fluid_bounds(self, block: dict) -> Rect:
+        if block["shape"] == "rectangle":
+            return Rect(*block["x"], *block["z"])
+        xs = [p[0] for p in block["points"]]
+        zs = [p[1] for p in block["points"]]
+        return Rect(min(xs), max(xs), min(zs), max(zs))
+
+
+def _check_geometry(data: dict) -> None:
+    dx = data["depth"] / data["resolution"]
+    dom = Rect(*data["domain"]["x"], *data["domain"]["z"])
+    tol = 1e-9 * max(dom.x1 - dom.x0, dom.z1 - dom.z0)
+    walls = []
+    for k, w in enumerate(data["wall"]):
+        r = Rect(*w["x"], *w["z"])
+        label = f"wall[{k}]" + (f" ('{w['name']}')" if w["name"] else "")
+        size = min(r.x1 - r.x0, r.z1 - r.z0)
+        if size < dx * (1 - 1e-9):
+            raise SceneError(
+                f"{label}: thickness {size:g} m is smaller than the particle spacing dx = {dx:g} m "
+                f"(depth/resolution); refine the resolution or thicken the wall"
+            )
+        if not r.inside(dom, tol):
+            raise SceneError(f"{label}: x = {w['x']}, z = {w['z']} extends outside the domain {data['domain']}")
+        walls.append((label, r))
+    if not data["fluid"]:
+        raise SceneError("key 'fluid': a scene needs at least one fluid block")
+    gnorm = math.hypot(*data["gravity"])
+    blocks = []
+    for k, b in enumerate(data["fluid"]):
+        label = f"fluid[{k}]" + (f" ('{b['name']}')" if b["name"] else "")
+        if b["shape"] == "rectangle":
+            if b["x"] is None or b["z"] is None or b["points"] is not None:
+                raise SceneError(f"{label}: a rectangle needs 'x' and 'z' (and no 'points')")
+            r = Rect(*b["x"], *b["z"])
+        else:
+            pts = b["points"]
+            if (
+                pts is None
+                or b["x"] is not None
+                or b["z"] is not None
+                or len(pts) < 3
+                or any(_vector2(p) if isinstance(p, list) else True for p in pts)
+            ):
+                raise SceneError(f"{label}: a polygon needs 'points' = [[x, z], ...] with at least 3 points")
+            if abs(_polygon_area(pts)) <= 0:
+                raise SceneError(f"{label}: polygon points {pts} enclose no area")
+            xs, zs = [p[0] for p in pts], [p[1] for p in pts]
+            r = Rect(min(xs), max(xs), min(zs), max(zs))
+        size = min(r.x1 - r.x0, r.z1 - r.z0)
+        if size < dx * (1 - 1e-9):
+            raise SceneError(
+                f"{label}: size {size:g} m is smaller than the particle spacing dx = {dx:g} m "
+                f"(depth/resolution = {data['depth']}/{data['resolution']})"
+            )
+        if not r.inside(dom, tol):
+            raise SceneError(f"{label}: extends outside the domain x = {data['domain']['x']}, z = {data['domain']['z']}")
+        for wl, wr in walls:
+            if b["shape"] == "rectangle":
+                a = r.overlap_area(wr)
+            else:
+                from matplotlib.path import Path as MPath  # point-in-polygon test
+
+                poly = MPath(b["points"])
+                xs = [wr.x0 + (i + 0.5) * (wr.x1 - wr.x0) / 8 for i in range(8)]
+                zs = [wr.z0 + (j + 0.5) * (wr.z1 - wr.z0) / 8 for j in range(8)]
+                a = float(any(poly.contains_point((x, z)) for x in xs for z in zs)) * r.overlap_area(wr)
+            if a > (0.01 * dx) ** 2:
+                raise SceneError(f"{label} overlaps {wl} (overlap area {a:.3g} m^2): fluid may not start inside a wall")
+        for ol, orr in blocks:
+            if r.overlap_area(orr) > (0.01 * dx) ** 2 and b["shape"] == "rectangle":
+                raise SceneError(f"{label} overlaps {ol}: fluid blocks must not overlap")
+        if b["pressure"] == "hydrostatic" and gnorm > 0 and b["surface"] is not None and b["surface"] < r.z0:
+            raise SceneError(f"{label}: surface = {b['surface']} lies below the block's bottom z = {r.z0}")
+        blocks.append((label, r))
+    for f in data["figures"]:
+        if f not in FIGURES:
+            raise SceneError(f"key 'figures': unknown figure {f!r}; known: {', '.join(FIGURES)}")
+    if isinstance(data["c0"], str) and data["c0"] != "auto":
+        raise SceneError(f"key 'c0' = {data['c0']!r}: must be a number [m/s] or \"auto\"")
+    if not isinstance(data["c0"], str):
+        c_min = required_c0(data)
+        if data["c0"] < c_min * (1 - 1e-9):
+            raise SceneError(
+                f"key 'c0' = {data['c0']}: below the weak-compressibility limit {c_min:.4g} m/s "
+                f"(10 max(|u|max, sqrt(2 g H))); density would vary by more than 1 %"
+            )
+
+
+def max_depth(data: dict) -> float:
+    """Largest water depth H of the scene: its depth key or its tallest fluid block [m]."""
+    h = data["depth"]
+    for b in data["fluid"]:
+        zs = b["z"] if b["shape"] == "rectangle" else [p[1] for p in b["points"]]
+        top = b["surface"] if b["surface"] is not None else max(zs)
+        h = max(h, top - min(zs))
+    return h
+
+
+def required_c0(data: dict) -> float:
+    """The 1 % rule of METHOD §1: c0 = 10 max(|u|max, sqrt(2 g H)) [m/s]."""
+    g = math.hypot(*data["gravity"])
+    umax = max((math.hypot(*b["velocity"]) for b in data["fluid"]), default=0.0)
+    return 10.0 * max(umax, math.sqrt(2.0 * g * max_depth(data)))
+
+
+def validate(data: dict, source: str = "", origin: str = "<python>") -> Scene:
+    """Check a scene table and fill in defaults; raise :class:`SceneError` on the first problem."""
+    top = _check_table(data, TOP, "")
+    top["domain"] = _check_table(top["domain"], DOMAIN, "domain")
+    top["effects"] = _check_table(top["effects"], EFFECTS, "effects")
+    for listkey, schema in (("fluid", FLUID), ("wall", WALL)):
+        items = []
+        for k, item in enumerate(top[listkey]):
+            items.append(_check_table(item, schema, f"{listkey}[{k}]"))
+        top[listkey] = items
+    if top["series_interval"] is None:
+        top["series_interval"] = top["output_interval"] / 20.0
+    if top["output_interval"] > top["t_end"]:
+        raise SceneError(
+            f"key 'output_interval' = {top['output_interval']}: longer than t_end = {top['t_end']} (no frame would be written)"
+        )
+    _check_geometry(top)
+    return Scene(top, source=source or dumps_toml(data), origin=origin)
+
+
+# ---------------------------------------------------------------------------- loading
+def builtin_scenes() -> dict[str, Path]:
+    """Built-in scene names and their files."""
+    root = resources.files("weirsph") / "scenes"
+    return {p.name[:-5]: Path(str(p)) for p in root.iterdir() if p.name.endswith(".toml")}
+
+
+def load_scene(scene: str | Path | dict | Scene, **values) -> Scene:
+    """Load a built-in scene by name, a TOML file, or a table; ``values`` override keys.
+
+    >>> scene = load_scene("hydrostatic_tank", resolution=30, hydrostatic_correction=False)
+    """
+    if isinstance(scene, Scene):
+        return scene.with_values(**values) if values else scene
+    if isinstance(scene, dict):
+        data, source, origin = copy.deepcopy(scene), "", "<python>"
+    else:
+        builtins = builtin_scenes()
+        path = builtins.get(str(scene)) if str(scene) in builtins else Path(scene)
+        if not path.is_file():
+            raise SceneError(
+                f"scene {str(scene)!r}: no such file and no built-in scene of that name "
+                f"(built-in: {', '.join(sorted(builtins))})"
+            )
+        source = path.read_text()
+        try:
+            data = tomllib.loads(source)
+        except tomllib.TOMLDecodeError as e:
+            raise SceneError(f"scene file {path}: not valid TOML: {e}") from None
+        origin = str(scene) if str(scene) in builtins else str(path)
+    for k, v in values.items():
+        _set_key(data, k, v)
+    return validate(data, source=source, origin=origin)
+
+
+def _set_key(data: dict, key: str, value) -> None:
+    """Set a (dotted) key; a bare effect name like 'hydrostatic_correction' means effects.<name>."""
+    parts = key.split(".")
+    if len(parts) == 1 and key not in TOP and key in EFFECTS:
+        parts = ["effects", key]
+    if parts[0] not in TOP:
+        raise SceneError(f"unknown key '{key}' (value {value!r}); top-level keys: {', '.join(sorted(TOP))}")
+    node = data
+    for p in parts[:-1]:
+        if "[" in p:  # list item, e.g. fluid[0]
+            name, idx = p[:-1].split("[")
+            node = node[name][int(idx)]
+        else:
+            node = node.setdefault(p, {})
+    last = parts[-1]
+    if "[" in last:
+        name, idx = last[:-1].split("[")
+        node[name][int(idx)] = value
+    else:
+        node[last] = value
+
+
+def parse_value(text: str):
+    """Parse a --set value as a TOML value; bare words stay strings."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def apply_overrides(scene: Scene, assignments: list[str]) -> Scene:
+    """Apply ``KEY=VALUE`` strings (the CLI's --set) and re-validate."""
+    values = {}
+    for a in assignments:
+        if "=" not in a:
+            raise SceneError(f"--set {a!r}: expected KEY=VALUE")
+        k, v = a.split("=", 1)
+        values[k.strip()] = parse_value(v.strip())
+    data = copy.deepcopy(scene.data)
+    for k, v in values.items():
+        _set_key(data, k, v)
+    return validate(data, source=scene.source, origin=scene.origin)
+
+
+# ---------------------------------------------------------------------------- TOML out
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(a) for a in v) + "]"
+    raise TypeError(v)
+
+
+def dumps_toml(data: dict) -> str:
+    """Minimal TOML writer for scene tables (scalars, arrays, tables, arrays of tables)."""
+    lines, tables, arrays = [], [], []
+    for k, v in data.items():
+        if v is None:
+            continue
+        if isinstance(v, dict):
+            tables.append((k, v))
+        elif isinstance(v, list) and v and all(isinstance(a, dict) for a in v):
+            arrays.append((k, v))
+        else:
+            lines.append(f"{k} = {_toml_value(v)}")
+    for k, v in tables:
+        lines += ["", f"[{k}]"] + [f"{a} = {_toml_value(b)}" for a, b in v.items() if b is not None]
+    for k, items in arrays:
+        for item in items:
+            lines += ["", f"[[{k}]]"] + [f"{a} = {_toml_value(b)}" for a, b in item.items() if b is not None]
+    return "\n".join(lines) + "\n"
