@@ -154,7 +154,7 @@ def _check_table(table: dict, schema: dict, where: str) -> dict:
     out = {}
     for key, spec in schema.items():
         path = f"{where}.{key}" if where else key
-        if key not in table:
+        if key not in table or (table[key] is None and spec.default is None and not spec.required):
             if spec.required:
                 raise SceneError(f"missing required key '{path}'")
             out[key] = copy.deepcopy(spec.default)
