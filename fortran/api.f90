@@ -52,12 +52,14 @@ subroutine omp_threads(requested, actual)
   !$ actual = omp_get_max_threads()
 end subroutine omp_threads
 
-!> Every ordered pair (i, j), i /= j, closer than kappa d, found through the cell list.
+!> Every ordered pair (i, j), i /= j, with squared distance below support**2 (1 - 1e-12),
+!> the kernel's own support test (kernel.f90), found through the cell list.
 !> npairs may exceed max_pairs: then only the first max_pairs are stored (call again).
 subroutine neighbour_pairs(n, x, z, support, xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, &
                            max_pairs, pair_i, pair_j, npairs, status)
   use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
   use weirsph_cell_list, only: build_cell_list, row_range
+  use weirsph_kernel, only: kappa, support_radius2
   implicit none
   integer(c_int32_t), intent(in) :: n, ncx, ncz, ncell1, max_pairs
   real(c_double), intent(in) :: x(n), z(n), support, xmin, zmin, cell_size
@@ -73,7 +75,7 @@ subroutine neighbour_pairs(n, x, z, support, xmin, zmin, cell_size, ncx, ncz, nc
   end if
   call build_cell_list(n, x, z, xmin, zmin, cell_size, ncx, ncz, cell_of, cell_start, order, status)
   if (status /= 0) return
-  r2max = support*support
+  r2max = support_radius2(support/kappa)
   do i = 1, n
     cx = mod(cell_of(i) - 1, ncx)
     cz = (cell_of(i) - 1)/ncx

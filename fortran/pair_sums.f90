@@ -17,7 +17,7 @@ module weirsph_pair_sums
   use weirsph_kinds, only: dp, ik
   use weirsph_sph_types, only: sph_params, cell_grid, ix, iz, iu, iw, irho, ip, ic, ivol, irc2
   use weirsph_particle_kinds, only: kind_fluid, kind_wall_first, kind_inflow, kind_outflow
-  use weirsph_kernel, only: kappa, kernel_norm
+  use weirsph_kernel, only: support_radius2, kernel_norm
   use weirsph_cell_list, only: row_range
   implicit none
   private
@@ -42,7 +42,7 @@ contains
 
     fac = -2.0_dp*kernel_norm(prm%dx)/(prm%dx*prm%dx)
     inv_d2 = 1.0_dp/(prm%dx*prm%dx)
-    r2max = (kappa*prm%dx)**2
+    r2max = support_radius2(prm%dx)
     r02 = prm%dx*prm%dx
     corr = prm%correction
     gx = prm%gx

@@ -9,7 +9,7 @@ module weirsph_walls
   use weirsph_kinds, only: dp, ik
   use weirsph_sph_types, only: sph_params, cell_grid, ix, iz, iu, iw, irho, ip, ic, ivol, irc2
   use weirsph_particle_kinds, only: is_wall, is_fluid_source
-  use weirsph_kernel, only: kappa, kernel_norm, kernel_tail
+  use weirsph_kernel, only: support_radius2, kernel_norm, kernel_tail
   use weirsph_eos, only: tait_density, tait_sound_speed
   use weirsph_cell_list, only: row_range
   implicit none
@@ -33,7 +33,7 @@ contains
 
     phi = kernel_norm(prm%dx)
     inv_d2 = 1.0_dp/(prm%dx*prm%dx)
-    r2max = (kappa*prm%dx)**2
+    r2max = support_radius2(prm%dx)
 
     !$omp parallel do schedule(static) default(none) &
     !$omp shared(n, state, kind, aux, prm, grid, cell_of, cell_start, order, phi, inv_d2, r2max) &

@@ -49,8 +49,13 @@ class Result:
             self.scene_toml = str(f["scene"].attrs["resolved_toml"])
             self.parameters = {k: _plain(v) for k, v in f["parameters"].attrs.items()}
             self.series = {k: f["series"][k][()] for k in f["series"]}
-            self.frame_names = sorted(f["frames"])
-            self.frame_times = np.array([f["frames"][n].attrs["time"] for n in self.frame_names])
+            # a frame cut short by a hard kill (no time attribute or a missing field) is skipped
+            frames = f["frames"]
+            self.frame_names = [
+                n for n in sorted(frames)
+                if "time" in frames[n].attrs and all(fld in frames[n] for fld in FRAME_FIELDS)
+            ]
+            self.frame_times = np.array([frames[n].attrs["time"] for n in self.frame_names], dtype=float)
 
     @property
     def scene(self) -> dict:

@@ -1,0 +1,173 @@
+"""The ``weirsph`` command line.
+
+::
+
+    weirsph run SCENE --out DIR [--set KEY=VALUE ...] [--threads N] [--progress | --no-progress]
+    weirsph scenes
+    weirsph plot DIR/run.h5 [MORE_RUNS ...] [--out DIR] [--time T]
+
+SCENE is a built-in scene name (``weirsph scenes`` lists them) or a TOML file.  ``--set``
+overrides any scene value, e.g. ``--set resolution=30 --set t_end=2.5
+--set hydrostatic_correction=false`` (resolution means H/dx, t_end is in seconds).
+``run`` writes DIR/run.h5 and DIR/run.xdmf and ends with one summary line.
+
+Errors print one line ``weirsph: error: ...`` on stderr, never a traceback, and exit with
+2 (bad scene, bad option or unreadable run file), 3 (the run went unstable), 130 (interrupted
+by Ctrl-C or SIGTERM; the frames written so far are kept) or 1 (the operating system refused,
+e.g. the output directory cannot be written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tomllib
+
+EXIT_OK, EXIT_OS, EXIT_INPUT, EXIT_UNSTABLE, EXIT_INTERRUPT = 0, 1, 2, 3, 130
+
+
+class _UsageError(Exception):
+    """A command-line mistake caught by argparse (exit 2)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports mistakes as one ``weirsph: error:`` line instead of usage + exit."""
+
+    def error(self, message):  # noqa: D401 - argparse API
+        raise _UsageError(f"{message} (see '{self.prog} --help')")
+
+
+def _positive_int(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {n}")
+    return n
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
+    p = _Parser(prog="weirsph", description="2-D weakly compressible SPH for free-surface hydraulics.")
+    p.add_argument("--version", action="version", version=f"weirsph {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    r = sub.add_parser("run", help="run a scene, writing DIR/run.h5 and DIR/run.xdmf",
+                       description="Run a scene to its t_end, writing DIR/run.h5 and DIR/run.xdmf.")
+    r.add_argument("scene", metavar="SCENE", help="built-in scene name (see 'weirsph scenes') or a TOML file")
+    r.add_argument("--out", "-o", metavar="DIR", required=True, help="output directory (created if needed)")
+    r.add_argument("--set", "-s", metavar="KEY=VALUE", action="append", default=[], dest="assignments",
+                   help="override a scene value, e.g. resolution=30 (H/dx), t_end=2.5 [s], "
+                        "hydrostatic_correction=false, effects.wall_repulsion=false; repeatable")
+    r.add_argument("--threads", "-j", metavar="N", type=_positive_int, default=None,
+                   help="OpenMP threads of the Fortran core (default: OMP_NUM_THREADS or all cores)")
+    r.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="show a progress bar on stderr (default: only when stderr is a terminal)")
+
+    sub.add_parser("scenes", help="list the built-in scenes", description="List the built-in scenes, one per line.")
+
+    pl = sub.add_parser("plot", help="draw a run's standard figures as PNG",
+                        description="Draw the figures named in each run's scene (its 'figures' list) as PNG. "
+                                    "pressure_snapshot: one per run; energy_drift: all runs overlaid.")
+    pl.add_argument("runs", metavar="RUN", nargs="+", help="run file (DIR/run.h5) or run directory")
+    pl.add_argument("--out", "-o", metavar="DIR", default=None,
+                    help="directory for the PNG files (default: next to each run file; "
+                         "figures of several runs go next to the first)")
+    pl.add_argument("--time", "-t", metavar="T", type=float, default=None,
+                    help="also draw a pressure snapshot of the frame nearest to time T [s]")
+    return p
+
+
+# ---------------------------------------------------------------------------- commands
+def _cmd_run(args) -> int:
+    from .scene import apply_overrides, load_scene
+    from .solver import run
+
+    scene = load_scene(args.scene)
+    if args.assignments:
+        scene = apply_overrides(scene, args.assignments)
+    run(scene, args.out, progress=args.progress, threads=args.threads)  # prints the summary line
+    return EXIT_OK
+
+
+def _cmd_scenes(args) -> int:
+    from .scene import builtin_scenes
+
+    for name, path in sorted(builtin_scenes().items()):
+        try:
+            description = tomllib.loads(path.read_text()).get("description", "")
+        except (OSError, tomllib.TOMLDecodeError) as e:  # a broken install, not the user's fault
+            description = f"(unreadable: {e})"
+        print(f"{name}: {description}")
+    return EXIT_OK
+
+
+def _cmd_plot(args) -> int:
+    from .analysis import Result
+    from .plots import draw_standard_figures
+
+    results = [Result(path) for path in args.runs]
+    paths = draw_standard_figures(results, out_dir=args.out, time=args.time)
+    for path in paths:
+        print(path)
+    if not paths:
+        print("weirsph: no figures listed in the runs' scenes", file=sys.stderr)
+    return EXIT_OK
+
+
+COMMANDS = {"run": _cmd_run, "scenes": _cmd_scenes, "plot": _cmd_plot}
+
+
+def _fail(message: str, code: int) -> int:
+    message = " ".join(str(message).split())  # one line, whatever the exception text holds
+    print(f"weirsph: error: {message}", file=sys.stderr, flush=True)
+    return code
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``weirsph`` console script; returns the exit status."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except _UsageError as e:
+        return _fail(str(e), EXIT_INPUT)
+    except SystemExit as e:  # --help and --version exit 0 through argparse
+        return int(e.code or 0)
+    if args.command is None:
+        parser.print_help(sys.stderr)
+        return EXIT_INPUT
+
+    # imported here so that `weirsph --help` does not load the compiled core
+    from .output import RunFileError
+    from .scene import SceneError
+    from .solver import InstabilityError, RunInterrupted
+
+    try:
+        return COMMANDS[args.command](args)
+    except SceneError as e:
+        return _fail(e, EXIT_INPUT)
+    except RunFileError as e:
+        return _fail(e, EXIT_INPUT)
+    except InstabilityError as e:
+        where = f"; frames written before it are kept in {args.out}" if args.command == "run" else ""
+        return _fail(f"{e}{where}", EXIT_UNSTABLE)
+    except RunInterrupted as e:
+        where = f" in {args.out}" if args.command == "run" else ""
+        return _fail(f"{e}{where}", EXIT_INTERRUPT)
+    except KeyboardInterrupt:
+        return _fail("interrupted", EXIT_INTERRUPT)
+    except BrokenPipeError:  # e.g. `weirsph scenes | head -1`: the reader went away
+        import os
+
+        # point stdout at /dev/null so the interpreter's final flush does not fail again
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_OK
+    except OSError as e:
+        return _fail(f"{e.filename + ': ' if getattr(e, 'filename', None) else ''}{e.strerror or e}", EXIT_OS)
+
+
+if __name__ == "__main__":  # python -m weirsph.cli
+    sys.exit(main())

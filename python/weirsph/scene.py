@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -262,10 +263,12 @@ def _check_geometry(data: dict) -> None:
         r = Rect(*w["x"], *w["z"])
         label = f"wall[{k}]" + (f" ('{w['name']}')" if w["name"] else "")
         size = min(r.x1 - r.x0, r.z1 - r.z0)
-        if size < dx * (1 - 1e-9):
+        layers = data["wall_layers"]
+        if size < layers * dx * (1 - 1e-9):
             raise SceneError(
-                f"{label}: thickness {size:g} m is smaller than the particle spacing dx = {dx:g} m "
-                f"(depth/resolution); refine the resolution or thicken the wall"
+                f"{label}: thickness {size:g} m is smaller than {layers} dummy layers of dx = {dx:g} m "
+                f"(= {layers * dx:g} m, needed to cover the kernel support); refine the resolution "
+                f"(depth/resolution) or thicken the wall"
             )
         if not r.inside(dom, tol):
             raise SceneError(f"{label}: x = {w['x']}, z = {w['z']} extends outside the domain {data['domain']}")
@@ -407,25 +410,47 @@ def load_scene(scene: str | Path | dict | Scene, **values) -> Scene:
 
 
 def _set_key(data: dict, key: str, value) -> None:
-    """Set a (dotted) key; a bare effect name like 'hydrostatic_correction' means effects.<name>."""
+    """Set a (dotted) key such as 'resolution', 'effects.wall_repulsion' or 'fluid[0].velocity'.
+
+    A bare effect name like 'hydrostatic_correction' means effects.<name>.  Unknown names
+    inside tables are left for :func:`validate` to report; a path that cannot exist (an index
+    out of range, a key below a plain value) is a :class:`SceneError` here.
+    """
     parts = key.split(".")
     if len(parts) == 1 and key not in TOP and key in EFFECTS:
         parts = ["effects", key]
-    if parts[0] not in TOP:
+    if parts[0].split("[", 1)[0] not in TOP:
         raise SceneError(f"unknown key '{key}' (value {value!r}); top-level keys: {', '.join(sorted(TOP))}")
     node = data
-    for p in parts[:-1]:
-        if "[" in p:  # list item, e.g. fluid[0]
-            name, idx = p[:-1].split("[")
-            node = node[name][int(idx)]
+    done = ""  # the part of the path walked so far
+    for k, part in enumerate(parts):
+        last = k == len(parts) - 1
+        m = re.fullmatch(r"([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?", part)
+        if m is None:
+            raise SceneError(f"key '{key}': {part!r} is not a key name (write name or name[index])")
+        if not isinstance(node, dict):
+            shown = repr(node) if len(repr(node)) <= 60 else repr(node)[:57] + "..."
+            raise SceneError(f"key '{key}': '{done}' is a value ({shown}), not a table")
+        name, idx = m.group(1), m.group(2)
+        here = f"{done}.{name}" if done else name
+        if idx is None:
+            if last:
+                node[name] = value
+                return
+            node = node.setdefault(name, {})
         else:
-            node = node.setdefault(p, {})
-    last = parts[-1]
-    if "[" in last:
-        name, idx = last[:-1].split("[")
-        node[name][int(idx)] = value
-    else:
-        node[last] = value
+            items = node.get(name)
+            if not isinstance(items, list):
+                raise SceneError(f"key '{key}': '{here}' is not an array of tables")
+            i = int(idx)
+            if i >= len(items):
+                raise SceneError(f"key '{key}': index {i} out of range ('{here}' has {len(items)} entries)")
+            if last:
+                items[i] = value
+                return
+            node = items[i]
+            here = f"{here}[{i}]"
+        done = here
 
 
 def parse_value(text: str):

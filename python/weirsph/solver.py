@@ -7,6 +7,7 @@ between steps.  All arrays are allocated before the loop.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import signal
@@ -185,10 +186,8 @@ def run(scene: Scene, out: str | os.PathLike, progress: bool | None = None, thre
     writer = RunWriter(out, compiled, list(SERIES))
     bar = ProgressBar(t_end, label=sc.name, enabled=progress)
 
-    def _on_term(signum, frame):
-        raise KeyboardInterrupt
-
-    old_term = signal.signal(signal.SIGTERM, _on_term) if _main_thread() else None
+    guard = _SignalGuard()
+    guard.install()
     status = "running"
     rows = {k: [] for k in SERIES}
     start = time.perf_counter()
@@ -196,7 +195,8 @@ def run(scene: Scene, out: str | os.PathLike, progress: bool | None = None, thre
         sim.sweep()  # pressures of the initial state, for frame 0
         for k, v in sim.sample(0.0).items():
             rows[k].append(v)
-        writer.write_frame(0.0, 0, compiled.store)
+        with guard.writing():
+            writer.write_frame(0.0, 0, compiled.store)
         n_frame = 1
         next_series = ser_dt
         eps = 1e-9 * out_dt
@@ -209,9 +209,10 @@ def run(scene: Scene, out: str | os.PathLike, progress: bool | None = None, thre
                 next_series = (math.floor(sim.t / ser_dt + 1e-9) + 1) * ser_dt
                 sim.check_containment()
             if sim.t >= next_out - eps:
-                writer.append_series(rows)
-                rows = {k: [] for k in SERIES}
-                writer.write_frame(sim.t, sim.steps, compiled.store)
+                with guard.writing():
+                    writer.append_series(rows)
+                    rows = {k: [] for k in SERIES}
+                    writer.write_frame(sim.t, sim.steps, compiled.store)
                 n_frame += 1
             bar.update(sim.t, f"step {sim.steps}")
         status = "complete"
@@ -224,16 +225,59 @@ def run(scene: Scene, out: str | os.PathLike, progress: bool | None = None, thre
     finally:
         wall = time.perf_counter() - start
         bar.close()
-        if writer.file is not None:
-            if rows["time"]:
-                writer.append_series(rows)
         summary = RunSummary(compiled.store.n, compiled.store.count(FLUID), sim.steps, wall, status)
-        writer.close(status, summary.line())
-        if old_term is not None:
-            signal.signal(signal.SIGTERM, old_term)
+        with guard.writing(raise_pending=False):  # a second signal must not cut the close short
+            if writer.file is not None:
+                n_rows = min(len(v) for v in rows.values())  # a sample cut short by a signal is dropped
+                if n_rows:
+                    writer.append_series({k: v[:n_rows] for k, v in rows.items()})
+            writer.close(status, summary.line())
+        guard.restore()
         if not quiet:
             print(summary.line(), flush=True)
     return Result(writer.path)
+
+
+class _SignalGuard:
+    """SIGTERM (and a default SIGINT) raise KeyboardInterrupt in the time loop, never inside a write.
+
+    A signal that arrives while a frame or series block is being written is held back until
+    the write is complete, so an interrupted run file never holds a half-written frame.
+    """
+
+    def __init__(self):
+        self.critical = False
+        self.pending = False
+        self.old: dict = {}
+
+    def _handler(self, signum, frame):
+        if self.critical:
+            self.pending = True
+        else:
+            raise KeyboardInterrupt
+
+    def install(self) -> None:
+        if not _main_thread():
+            return
+        self.old[signal.SIGTERM] = signal.signal(signal.SIGTERM, self._handler)
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # leave custom handlers alone
+            self.old[signal.SIGINT] = signal.signal(signal.SIGINT, self._handler)
+
+    def restore(self) -> None:
+        for sig, old in self.old.items():
+            signal.signal(sig, old)
+        self.old.clear()
+
+    @contextlib.contextmanager
+    def writing(self, raise_pending: bool = True):
+        self.critical = True
+        try:
+            yield
+        finally:
+            self.critical = False
+        if self.pending and raise_pending:
+            self.pending = False
+            raise KeyboardInterrupt
 
 
 def _main_thread() -> bool:

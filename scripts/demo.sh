@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# Install (scripts/setup.sh), run the default scene `hydrostatic_tank` with and without the
+# hydrostatic correction to t* = 100, and draw its figures into runs/hydrostatic_tank/.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+export PATH="$PWD/.venv/bin:$PATH"
+weirsph run hydrostatic_tank --out runs/hydrostatic_tank
+# Without the correction (Ferrari's original diffusion) the tank swells spuriously.
+weirsph run hydrostatic_tank --out runs/hydrostatic_tank_uncorrected --set hydrostatic_correction=false
+weirsph plot runs/hydrostatic_tank/run.h5 runs/hydrostatic_tank_uncorrected/run.h5 --out runs/hydrostatic_tank
+ls runs/hydrostatic_tank/*.png

@@ -1,0 +1,160 @@
+"""Small shared helpers of the test suite: particle sets, grids and one force-sweep call."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from weirsph import _core
+from weirsph.particles import FLUID, INFLOW, OUTFLOW, WALL, WALL_FIRST, ParticleStore
+
+KAPPA = 3.0
+
+
+@dataclass
+class Grid:
+    xmin: float
+    zmin: float
+    cell_size: float
+    ncx: int
+    ncz: int
+
+    def args(self):
+        return (self.xmin, self.zmin, self.cell_size, self.ncx, self.ncz)
+
+    @property
+    def ncell(self):
+        return self.ncx * self.ncz
+
+
+def grid_around(x, z, cell_size, pad=None):
+    """A cell grid of square cells of side cell_size covering every point with margin pad."""
+    pad = cell_size if pad is None else pad
+    x = np.asarray(x)
+    z = np.asarray(z)
+    xmin = float(x.min()) - pad
+    zmin = float(z.min()) - pad
+    ncx = int(math.ceil((float(x.max()) + pad - xmin) / cell_size)) + 1
+    ncz = int(math.ceil((float(z.max()) + pad - zmin) / cell_size)) + 1
+    return Grid(xmin, zmin, cell_size, ncx, ncz)
+
+
+@dataclass
+class Physics:
+    dx: float = 0.02
+    rho0: float = 1000.0
+    c0: float = 20.0
+    gx: float = 0.0
+    gz: float = -9.81
+    repulsion_d: float = 5.0
+    correction: float = 1.0
+    wall_repulsion: int = 1
+
+    def args(self):
+        return (self.dx, self.rho0, self.c0, self.gx, self.gz, self.repulsion_d, self.correction, self.wall_repulsion)
+
+    def ref_kwargs(self):
+        return dict(
+            dx=self.dx,
+            rho0=self.rho0,
+            c0=self.c0,
+            gx=self.gx,
+            gz=self.gz,
+            repulsion_d=self.repulsion_d,
+            correction=self.correction,
+            wall_repulsion=bool(self.wall_repulsion),
+        )
+
+
+def copy_store(store: ParticleStore) -> ParticleStore:
+    """An independent copy of a store (same capacity, same rows)."""
+    new = ParticleStore(store.capacity)
+    for name in ("state", "rates", "aux", "y0", "acc", "m", "kind", "cell_of", "order"):
+        getattr(new, name)[...] = getattr(store, name)
+    new.n = store.n
+    return new
+
+
+def sweep(store: ParticleStore, phys: Physics, grid: Grid | None = None):
+    """Call _core.force_sweep on the store's own arrays; returns (status, cell_start)."""
+    if grid is None:
+        grid = grid_around(store.x, store.z, KAPPA * phys.dx)
+    cell_start = np.zeros(grid.ncell + 1, dtype=np.int32)
+    status = _core.force_sweep(
+        store.n, store.state, store.m, store.kind, store.aux, store.rates,
+        *phys.args(), *grid.args(), store.cell_of, cell_start, store.order,
+    )
+    return int(status), cell_start
+
+
+def random_scene(rng: np.random.Generator, phys: Physics, nx=14, nz=10, jitter=0.25, buffers=True):
+    """A jittered fluid block on a walled corner (bottom and left walls, 4 dummy layers).
+
+    Fluid sits on the lattice (i dx, k dx), i, k >= 1, jittered by up to +-jitter dx, with
+    densities within +-1 % of rho0, random velocities and masses within +-2 % of rho0 dx^2.
+    The first dummy layer lies on x = 0 and z = 0, so jittered fluid comes closer than dx to
+    it and the repulsion acts.  With ``buffers``, a few outflow particles sit near the bed
+    beyond the block (they are fluid sources of the wall extrapolation) and a few inflow
+    particles beyond those (they are not); the bed runs on so that its last dummies see
+    inflow particles only.
+    """
+    dx, rho0 = phys.dx, phys.rho0
+    store = ParticleStore(64)
+    ii, kk = np.meshgrid(np.arange(1, nx + 1), np.arange(1, nz + 1), indexing="ij")
+    x = ii.ravel() * dx + rng.uniform(-jitter, jitter, ii.size) * dx
+    z = kk.ravel() * dx + rng.uniform(-jitter, jitter, ii.size) * dx
+    nf = x.size
+    store.add(
+        x, z,
+        rng.uniform(-0.5, 0.5, nf), rng.uniform(-0.5, 0.5, nf),
+        rho0 * (1.0 + 0.01 * rng.uniform(-1, 1, nf)),
+        rho0 * dx * dx * (1.0 + 0.02 * rng.uniform(-1, 1, nf)),
+        FLUID,
+    )
+    if buffers:
+        xo = (nx + np.array([1.0, 2.0, 1.0, 2.0])) * dx + rng.uniform(-0.2, 0.2, 4) * dx
+        zo = np.array([1.0, 1.0, 2.0, 2.0]) * dx + rng.uniform(-0.2, 0.2, 4) * dx
+        store.add(xo, zo, 0.4 + 0.1 * rng.uniform(-1, 1, 4), 0.05 * rng.uniform(-1, 1, 4),
+                  rho0 * (1.0 + 0.01 * rng.uniform(-1, 1, 4)), rho0 * dx * dx, OUTFLOW)
+        xi = (nx + np.array([4.0, 5.0, 4.0, 5.0])) * dx + rng.uniform(-0.2, 0.2, 4) * dx
+        zi = np.array([1.0, 1.0, 2.0, 2.0]) * dx + rng.uniform(-0.2, 0.2, 4) * dx
+        store.add(xi, zi, 0.3, 0.0, rho0 * (1.0 + 0.01 * rng.uniform(-1, 1, 4)), rho0 * dx * dx, INFLOW)
+    x_end = nx + (8 if buffers else 3)
+    # bed: columns -3 .. x_end, layers z = 0 (first), -dx, -2dx, -3dx
+    cols = np.arange(-3, x_end + 1)
+    for layer in range(4):
+        kind = WALL_FIRST if layer == 0 else WALL
+        store.add(cols * dx, np.full(cols.size, -layer * dx), 0.0, 0.0, rho0, rho0 * dx * dx, kind)
+    # left wall: x = 0 (first), -dx, -2dx, -3dx, for z = dx .. (nz+1) dx
+    zs = np.arange(1, nz + 2) * dx
+    for layer in range(4):
+        kind = WALL_FIRST if layer == 0 else WALL
+        store.add(np.full(zs.size, -layer * dx), zs, 0.0, 0.0, rho0, rho0 * dx * dx, kind)
+    return store
+
+
+def hydrostatic_block(phys: Physics, nx: int, nz: int, balanced: bool):
+    """A still fluid block on the lattice x = (i + 1/2) dx, z = (k + 1/2) dx, surface H = nz dx.
+
+    balanced=False: rho from the Tait EOS with p = rho0 g (H - z), as compile.py starts runs.
+    balanced=True : the exact hydrostatic solution of dp/dz = -rho g for the Tait EOS,
+                    rho = rho0 (1 + 6 g (H - z)/c0^2)^(1/6)  (integrate (1 + p/B)^(-1/7) dp).
+    Masses rho dx^2, so every particle has volume dx^2 (as compile.py).
+    """
+    dx, rho0, c0 = phys.dx, phys.rho0, phys.c0
+    g = math.hypot(phys.gx, phys.gz)
+    ii, kk = np.meshgrid(np.arange(nx), np.arange(nz), indexing="ij")
+    x = (ii.ravel() + 0.5) * dx
+    z = (kk.ravel() + 0.5) * dx
+    depth = nz * dx - z
+    if balanced:
+        rho = rho0 * (1.0 + 6.0 * g * depth / c0**2) ** (1.0 / 6.0)
+    else:
+        p = rho0 * g * depth
+        rho = np.empty_like(p)
+        _core.eos_density(p, rho0, c0, rho)
+    store = ParticleStore(64)
+    store.add(x, z, 0.0, 0.0, rho, rho * dx * dx, FLUID)
+    return store

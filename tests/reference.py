@@ -1,0 +1,253 @@
+"""Plain NumPy reference for the weirsph force sweep, written from /work/shared/METHOD.md.
+
+Everything here is brute force: the neighbour pairs come from the full N x N distance
+matrix (no cell list), and every formula is written as METHOD states it (sections 1-4),
+not as the Fortran core arranges it for speed.  It is meant to be read next to METHOD and
+to be an independent check of ``weirsph._core.force_sweep``; keep it slow and obvious.
+
+Particle kinds (the integer tags of ``fortran/particle_kinds.f90``, restated here on
+purpose; ``tests/test_wrappers.py`` checks that they agree with the core):
+
+    0 fluid, 1 dummy wall, 2 first-layer dummy wall (also repels), 3 inflow buffer,
+    4 outflow buffer.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+FLUID, WALL, WALL_FIRST, INFLOW, OUTFLOW = 0, 1, 2, 3, 4
+
+KAPPA = 3.0  #: kernel support radius in units of the smoothing length d (METHOD §2)
+GAMMA = 7.0  #: Tait exponent (METHOD §1)
+
+
+# --------------------------------------------------------------------------- kernel (§2)
+
+
+def kernel_norm(d: float) -> float:
+    """phi = 1 / (pi d^2 (1 - (1 + kappa^2) exp(-kappa^2)))  (METHOD §2, 2-D)."""
+    return 1.0 / (math.pi * d * d * (1.0 - (1.0 + KAPPA**2) * math.exp(-(KAPPA**2))))
+
+
+def kernel_w(r, d: float):
+    """W(r) = phi [exp(-s^2) - exp(-kappa^2)] for s = r/d <= kappa, else 0  (METHOD §2)."""
+    r = np.asarray(r, dtype=float)
+    s = r / d
+    w = kernel_norm(d) * (np.exp(-(s**2)) - math.exp(-(KAPPA**2)))
+    return np.where(s < KAPPA, w, 0.0)
+
+
+def kernel_grad(xij, zij, d: float):
+    """grad_i W_ij = phi (-2 s exp(-s^2)) (1/d) x_ij/|x_ij|  (METHOD §2); zero beyond kappa d.
+
+    Returns the two components (d/dx_i, d/dz_i).
+    """
+    xij = np.asarray(xij, dtype=float)
+    zij = np.asarray(zij, dtype=float)
+    r = np.hypot(xij, zij)
+    s = r / d
+    dwdr = kernel_norm(d) * (-2.0 * s * np.exp(-(s**2))) / d
+    # the support test on the squared distance, formed as in brute_pairs, so a pair that
+    # brute_pairs finds is never dropped here by the rounding of sqrt (the gradient does
+    # not vanish at kappa d: only W is shifted to zero there)
+    inside = xij * xij + zij * zij < (KAPPA * d) ** 2
+    safe_r = np.where(r > 0, r, 1.0)
+    scale = np.where(inside, dwdr / safe_r, 0.0)
+    return scale * xij, scale * zij
+
+
+def kernel_second_moment(d: float) -> float:
+    """Analytic integral of |x|^2 W(|x|) over the plane for the truncated Gaussian.
+
+    With t = r^2/d^2 and K = kappa^2:
+        int |x|^2 W dA = 2 pi phi int_0^{kappa d} r^3 (exp(-r^2/d^2) - exp(-K)) dr
+                       = pi phi d^4 int_0^K t (exp(-t) - exp(-K)) dt
+                       = pi phi d^4 (1 - (1 + K + K^2/2) exp(-K)).
+    Each Cartesian second moment (int x^2 W dA) is half of this.
+    """
+    big_k = KAPPA**2
+    return math.pi * kernel_norm(d) * d**4 * (1.0 - (1.0 + big_k + 0.5 * big_k**2) * math.exp(-big_k))
+
+
+# ------------------------------------------------------------------------------ EOS (§1)
+
+
+def tait_pressure(rho, rho0: float, c0: float):
+    """p = (rho0 c0^2 / gamma) ((rho/rho0)^gamma - 1)  (METHOD §1)."""
+    rho = np.asarray(rho, dtype=float)
+    return rho0 * c0**2 / GAMMA * ((rho / rho0) ** GAMMA - 1.0)
+
+
+def tait_density(p, rho0: float, c0: float):
+    """Inverse of :func:`tait_pressure`: rho = rho0 (1 + gamma p/(rho0 c0^2))^(1/gamma)."""
+    p = np.asarray(p, dtype=float)
+    return rho0 * (1.0 + GAMMA * p / (rho0 * c0**2)) ** (1.0 / GAMMA)
+
+
+def sound_speed(rho, rho0: float, c0: float):
+    """c = c0 (rho/rho0)^((gamma-1)/2)  (METHOD §1)."""
+    rho = np.asarray(rho, dtype=float)
+    return c0 * (rho / rho0) ** ((GAMMA - 1.0) / 2.0)
+
+
+# ------------------------------------------------------------------------------- pairs
+
+
+def brute_pairs(x, z, support: float):
+    """All ordered pairs (i, j), i != j, with |x_i - x_j| < support (0-based), by brute force.
+
+    The squared distance is formed as dx*dx + dz*dz, the same floating-point expression as
+    the core, so pairs at exactly the support radius are decided identically.
+    """
+    x = np.asarray(x, dtype=float)
+    z = np.asarray(z, dtype=float)
+    ddx = x[:, None] - x[None, :]
+    ddz = z[:, None] - z[None, :]
+    r2 = ddx * ddx + ddz * ddz
+    close = r2 < support * support
+    np.fill_diagonal(close, False)
+    i, j = np.nonzero(close)
+    return i, j
+
+
+# --------------------------------------------------------------------------- the sweep
+
+
+def force_sweep(
+    x, z, u, w, rho, m, kind, *, dx, rho0, c0, gx, gz, repulsion_d, correction, wall_repulsion
+):
+    """Every rate of METHOD §1-4 for one particle set, by brute force.
+
+    Parameters are 1-D arrays of length N (kind: integer tags above) and the run constants.
+    ``correction`` multiplies Pi_ij (1: the paper's hydrostatic correction, 0: Ferrari's
+    original diffusion); ``wall_repulsion`` switches the first-layer repulsion.
+
+    Returns a dict with
+        rho, u, w  : the state after the sweep (dummy walls get rho from the extrapolated
+                     pressure and zero velocity, METHOD §4; other particles unchanged)
+        p, c, vol, rho_c2 : pressure, sound speed, volume and rho/c^2 of every particle
+        rates      : (N, 5) array of dx/dt, dz/dt, du/dt, dw/dt, drho/dt
+        parts      : dict of the separate terms of the fluid rates (for targeted tests):
+                     'div' (rho_i sum V_j (u_i - u_j).grad W), 'diff' (the diffusion term),
+                     'pressure' (N, 2), 'repulsion' (N, 2, without the D factor)
+    """
+    x, z, u, w, rho, m = (np.array(a, dtype=float) for a in (x, z, u, w, rho, m))
+    kind = np.asarray(kind)
+    n = len(x)
+    d = dx
+    support = KAPPA * d
+    g_vec = np.array([gx, gz])
+
+    is_wall = (kind == WALL) | (kind == WALL_FIRST)
+    # fluid-like particles (fluid and both buffers) carry their own density (METHOD §1, §5)
+    p = np.zeros(n)
+    c = np.zeros(n)
+    vol = np.zeros(n)
+    own = ~is_wall
+    p[own] = tait_pressure(rho[own], rho0, c0)
+    c[own] = sound_speed(rho[own], rho0, c0)
+    vol[own] = m[own] / rho[own]
+
+    i_all, j_all = brute_pairs(x, z, support)
+
+    # ---- dummy walls (METHOD §4, Adami et al. 2012), pressure clipped at zero.
+    # The fluid sources of the extrapolation are the fluid particles and the outflow
+    # buffer (whose fields are frozen fluid values); inflow buffers and walls are not.
+    #   p_w = (sum_f p_f W_wf + sum_f rho_f g.(x_w - x_f) W_wf) / sum_f W_wf
+    # which for g = (0, -g) is METHOD's g sum_f rho_f (z_f - z_w) W_wf.
+    source = (kind == FLUID) | (kind == OUTFLOW)
+    sel = is_wall[i_all] & source[j_all]
+    wi, fj = i_all[sel], j_all[sel]
+    wwf = kernel_w(np.hypot(x[wi] - x[fj], z[wi] - z[fj]), d)
+    sum_w = np.bincount(wi, weights=wwf, minlength=n)
+    sum_pw = np.bincount(wi, weights=p[fj] * wwf, minlength=n)
+    head = rho[fj] * (gx * (x[wi] - x[fj]) + gz * (z[wi] - z[fj]))
+    sum_hw = np.bincount(wi, weights=head * wwf, minlength=n)
+    p_wall = np.zeros(n)
+    has = is_wall & (sum_w > 0)
+    p_wall[has] = np.maximum(0.0, (sum_pw[has] + sum_hw[has]) / sum_w[has])
+    p[is_wall] = p_wall[is_wall]
+    rho = rho.copy()
+    u = u.copy()
+    w = w.copy()
+    rho[is_wall] = tait_density(p[is_wall], rho0, c0)
+    c[is_wall] = sound_speed(rho[is_wall], rho0, c0)
+    vol[is_wall] = dx * dx
+    u[is_wall] = 0.0
+    w[is_wall] = 0.0
+    rho_c2 = rho / c**2
+
+    # ---- fluid rates (METHOD §3): particle i fluid, every neighbour j of any kind
+    sel = kind[i_all] == FLUID
+    i, j = i_all[sel], j_all[sel]
+    xij = x[i] - x[j]
+    zij = z[i] - z[j]
+    r = np.hypot(xij, zij)
+    gwx, gwz = kernel_grad(xij, zij, d)
+    n_x, n_z = -xij / r, -zij / r  # n_ij = x_ji/|x_ji|, from i towards j
+
+    # continuity: velocity divergence
+    div_pair = vol[j] * ((u[i] - u[j]) * gwx + (w[i] - w[j]) * gwz)
+    div = rho * np.bincount(i, weights=div_pair, minlength=n)
+    # continuity: Ferrari diffusion with the hydrostatic correction
+    #   Pi_ij = (1/2)(rho_i/c_i^2 + rho_j/c_j^2) (-g . x_ij)   [= (g/2)(...)(z_i - z_j) for g = (0,-g)]
+    c_ij = np.maximum(c[i], c[j])
+    pi_ij = correction * 0.5 * (rho_c2[i] + rho_c2[j]) * (-(g_vec[0] * xij + g_vec[1] * zij))
+    diff_pair = -c_ij * vol[j] * (rho[i] - rho[j] + pi_ij) * (n_x * gwx + n_z * gwz)
+    diff = np.bincount(i, weights=diff_pair, minlength=n)
+
+    # momentum: Hu & Adams pressure force  -(1/m_i) sum_j (V_i^2 + V_j^2) pt_ij grad_i W_ij
+    pt = (rho[j] * p[i] + rho[i] * p[j]) / (rho[i] + rho[j])
+    coef = (vol[i] ** 2 + vol[j] ** 2) * pt
+    fpx = np.bincount(i, weights=coef * gwx, minlength=n)
+    fpz = np.bincount(i, weights=coef * gwz, minlength=n)
+    acc_p = np.zeros((n, 2))
+    fl = kind == FLUID
+    acc_p[fl, 0] = -fpx[fl] / m[fl]
+    acc_p[fl, 1] = -fpz[fl] / m[fl]
+
+    # first-layer repulsion (METHOD §4): D ((r0/r)^4 - (r0/r)^2) x_ij / r^2 for r < r0 = dx
+    r0 = dx
+    rep = (kind[j] == WALL_FIRST) & (r < r0)
+    q = r0 / r
+    mag = np.where(rep, (q**4 - q**2) / r**2, 0.0)
+    rpx = np.bincount(i, weights=mag * xij, minlength=n)
+    rpz = np.bincount(i, weights=mag * zij, minlength=n)
+    acc_r = np.column_stack([rpx, rpz])
+
+    rates = np.zeros((n, 5))
+    # fluid: Dx/Dt = u, Du/Dt = pressure + gravity (+ repulsion), Drho/Dt = div + diff
+    rates[fl, 0] = u[fl]
+    rates[fl, 1] = w[fl]
+    rates[fl, 2] = acc_p[fl, 0] + gx
+    rates[fl, 3] = acc_p[fl, 1] + gz
+    if wall_repulsion:
+        rates[fl, 2] += repulsion_d * acc_r[fl, 0]
+        rates[fl, 3] += repulsion_d * acc_r[fl, 1]
+    rates[fl, 4] = div[fl] + diff[fl]
+    # buffers (METHOD §5): move with their own velocity, every other field frozen
+    buf = (kind == INFLOW) | (kind == OUTFLOW)
+    rates[buf, 0] = u[buf]
+    rates[buf, 1] = w[buf]
+    # walls: all rates zero
+
+    parts = {
+        "div": np.where(fl, div, 0.0),
+        "diff": np.where(fl, diff, 0.0),
+        "pressure": np.where(fl[:, None], acc_p, 0.0),
+        "repulsion": np.where(fl[:, None], acc_r, 0.0),
+    }
+    return {
+        "rho": rho,
+        "u": u,
+        "w": w,
+        "p": p,
+        "c": c,
+        "vol": vol,
+        "rho_c2": rho_c2,
+        "rates": rates,
+        "parts": parts,
+    }

@@ -1,0 +1,62 @@
+"""Every built-in scene compiles and runs a few steps; still water starts at rest."""
+
+import numpy as np
+import pytest
+
+import weirsph
+from weirsph.particles import FLUID, WALL, WALL_FIRST
+
+SCENES = sorted(weirsph.builtin_scenes())
+
+
+@pytest.mark.parametrize("name", SCENES)
+def test_scene_runs_a_few_steps(name):
+    scene = weirsph.load_scene(name, resolution=20)
+    sim = weirsph.Simulation(weirsph.compile_scene(scene))
+    n0 = sim.store.count(FLUID)
+    for _ in range(20):
+        dt = sim.step(1.0)
+        assert dt > 0
+    s = sim.store
+    assert np.isfinite(s.state[: s.n]).all()
+    assert s.count(FLUID) == n0
+    # dt obeys the acoustic condition of METHOD §3
+    assert dt <= scene["courant"] * scene.dx / sim.c.c0 * (1 + 1e-12)
+
+
+@pytest.mark.parametrize("name", ["hydrostatic_tank", "tank_with_step"])
+@pytest.mark.parametrize("resolution", [20, 40])
+def test_uniform_lattice_leaves_no_force_at_the_bed(name, resolution):
+    """METHOD §4: with fluid one full dx from the first dummy layer, the residual
+    acceleration of the bottom fluid row at rest is below 0.1 m/s^2 (not ~7 g)."""
+    scene = weirsph.load_scene(name, resolution=resolution)
+    sim = weirsph.Simulation(weirsph.compile_scene(scene))
+    sim.sweep()
+    s = sim.store
+    fl = s.mask(FLUID)
+    z = s.z[fl]
+    a = np.hypot(s.rates[: s.n, 2][fl], s.rates[: s.n, 3][fl])
+    bottom = z < z.min() + 0.5 * scene.dx
+    assert bottom.sum() >= resolution
+    assert a[bottom].max() < 0.1
+
+
+def test_walls_have_four_layers_and_a_first_layer():
+    scene = weirsph.load_scene("hydrostatic_tank", resolution=20)
+    c = weirsph.compile_scene(scene)
+    s = c.store
+    dx = scene.dx
+    bed = (s.kinds == WALL) | (s.kinds == WALL_FIRST)
+    bed &= (s.x > 0.2) & (s.x < 0.8)
+    assert sorted(np.unique(np.round(s.z[bed] / dx, 6))) == [-3.5, -2.5, -1.5, -0.5]
+    first = (s.kinds == WALL_FIRST) & (s.x > 0.2) & (s.x < 0.8) & (s.z < 0)
+    assert np.allclose(s.z[first], -0.5 * dx)
+    assert c.effects == ["wall_pressure", "hydrostatic_correction", "wall_repulsion"]
+
+
+def test_effects_not_asked_for_are_not_run():
+    scene = weirsph.load_scene("hydrostatic_tank", hydrostatic_correction=False, wall_repulsion=False)
+    c = weirsph.compile_scene(scene)
+    assert c.effects == ["wall_pressure"]
+    sim = weirsph.Simulation(c)
+    assert sim.flags[6] == 0.0 and sim.flags[7] == 0

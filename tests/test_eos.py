@@ -1,0 +1,68 @@
+"""The Tait equation of state of METHOD §1 (gamma = 7), through ``_core.eos_pressure`` / ``eos_density``."""
+
+import numpy as np
+import pytest
+
+import reference as ref
+from weirsph import _core
+
+CASES = [(1000.0, 20.0), (1000.0, 62.6), (998.2, 1.5)]
+
+
+def pressure(rho, rho0, c0):
+    rho = np.ascontiguousarray(rho, dtype=np.float64)
+    p = np.zeros_like(rho)
+    c = np.zeros_like(rho)
+    _core.eos_pressure(rho, rho0, c0, p, c)
+    return p, c
+
+
+def density(p, rho0, c0):
+    p = np.ascontiguousarray(p, dtype=np.float64)
+    rho = np.zeros_like(p)
+    _core.eos_density(p, rho0, c0, rho)
+    return rho
+
+
+@pytest.mark.parametrize("rho0,c0", CASES)
+def test_reference_state(rho0, c0):
+    """p(rho0) = 0 and c(rho0) = c0 exactly, and rho(p = 0) = rho0."""
+    p, c = pressure(np.array([rho0]), rho0, c0)
+    assert p[0] == 0.0
+    assert c[0] == c0
+    assert density(np.array([0.0]), rho0, c0)[0] == rho0
+
+
+@pytest.mark.parametrize("rho0,c0", CASES)
+def test_matches_method(rho0, c0):
+    """p and c follow METHOD's formulas (written out in reference.py)."""
+    rho = rho0 * np.linspace(0.9, 1.1, 201)
+    p, c = pressure(rho, rho0, c0)
+    scale = rho0 * c0**2 / 7.0
+    np.testing.assert_allclose(p, ref.tait_pressure(rho, rho0, c0), rtol=0, atol=1e-13 * scale)
+    np.testing.assert_allclose(c, ref.sound_speed(rho, rho0, c0), rtol=1e-14)
+    assert np.all(np.diff(p) > 0)
+
+
+@pytest.mark.parametrize("rho0,c0", CASES)
+def test_round_trip(rho0, c0):
+    """rho -> p -> rho and p -> rho -> p both return the start (1e-13 relative)."""
+    rho = rho0 * np.linspace(0.95, 1.05, 101)
+    p, _ = pressure(rho, rho0, c0)
+    np.testing.assert_allclose(density(p, rho0, c0), rho, rtol=1e-13)
+    scale = rho0 * c0**2 / 7.0
+    p_in = scale * np.linspace(-0.3, 0.5, 101)
+    p_back, _ = pressure(density(p_in, rho0, c0), rho0, c0)
+    np.testing.assert_allclose(p_back, p_in, rtol=0, atol=1e-12 * scale)
+
+
+@pytest.mark.parametrize("rho0,c0", CASES)
+def test_sound_speed_is_sqrt_dp_drho(rho0, c0):
+    """c^2 = dp/drho, checked by central differences of the core's own p(rho)."""
+    rho = rho0 * np.linspace(0.97, 1.03, 61)
+    h = 1e-4 * rho0
+    pp, _ = pressure(rho + h, rho0, c0)
+    pm, _ = pressure(rho - h, rho0, c0)
+    _, c = pressure(rho, rho0, c0)
+    dpdrho = (pp - pm) / (2 * h)
+    np.testing.assert_allclose(c**2, dpdrho, rtol=1e-7)
