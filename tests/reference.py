@@ -21,6 +21,11 @@ import numpy as np
 FLUID, WALL, WALL_FIRST, INFLOW, OUTFLOW = 0, 1, 2, 3, 4
 
 KAPPA = 3.0  #: kernel support radius in units of the smoothing length d (METHOD §2)
+#: A pair is inside the support when r^2 < (kappa d)^2 SUPPORT_MARGIN.  METHOD §2 has the
+#: support end at s = kappa; the core (fortran/kernel.f90) excludes the last 1e-12 of r^2 so
+#: that lattice pairs at exactly kappa d, where the gradient jumps, are all excluded rather
+#: than each decided by its own round-off.  The reference adopts the same convention.
+SUPPORT_MARGIN = 1.0 - 1.0e-12
 GAMMA = 7.0  #: Tait exponent (METHOD §1)
 
 
@@ -32,12 +37,17 @@ def kernel_norm(d: float) -> float:
     return 1.0 / (math.pi * d * d * (1.0 - (1.0 + KAPPA**2) * math.exp(-(KAPPA**2))))
 
 
+def support_radius2(d: float) -> float:
+    """Squared support radius (kappa d)^2, less the margin of SUPPORT_MARGIN."""
+    return (KAPPA * d) ** 2 * SUPPORT_MARGIN
+
+
 def kernel_w(r, d: float):
-    """W(r) = phi [exp(-s^2) - exp(-kappa^2)] for s = r/d <= kappa, else 0  (METHOD §2)."""
+    """W(r) = phi [exp(-s^2) - exp(-kappa^2)] for s = r/d < kappa, else 0  (METHOD §2)."""
     r = np.asarray(r, dtype=float)
     s = r / d
     w = kernel_norm(d) * (np.exp(-(s**2)) - math.exp(-(KAPPA**2)))
-    return np.where(s < KAPPA, w, 0.0)
+    return np.where(r * r < support_radius2(d), w, 0.0)
 
 
 def kernel_grad(xij, zij, d: float):
@@ -53,7 +63,7 @@ def kernel_grad(xij, zij, d: float):
     # the support test on the squared distance, formed as in brute_pairs, so a pair that
     # brute_pairs finds is never dropped here by the rounding of sqrt (the gradient does
     # not vanish at kappa d: only W is shifted to zero there)
-    inside = xij * xij + zij * zij < (KAPPA * d) ** 2
+    inside = xij * xij + zij * zij < support_radius2(d)
     safe_r = np.where(r > 0, r, 1.0)
     scale = np.where(inside, dwdr / safe_r, 0.0)
     return scale * xij, scale * zij
@@ -97,17 +107,18 @@ def sound_speed(rho, rho0: float, c0: float):
 
 
 def brute_pairs(x, z, support: float):
-    """All ordered pairs (i, j), i != j, with |x_i - x_j| < support (0-based), by brute force.
+    """All ordered pairs (i, j), i != j, with |x_i - x_j|^2 < support^2 SUPPORT_MARGIN
+    (0-based), by brute force.
 
     The squared distance is formed as dx*dx + dz*dz, the same floating-point expression as
-    the core, so pairs at exactly the support radius are decided identically.
+    the core.
     """
     x = np.asarray(x, dtype=float)
     z = np.asarray(z, dtype=float)
     ddx = x[:, None] - x[None, :]
     ddz = z[:, None] - z[None, :]
     r2 = ddx * ddx + ddz * ddz
-    close = r2 < support * support
+    close = r2 < support * support * SUPPORT_MARGIN
     np.fill_diagonal(close, False)
     i, j = np.nonzero(close)
     return i, j

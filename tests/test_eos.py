@@ -60,7 +60,7 @@ def test_round_trip(rho0, c0):
 def test_sound_speed_is_sqrt_dp_drho(rho0, c0):
     """c^2 = dp/drho, checked by central differences of the core's own p(rho)."""
     rho = rho0 * np.linspace(0.97, 1.03, 61)
-    h = 1e-4 * rho0
+    h = 3e-5 * rho0  # truncation error ~ 5 h^2/rho0^2 ~ 5e-9, round-off ~ 1e-13
     pp, _ = pressure(rho + h, rho0, c0)
     pm, _ = pressure(rho - h, rho0, c0)
     _, c = pressure(rho, rho0, c0)

@@ -76,10 +76,17 @@ def test_values_match_method(d):
 
 @pytest.mark.parametrize("d", [1.0, 0.02])
 def test_zero_at_and_beyond_support(d):
-    """W = 0 and F = 0 at r = kappa d and beyond; W > 0, decreasing, and -> 0 continuously inside."""
+    """W = 0 and F = 0 at r = kappa d and beyond; W > 0, decreasing, and -> 0 continuously inside.
+
+    The support ends at r^2 = (kappa d)^2 (1 - 1e-12) (kernel.f90's margin, so lattice pairs
+    at exactly kappa d are all out): F vanishes inside that margin and not just below it.
+    """
     rs = (KAPPA * d) ** 2
-    w, f = kernel(np.array([rs, rs * (1 + 1e-12), 1.5 * rs, 100 * rs, 1e300]), d)
+    w, f = kernel(np.array([rs, rs * (1 + 1e-12), 1.5 * rs, 100 * rs, 1e300, rs * (1 - 0.5e-12)]), d)
     assert np.all(w == 0.0) and np.all(f == 0.0)
+    w, f = kernel(np.array([rs * (1 - 2e-12)]), d)
+    assert f[0] == pytest.approx(-2.0 * ref.kernel_norm(d) * math.exp(-(KAPPA**2)) / d**2, rel=1e-10)
+    assert 0.0 < w[0] < 1e-14 * ref.kernel_norm(d)
     r = np.linspace(0.0, KAPPA * d, 1001)[:-1]
     w, f = kernel(r * r, d)
     assert np.all(w > 0.0)

@@ -17,7 +17,6 @@ from dataclasses import dataclass, field
 import numpy as np
 from matplotlib.path import Path as MPath
 
-from . import _core
 from .particles import FLUID, WALL, WALL_FIRST, ParticleStore
 from .scene import Scene, SceneError, max_depth, required_c0
 
@@ -114,6 +113,16 @@ def lattice(scene: Scene):
     return np.meshgrid(xc, zc, indexing="ij")
 
 
+def hydrostatic_density(depth, rho0: float, c0: float, g: float):
+    """Density at ``depth`` below a free surface in exact hydrostatic balance with Tait.
+
+    dp/dz = -rho g with p = (rho0 c0^2/7)((rho/rho0)^7 - 1) integrates to
+    rho = rho0 (1 + 6 g depth / c0^2)^(1/6).  This, not p = rho0 g depth, is the state the
+    hydrostatic correction Pi_ij (which uses rho/c^2) leaves at rest.
+    """
+    return rho0 * (1.0 + 6.0 * g * np.asarray(depth, dtype=float) / c0**2) ** (1.0 / 6.0)
+
+
 def compile_scene(scene: Scene, capacity: int | None = None) -> Compiled:
     """Particles, grid and effect list of a validated scene."""
     dx = scene.dx
@@ -155,11 +164,9 @@ def compile_scene(scene: Scene, capacity: int | None = None) -> Compiled:
         xs, zs = X[inside], Z[inside]
         if b["pressure"] == "hydrostatic":
             surface = b["surface"] if b["surface"] is not None else top
-            p = np.maximum(rho0 * g * (surface - zs), 0.0)  # p = rho0 g (surface - z)
+            rho = hydrostatic_density(np.maximum(surface - zs, 0.0), rho0, c0, g)
         else:
-            p = np.zeros_like(xs)
-        rho = np.empty_like(p)
-        _core.eos_density(p, rho0, c0, rho)
+            rho = np.full_like(xs, rho0)
         u, w = b["velocity"]
         store.add(xs, zs, u, w, rho, rho * dx * dx, FLUID)
     n_fluid = store.n

@@ -366,10 +366,8 @@ def validate(data: dict, source: str = "", origin: str = "<python>") -> Scene:
         top[listkey] = items
     if top["series_interval"] is None:
         top["series_interval"] = top["output_interval"] / 20.0
-    if top["output_interval"] > top["t_end"]:
-        raise SceneError(
-            f"key 'output_interval' = {top['output_interval']}: longer than t_end = {top['t_end']} (no frame would be written)"
-        )
+    # an output_interval longer than t_end is fine: the run always writes frames at t = 0 and
+    # t = t_end, so `--set t_end=0.05` shortens a scene without touching its intervals
     _check_geometry(top)
     return Scene(top, source=source or dumps_toml(data), origin=origin)
 
