@@ -34,6 +34,7 @@ core_lib = static_library('weirsph_fortran',
   'fortran/cell_list.f90',
   'fortran/sph_types.f90',
   'fortran/walls.f90',
+  'fortran/open_boundaries.f90',
   'fortran/pair_sums.f90',
   'fortran/sweep.f90',
   'fortran/time_stages.f90',
@@ -71,6 +72,8 @@ py.install_sources(
   'python/weirsph/cli.py',
   'python/weirsph/progress.py',
   'python/weirsph/analysis.py',
+  'python/weirsph/hydraulics.py',
+  'python/weirsph/probes.py',
   subdir: 'weirsph',
 )
 py.install_sources(

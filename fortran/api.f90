@@ -98,13 +98,13 @@ end subroutine neighbour_pairs
 !> One force sweep (sweep.f90): EOS, wall pressure, and all rates. status: 0 ok,
 !> -1 cell_start too small, > 0 index of a particle outside the grid.
 subroutine force_sweep(cap, n, state, m, kind, aux, rates, &
-                       dx, rho0, c0, gx, gz, repulsion_d, correction, wall_repulsion, &
+                       dx, rho0, c0, gx, gz, repulsion_d, correction, wall_repulsion, inflow, &
                        xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, status)
   use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
   use weirsph_sph_types, only: sph_params, cell_grid
   use weirsph_sweep, only: sweep => force_sweep
   implicit none
-  integer(c_int32_t), intent(in) :: cap, n, ncx, ncz, ncell1, wall_repulsion
+  integer(c_int32_t), intent(in) :: cap, n, ncx, ncz, ncell1, wall_repulsion, inflow
   real(c_double), intent(inout) :: state(cap, 5), aux(cap, 4), rates(cap, 5)
   real(c_double), intent(in) :: m(cap)
   integer(c_int32_t), intent(in) :: kind(cap)
@@ -117,7 +117,7 @@ subroutine force_sweep(cap, n, state, m, kind, aux, rates, &
     status = -1
     return
   end if
-  prm = sph_params(dx, rho0, c0, gx, gz, repulsion_d, correction, wall_repulsion /= 0)
+  prm = sph_params(dx, rho0, c0, gx, gz, repulsion_d, correction, wall_repulsion /= 0, inflow /= 0)
   grid = cell_grid(xmin, zmin, cell_size, ncx, ncz)
   call sweep(cap, n, state, m, kind, aux, rates, prm, grid, cell_of, cell_start, order, status)
 end subroutine force_sweep
@@ -125,14 +125,14 @@ end subroutine force_sweep
 !> One RK4 step (time_stages.f90). Returns dt taken, status (0 ok, 1 a particle left the
 !> grid, 2 a non-finite rate, -1 bad workspace) and the offending particle (1-based).
 subroutine rk4_step(cap, n, state, m, kind, aux, rates, y0, acc, &
-                    dx, rho0, c0, gx, gz, repulsion_d, correction, wall_repulsion, &
+                    dx, rho0, c0, gx, gz, repulsion_d, correction, wall_repulsion, inflow, &
                     xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, &
                     courant, dt_max, dt, status, bad)
   use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
   use weirsph_sph_types, only: sph_params, cell_grid
   use weirsph_time_stages, only: step => rk4_step
   implicit none
-  integer(c_int32_t), intent(in) :: cap, n, ncx, ncz, ncell1, wall_repulsion
+  integer(c_int32_t), intent(in) :: cap, n, ncx, ncz, ncell1, wall_repulsion, inflow
   real(c_double), intent(inout) :: state(cap, 5), aux(cap, 4), rates(cap, 5), y0(cap, 5), acc(cap, 5)
   real(c_double), intent(in) :: m(cap)
   integer(c_int32_t), intent(in) :: kind(cap)
@@ -149,7 +149,7 @@ subroutine rk4_step(cap, n, state, m, kind, aux, rates, y0, acc, &
     status = -1
     return
   end if
-  prm = sph_params(dx, rho0, c0, gx, gz, repulsion_d, correction, wall_repulsion /= 0)
+  prm = sph_params(dx, rho0, c0, gx, gz, repulsion_d, correction, wall_repulsion /= 0, inflow /= 0)
   grid = cell_grid(xmin, zmin, cell_size, ncx, ncz)
   call step(cap, n, state, m, kind, aux, rates, y0, acc, prm, grid, cell_of, cell_start, order, &
             courant, dt_max, dt, status, bad)

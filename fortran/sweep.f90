@@ -3,7 +3,8 @@
 !>   1. cell list (neighbour search)
 !>   2. fluid and buffer pressure from the Tait EOS (METHOD §1)
 !>   3. dummy-wall pressure extrapolated from the fluid (METHOD §4)
-!>   4. fluid pair sums (METHOD §3)
+!>   4. inflow-buffer pressure extrapolated from the fluid (METHOD §5), if the scene has one
+!>   5. fluid pair sums (METHOD §3)
 module weirsph_sweep
   use weirsph_kinds, only: dp, ik
   use weirsph_sph_types, only: sph_params, cell_grid, ix, iz, irho, ip, ic, ivol, irc2
@@ -12,6 +13,7 @@ module weirsph_sweep
   use weirsph_cell_list, only: build_cell_list
   use weirsph_walls, only: wall_pressure
   use weirsph_pair_sums, only: fluid_rates
+  use weirsph_open_boundaries, only: inflow_pressure
   implicit none
   private
   public :: force_sweep, fluid_eos
@@ -57,6 +59,7 @@ contains
     if (status /= 0) return
     call fluid_eos(cap, n, state, m, kind, aux, prm)
     call wall_pressure(cap, n, state, kind, aux, prm, grid, cell_of, cell_start, order)
+    if (prm%inflow) call inflow_pressure(cap, n, state, m, kind, aux, prm, grid, cell_of, cell_start, order)
     call fluid_rates(cap, n, state, m, kind, aux, rates, prm, grid, cell_of, cell_start, order)
   end subroutine force_sweep
 end module weirsph_sweep

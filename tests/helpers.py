@@ -51,9 +51,13 @@ class Physics:
     repulsion_d: float = 5.0
     correction: float = 1.0
     wall_repulsion: int = 1
+    inflow: int = 0
 
     def args(self):
-        return (self.dx, self.rho0, self.c0, self.gx, self.gz, self.repulsion_d, self.correction, self.wall_repulsion)
+        return (
+            self.dx, self.rho0, self.c0, self.gx, self.gz, self.repulsion_d, self.correction,
+            self.wall_repulsion, self.inflow,
+        )
 
     def ref_kwargs(self):
         return dict(
@@ -65,6 +69,7 @@ class Physics:
             repulsion_d=self.repulsion_d,
             correction=self.correction,
             wall_repulsion=bool(self.wall_repulsion),
+            inflow=bool(self.inflow),
         )
 
 

@@ -128,13 +128,14 @@ def brute_pairs(x, z, support: float):
 
 
 def force_sweep(
-    x, z, u, w, rho, m, kind, *, dx, rho0, c0, gx, gz, repulsion_d, correction, wall_repulsion
+    x, z, u, w, rho, m, kind, *, dx, rho0, c0, gx, gz, repulsion_d, correction, wall_repulsion, inflow=False
 ):
     """Every rate of METHOD §1-4 for one particle set, by brute force.
 
     Parameters are 1-D arrays of length N (kind: integer tags above) and the run constants.
     ``correction`` multiplies Pi_ij (1: the paper's hydrostatic correction, 0: Ferrari's
-    original diffusion); ``wall_repulsion`` switches the first-layer repulsion.
+    original diffusion); ``wall_repulsion`` switches the first-layer repulsion; ``inflow``
+    switches the inflow-buffer pressure extrapolation of METHOD §5.
 
     Returns a dict with
         rho, u, w  : the state after the sweep (dummy walls get rho from the extrapolated
@@ -189,6 +190,24 @@ def force_sweep(
     vol[is_wall] = dx * dx
     u[is_wall] = 0.0
     w[is_wall] = 0.0
+
+    # ---- inflow buffer (METHOD §5): hydrostatic extrapolation weighted by W V_a,
+    #   p_b = sum_a (p_a + rho_a g (z_a - z_b)) W_ba V_a / sum_a W_ba V_a   (g = (0, -g)),
+    # i.e. p_a + rho_a g.(x_b - x_a) for any gravity; clipped at zero; a buffer particle
+    # with no fluid neighbour keeps its own state.
+    if inflow:
+        is_in = kind == INFLOW
+        sel = is_in[i_all] & source[j_all]
+        bi, aj = i_all[sel], j_all[sel]
+        wv = kernel_w(np.hypot(x[bi] - x[aj], z[bi] - z[aj]), d) * vol[aj]
+        hyd = p[aj] + rho[aj] * (gx * (x[bi] - x[aj]) + gz * (z[bi] - z[aj]))
+        s_w = np.bincount(bi, weights=wv, minlength=n)
+        s_p = np.bincount(bi, weights=hyd * wv, minlength=n)
+        has = is_in & (s_w > 0)
+        p[has] = np.maximum(0.0, s_p[has] / s_w[has])
+        rho[has] = tait_density(p[has], rho0, c0)
+        c[has] = sound_speed(rho[has], rho0, c0)
+        vol[has] = m[has] / rho[has]
     rho_c2 = rho / c**2
 
     # ---- fluid rates (METHOD §3): particle i fluid, every neighbour j of any kind

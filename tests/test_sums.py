@@ -58,8 +58,9 @@ def scene_with_garbage_walls(seed, phys):
 @pytest.mark.parametrize("correction", [1.0, 0.0], ids=["corr", "nocorr"])
 @pytest.mark.parametrize("repulsion", [1, 0], ids=["rep", "norep"])
 @pytest.mark.parametrize("seed", [3, 4])
-def test_sweep_matches_reference(gravity, correction, repulsion, seed):
-    phys = Physics(gx=gravity[0], gz=gravity[1], correction=correction, wall_repulsion=repulsion)
+@pytest.mark.parametrize("inflow", [0, 1], ids=["noinflow", "inflow"])
+def test_sweep_matches_reference(gravity, correction, repulsion, seed, inflow):
+    phys = Physics(gx=gravity[0], gz=gravity[1], correction=correction, wall_repulsion=repulsion, inflow=inflow)
     store = scene_with_garbage_walls(seed, phys)
     expected = reference_of(store, phys)
     n = store.n
@@ -239,3 +240,20 @@ def test_hydrostatic_correction_removes_diffusion(c0_factor):
     corrected = np.abs(rates[1.0])
     assert plain.min() > 0  # Ferrari's diffusion does act on the hydrostatic state
     assert corrected.max() < 1e-3 * plain.min()
+
+
+def test_inflow_extrapolation_is_exercised():
+    """With the inflow switch, buffer particles near fluid take the extrapolated pressure
+    (METHOD §5), others keep their EOS pressure; without it all keep the EOS pressure."""
+    out = {}
+    for inflow in (0, 1):
+        phys = Physics(inflow=inflow)
+        store = scene_with_garbage_walls(3, phys)
+        sweep(store, phys)
+        out[inflow] = store.aux[: store.n, 0].copy(), store.kinds.copy()
+    (p0, kind), (p1, _) = out[0], out[1]
+    buf = kind == INFLOW
+    assert buf.sum() >= 2
+    changed = np.abs(p1[buf] - p0[buf]) > 1e-6 * np.abs(p0[buf]).max()
+    assert changed.any()
+    np.testing.assert_array_equal(p1[~buf], p0[~buf])

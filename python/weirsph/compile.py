@@ -103,14 +103,50 @@ def _dilate(mask: np.ndarray) -> np.ndarray:
 
 
 def lattice(scene: Scene):
-    """Cell centres (xc, zc, 2-D arrays indexed [i, k]) of the scene's lattice."""
+    """Cell centres (xc, zc, 2-D arrays indexed [i, k]) of the scene's lattice.
+
+    Cell centres sit at (i + 1/2) dx and (k + 1/2) dx from the origin (0, 0), so an edge at
+    x = 0 or z = 0 (a bed, an inflow section) is a lattice line at every resolution; other
+    edges fall on the nearest lattice line.
+    """
     dx = scene.dx
     (x0, x1), (z0, z1) = scene["domain"]["x"], scene["domain"]["z"]
-    nx = int(math.ceil((x1 - x0) / dx - 1e-9))
-    nz = int(math.ceil((z1 - z0) / dx - 1e-9))
-    xc = x0 + (np.arange(nx) + 0.5) * dx
-    zc = z0 + (np.arange(nz) + 0.5) * dx
+    i0, i1 = math.floor(x0 / dx + 1e-9), math.ceil(x1 / dx - 1e-9)
+    k0, k1 = math.floor(z0 / dx + 1e-9), math.ceil(z1 / dx - 1e-9)
+    xc = (np.arange(i0, i1) + 0.5) * dx
+    zc = (np.arange(k0, k1) + 0.5) * dx
     return np.meshgrid(xc, zc, indexing="ij")
+
+
+def snap(v: float, dx: float) -> float:
+    """The lattice line nearest to v [m]."""
+    return round(v / dx) * dx
+
+
+def wall_dummies(scene: Scene, t: float = 0.0):
+    """Dummy particles (x, z, kind) of the walls and plates present at time t, and the
+    solid-cell mask of the lattice.
+
+    Solid cells (centre inside a wall) within ``wall_layers`` cells (Chebyshev distance) of
+    an open cell get a dummy; those touching an open cell form the first layer.
+    """
+    X, Z = lattice(scene)
+    solid = np.zeros(X.shape, dtype=bool)
+    for r in scene.wall_rects(t):
+        solid |= (X > r.x0) & (X < r.x1) & (Z > r.z0) & (Z < r.z1)
+    near = ~solid
+    layer = np.zeros(X.shape, dtype=np.int32)
+    for k in range(1, int(scene["wall_layers"]) + 1):
+        grown = _dilate(near)
+        layer[grown & ~near] = k
+        near = grown
+    dummy = solid & (layer > 0)
+    first = dummy & (layer == 1)
+    rest = dummy & ~first
+    xs = np.concatenate([X[first], X[rest]])
+    zs = np.concatenate([Z[first], Z[rest]])
+    kinds = np.concatenate([np.full(first.sum(), WALL_FIRST), np.full(rest.sum(), WALL)]).astype(np.int32)
+    return xs, zs, kinds, solid
 
 
 def hydrostatic_density(depth, rho0: float, c0: float, g: float):
@@ -132,19 +168,7 @@ def compile_scene(scene: Scene, capacity: int | None = None) -> Compiled:
     depth = max_depth(scene.data)
     c0 = required_c0(scene.data) if scene["c0"] == "auto" else float(scene["c0"])
     X, Z = lattice(scene)
-
-    solid = np.zeros(X.shape, dtype=bool)
-    for r in scene.wall_rects():
-        solid |= (X > r.x0) & (X < r.x1) & (Z > r.z0) & (Z < r.z1)
-    open_ = ~solid
-    # distance (in cells, Chebyshev) of solid cells from the nearest open cell
-    near = open_.copy()
-    layer = np.zeros(X.shape, dtype=np.int32)
-    for k in range(1, int(scene["wall_layers"]) + 1):
-        grown = _dilate(near)
-        layer[grown & ~near] = k
-        near = grown
-    dummy = solid & (layer > 0)
+    wx, wz, wkind, solid = wall_dummies(scene, 0.0)
 
     store = ParticleStore(capacity or 1024)
     taken = np.zeros(X.shape, dtype=bool)
@@ -170,10 +194,7 @@ def compile_scene(scene: Scene, capacity: int | None = None) -> Compiled:
         u, w = b["velocity"]
         store.add(xs, zs, u, w, rho, rho * dx * dx, FLUID)
     n_fluid = store.n
-    first = dummy & (layer == 1)
-    for sel, kind in ((first, WALL_FIRST), (dummy & ~first, WALL)):
-        xs, zs = X[sel], Z[sel]
-        store.add(xs, zs, 0.0, 0.0, rho0, rho0 * dx * dx, kind)
+    store.add(wx, wz, 0.0, 0.0, rho0, rho0 * dx * dx, wkind)
 
     (x0, x1), (z0, z1) = scene["domain"]["x"], scene["domain"]["z"]
     h = KAPPA * dx
@@ -183,6 +204,18 @@ def compile_scene(scene: Scene, capacity: int | None = None) -> Compiled:
     effects = []
     if store.count(WALL) + store.count(WALL_FIRST):
         effects.append("wall_pressure")
+    if scene.removal_times():
+        effects.append("gates")
+    if scene["inflow"] is not None:
+        effects.append("inflow_buffer")
+    if scene["outflow"] is not None:
+        effects.append("outflow_buffer")
+    if scene["sink"]:
+        effects.append("sinks")
+    if scene["probe"]:
+        effects.append("probes")
+    if scene["steady_stop"] is not None:
+        effects.append("steady_stop")
     if scene.effects["hydrostatic_correction"]:
         effects.append("hydrostatic_correction")
     if scene.effects["wall_repulsion"] and store.count(WALL_FIRST):

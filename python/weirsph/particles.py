@@ -76,6 +76,24 @@ class ParticleStore:
         self.n += k
         return s
 
+    def delete(self, rows: np.ndarray) -> int:
+        """Remove particles by row index; the last rows move into the holes (O(k)).
+
+        Deleted particles take part in no later sum. Returns the number removed.
+        """
+        rows = np.unique(np.asarray(rows, dtype=np.int64))
+        k = rows.size
+        if k == 0:
+            return 0
+        n = self.n
+        keep_tail = np.setdiff1d(np.arange(n - k, n), rows, assume_unique=True)
+        holes = rows[rows < n - k]
+        for name in ("state", "aux", "rates", "m", "kind"):
+            arr = getattr(self, name)
+            arr[holes] = arr[keep_tail]
+        self.n = n - k
+        return k
+
     # named views of the live rows
     def field(self, name: str) -> np.ndarray:
         if name in STATE_FIELDS:

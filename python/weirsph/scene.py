@@ -114,6 +114,13 @@ TOP = {
     "effects": Key((dict,), {}),
     "fluid": Key((list,), required=True),
     "wall": Key((list,), []),
+    "plate": Key((list,), []),
+    "sink": Key((list,), []),
+    "probe": Key((list,), []),
+    "inflow": Key((dict,), None),
+    "outflow": Key((dict,), None),
+    "weir": Key((dict,), None),
+    "steady_stop": Key((dict,), None),
 }
 DOMAIN = {"x": Key((list,), required=True, check=_interval), "z": Key((list,), required=True, check=_interval)}
 EFFECTS = {
@@ -129,11 +136,83 @@ FLUID = {
     "velocity": Key((list,), [0.0, 0.0], check=_vector2),
     "pressure": Key((str,), "hydrostatic", choices=("hydrostatic", "zero")),
     "surface": Key(NUMBER, None),
+    "start": Key((str,), "given", choices=("given", "rehbock", "still")),
 }
 WALL = {
     "name": Key((str,), None),
     "x": Key((list,), required=True, check=_interval),
     "z": Key((list,), required=True, check=_interval),
+    "remove_at": Key(NUMBER, None, check=_nonnegative),
+}
+
+
+def _buffer_layers(v):
+    return None if v >= 3 else "must be >= 3: the buffer must be at least kappa d = 3 dx wide (METHOD §5)"
+
+
+def _time_table(v):
+    """A constant (number) or a table [[t, value], ...] with increasing t."""
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        return None
+    if (
+        not isinstance(v, list)
+        or len(v) < 1
+        or any(_vector2(row) if isinstance(row, list) else True for row in v)
+    ):
+        return "must be a number or a table [[t, value], ...]"
+    ts = [row[0] for row in v]
+    if any(b <= a for a, b in zip(ts, ts[1:])):
+        return "table times must increase"
+    return None
+
+
+PLATE = {
+    "name": Key((str,), None),
+    "x": Key(NUMBER, required=True),
+    "z": Key((list,), required=True, check=_interval),
+    "layers": Key((int,), None, check=_layers),
+    "remove_at": Key(NUMBER, None, check=_nonnegative),
+}
+SINK = {
+    "name": Key((str,), None),
+    "x": Key((list,), required=True, check=_interval),
+    "z": Key((list,), required=True, check=_interval),
+}
+INFLOW = {
+    "x": Key(NUMBER, required=True),
+    "bed": Key(NUMBER, required=True),
+    "layers": Key((int,), 4, check=_buffer_layers),
+    "discharge": Key(NUMBER + (list,), None, check=_time_table),
+    "velocity": Key(NUMBER + (list,), None, check=_time_table),
+    "depth": Key(NUMBER + (list, str), required=True),
+    "level_x": Key(NUMBER, None),
+    "level_time": Key(NUMBER, 0.1, check=_positive),
+}
+OUTFLOW = {
+    "x": Key(NUMBER, required=True),
+    "layers": Key((int,), 4, check=_buffer_layers),
+}
+WEIR = {
+    "x": Key(NUMBER, required=True),
+    "bed": Key(NUMBER, required=True),
+    "height": Key(NUMBER, required=True, check=_positive),
+}
+PROBE = {
+    "name": Key((str,), required=True),
+    "type": Key((str,), required=True, choices=("gauge", "discharge", "nappe", "profile")),
+    "x": Key(NUMBER, None),
+    "z": Key((list,), None, check=_interval),
+    "points": Key((int,), 41, check=_positive),
+    "quantity": Key((str,), "u", choices=("u", "w", "p")),
+    "X": Key((list,), [-1.0, 2.0], check=_interval),
+    "h0": Key(NUMBER, None, check=_positive),
+}
+STEADY = {
+    "discharge": Key((str,), required=True),
+    "level": Key((str,), required=True),
+    "window": Key(NUMBER, 0.5, check=_positive),
+    "tolerance": Key(NUMBER, 0.01, check=_positive),
+    "after": Key(NUMBER, 0.0, check=_nonnegative),
 }
 FIGURES = ("pressure_snapshot", "energy_drift")
 
@@ -243,8 +322,25 @@ class Scene:
     def to_toml(self) -> str:
         return dumps_toml(self.data)
 
-    def wall_rects(self) -> list[Rect]:
-        return [Rect(*w["x"], *w["z"]) for w in self.data["wall"]]
+    def solids(self, t: float = 0.0) -> list[tuple[str, Rect, float | None]]:
+        """(label, rectangle, remove_at) of every wall and plate present at time t [s]."""
+        out = []
+        for key in ("wall", "plate"):
+            for k, w in enumerate(self.data[key]):
+                if w["remove_at"] is not None and w["remove_at"] <= t:
+                    continue
+                r = Rect(*w["x"], *w["z"]) if key == "wall" else plate_rect(self.data, w)
+                out.append((f"{key}[{k}]" + (f" ('{w['name']}')" if w["name"] else ""), r, w["remove_at"]))
+        return out
+
+    def wall_rects(self, t: float = 0.0) -> list[Rect]:
+        """Rectangles of the walls and plates present at time t [s]."""
+        return [r for _, r, _ in self.solids(t)]
+
+    def removal_times(self) -> list[float]:
+        """Times > 0 at which a removable wall part (gate) disappears."""
+        ts = {w["remove_at"] for key in ("wall", "plate") for w in self.data[key]}
+        return sorted(t for t in ts if t is not None and t > 0)
 
     def fluid_bounds(self, block: dict) -> Rect:
         if block["shape"] == "rectangle":
@@ -272,6 +368,14 @@ def _check_geometry(data: dict) -> None:
             )
         if not r.inside(dom, tol):
             raise SceneError(f"{label}: x = {w['x']}, z = {w['z']} extends outside the domain {data['domain']}")
+        walls.append((label, r))
+    for k, pl in enumerate(data["plate"]):
+        r = plate_rect(data, pl)
+        label = f"plate[{k}]" + (f" ('{pl['name']}')" if pl["name"] else "")
+        if r.z1 - r.z0 < dx * (1 - 1e-9):
+            raise SceneError(f"{label}: height {r.z1 - r.z0:g} m is smaller than the particle spacing dx = {dx:g} m")
+        if not r.inside(dom, tol):
+            raise SceneError(f"{label}: x = [{r.x0:g}, {r.x1:g}], z = {pl['z']} extends outside the domain {data['domain']}")
         walls.append((label, r))
     if not data["fluid"]:
         raise SceneError("key 'fluid': a scene needs at least one fluid block")
@@ -337,6 +441,119 @@ def _check_geometry(data: dict) -> None:
             )
 
 
+def plate_rect(data: dict, plate: dict) -> Rect:
+    """A plate is a wall of `layers` dummy layers whose upstream face is at x [m]."""
+    dx = data["depth"] / data["resolution"]
+    return Rect(plate["x"], plate["x"] + plate["layers"] * dx, *plate["z"])
+
+
+def table_value(v, t: float) -> float:
+    """A constant or a [[t, value], ...] table (linear interpolation, held at the ends) at t."""
+    if isinstance(v, (int, float)):
+        return float(v)
+    ts = [row[0] for row in v]
+    vs = [row[1] for row in v]
+    if t <= ts[0]:
+        return float(vs[0])
+    for (t0, v0), (t1, v1) in zip(zip(ts, vs), zip(ts[1:], vs[1:])):
+        if t <= t1:
+            return float(v0 + (v1 - v0) * (t - t0) / (t1 - t0))
+    return float(vs[-1])
+
+
+def table_max(v) -> float:
+    return float(v) if isinstance(v, (int, float)) else float(max(row[1] for row in v))
+
+
+def _check_open_boundaries(top: dict) -> None:
+    dx = top["depth"] / top["resolution"]
+    dom = Rect(*top["domain"]["x"], *top["domain"]["z"])
+    inflow = top["inflow"]
+    if inflow is not None:
+        has_q, has_u = inflow["discharge"] is not None, inflow["velocity"] is not None
+        if has_q == has_u:
+            raise SceneError("inflow: give exactly one of 'discharge' (q [m^2/s]) or 'velocity' (U [m/s])")
+        d = inflow["depth"]
+        if isinstance(d, str):
+            if d != "measured":
+                raise SceneError(f"key 'inflow.depth' = {d!r}: must be a number [m], a table [[t, H], ...] or \"measured\"")
+            if not has_q:
+                raise SceneError("inflow.depth = \"measured\" needs a 'discharge' (the level follows, the discharge is imposed)")
+        else:
+            msg = _time_table(d)
+            if msg:
+                raise SceneError(f"key 'inflow.depth' = {d!r}: {msg}")
+            if table_max(d) <= 0 or (isinstance(d, list) and min(r[1] for r in d) < 0):
+                raise SceneError(f"key 'inflow.depth' = {d!r}: depths must be >= 0 and not all zero")
+            if inflow["bed"] + table_max(d) > dom.z1:
+                raise SceneError(
+                    f"key 'inflow.depth' = {d!r}: the inflow (bed {inflow['bed']} m + depth {table_max(d)} m) "
+                    f"is deeper than the domain (top z = {dom.z1} m)"
+                )
+        x0 = inflow["x"] - inflow["layers"] * dx
+        if not (dom.x0 <= x0 and inflow["x"] <= dom.x1):
+            raise SceneError(f"inflow: the buffer x = [{x0:g}, {inflow['x']:g}] m lies outside the domain x = {top['domain']['x']}")
+    outflow = top["outflow"]
+    if outflow is not None:
+        x1 = outflow["x"] + outflow["layers"] * dx
+        if not (dom.x0 <= outflow["x"] and x1 <= dom.x1):
+            raise SceneError(f"outflow: the buffer x = [{outflow['x']:g}, {x1:g}] m lies outside the domain x = {top['domain']['x']}")
+        for k, b in enumerate(top["fluid"]):
+            bx1 = b["x"][1] if b["shape"] == "rectangle" else max(p[0] for p in b["points"])
+            if bx1 > outflow["x"] + 1e-12:
+                raise SceneError(
+                    f"key 'outflow.x' = {outflow['x']}: the outflow threshold lies inside the fluid "
+                    f"(fluid[{k}] reaches x = {bx1}); place it downstream of the initial fluid"
+                )
+    names = [p["name"] for p in top["probe"]]
+    for k, p in enumerate(top["probe"]):
+        if names.count(p["name"]) > 1:
+            raise SceneError(f"probe[{k}]: name {p['name']!r} is used twice")
+        if p["type"] in ("gauge", "discharge", "profile") and p["x"] is None:
+            raise SceneError(f"probe[{k}] ('{p['name']}'): a {p['type']} probe needs 'x' [m]")
+        if p["type"] == "profile" and p["z"] is None:
+            raise SceneError(f"probe[{k}] ('{p['name']}'): a profile probe needs 'z' = [z_min, z_max] [m]")
+        if p["type"] == "nappe" and top["weir"] is None:
+            raise SceneError(f"probe[{k}] ('{p['name']}'): a nappe probe needs a [weir] table (crest position)")
+    st = top["steady_stop"]
+    if st is not None:
+        types = {p["name"]: p["type"] for p in top["probe"]}
+        for key, want in (("discharge", "discharge"), ("level", "gauge")):
+            if types.get(st[key]) != want:
+                raise SceneError(f"key 'steady_stop.{key}' = {st[key]!r}: must name a {want} probe (probes: {', '.join(types) or 'none'})")
+    for k, b in enumerate(top["fluid"]):
+        if b["start"] != "given":
+            if top["weir"] is None or inflow is None or inflow["discharge"] is None:
+                raise SceneError(f"fluid[{k}]: start = {b['start']!r} needs a [weir] table and an [inflow] with a discharge")
+            if b["shape"] != "rectangle":
+                raise SceneError(f"fluid[{k}]: start = {b['start']!r} needs a rectangle block")
+
+
+def _resolve_start(top: dict) -> None:
+    """Fill in the reservoir of a weir start (METHOD §6): depth and velocity of the block.
+
+    rehbock: depth w + h0 with h0 from the Rehbock formula for the inflow discharge q, every
+    particle moving at q/(w + h0); still: water at rest up to the crest (depth w).
+    """
+    for b in top["fluid"]:
+        if b["start"] == "given":
+            continue
+        from .hydraulics import rehbock_head
+
+        weir, inflow = top["weir"], top["inflow"]
+        g = math.hypot(*top["gravity"])
+        q = table_value(inflow["discharge"], 0.0)
+        w = weir["height"]
+        if b["start"] == "rehbock":
+            h0 = float(rehbock_head(q, w, g))
+            b["z"] = [weir["bed"], weir["bed"] + w + h0]
+            b["velocity"] = [q / (w + h0), 0.0]
+        else:
+            b["z"] = [weir["bed"], weir["bed"] + w]
+            b["velocity"] = [0.0, 0.0]
+        b["surface"] = None
+
+
 def max_depth(data: dict) -> float:
     """Largest water depth H of the scene: its depth key or its tallest fluid block [m]."""
     h = data["depth"]
@@ -351,6 +568,15 @@ def required_c0(data: dict) -> float:
     """The 1 % rule of METHOD §1: c0 = 10 max(|u|max, sqrt(2 g H)) [m/s]."""
     g = math.hypot(*data["gravity"])
     umax = max((math.hypot(*b["velocity"]) for b in data["fluid"]), default=0.0)
+    inflow = data.get("inflow")
+    if inflow is not None:
+        if inflow["velocity"] is not None:
+            umax = max(umax, abs(table_max(inflow["velocity"])))
+        elif not isinstance(inflow["depth"], str):
+            # q/H at the smallest positive depth of the table
+            d = inflow["depth"]
+            depths = [d] if isinstance(d, (int, float)) else [r[1] for r in d if r[1] > 0]
+            umax = max(umax, abs(table_max(inflow["discharge"])) / min(depths))
     return 10.0 * max(umax, math.sqrt(2.0 * g * max_depth(data)))
 
 
@@ -359,11 +585,19 @@ def validate(data: dict, source: str = "", origin: str = "<python>") -> Scene:
     top = _check_table(data, TOP, "")
     top["domain"] = _check_table(top["domain"], DOMAIN, "domain")
     top["effects"] = _check_table(top["effects"], EFFECTS, "effects")
-    for listkey, schema in (("fluid", FLUID), ("wall", WALL)):
+    for listkey, schema in (("fluid", FLUID), ("wall", WALL), ("plate", PLATE), ("sink", SINK), ("probe", PROBE)):
         items = []
         for k, item in enumerate(top[listkey]):
             items.append(_check_table(item, schema, f"{listkey}[{k}]"))
         top[listkey] = items
+    for key, schema in (("inflow", INFLOW), ("outflow", OUTFLOW), ("weir", WEIR), ("steady_stop", STEADY)):
+        if top[key] is not None:
+            top[key] = _check_table(top[key], schema, key)
+    for k, p in enumerate(top["plate"]):
+        if p["layers"] is None:
+            p["layers"] = top["wall_layers"]
+    _check_open_boundaries(top)
+    _resolve_start(top)
     if top["series_interval"] is None:
         top["series_interval"] = top["output_interval"] / 20.0
     # an output_interval longer than t_end is fine: the run always writes frames at t = 0 and

@@ -64,6 +64,7 @@ class Simulation:
             compiled.repulsion_d,
             1.0 if sc.effects["hydrostatic_correction"] else 0.0,
             1 if "wall_repulsion" in compiled.effects else 0,
+            1 if "inflow_buffer" in compiled.effects else 0,
         )
         # containment check: a fluid particle past the first dummy layer has leaked
         half = 0.5 * compiled.dx
