@@ -72,6 +72,7 @@ py.install_sources(
   'python/weirsph/cli.py',
   'python/weirsph/progress.py',
   'python/weirsph/analysis.py',
+  'python/weirsph/boundaries.py',
   'python/weirsph/hydraulics.py',
   'python/weirsph/probes.py',
   subdir: 'weirsph',

@@ -92,6 +92,7 @@ def _newton_increasing(f, df, lo, hi, x0, *, rtol=4 * _EPS, maxiter=100):
         inside = (xn > lo) & (xn < hi)
         xn = np.where(inside, xn, 0.5 * (lo + hi))
         xn = np.where(fx == 0, x, xn)
+        xn = np.where(np.isnan(fx), np.nan, xn)
         done = (np.abs(xn - x) <= rtol * np.abs(xn)) | np.isnan(xn)
         x = xn
         if np.all(done):

@@ -19,11 +19,12 @@ import numpy as np
 from . import _core
 from .compile import Compiled, compile_scene
 from .output import RunWriter
-from .particles import FLUID
+from .boundaries import build_effects
+from .particles import FLUID, INFLOW, OUTFLOW
 from .progress import ProgressBar
 from .scene import Scene
 
-SERIES = ("time", "step", "dt", "E_pot", "E_kin", "max_drho", "n_fluid", "n_total")
+SERIES = ("time", "step", "dt", "E_pot", "E_kin", "max_drho", "n_fluid", "n_total", "n_present", "n_injected", "n_deleted")
 
 
 class InstabilityError(RuntimeError):
@@ -66,10 +67,37 @@ class Simulation:
             1 if "wall_repulsion" in compiled.effects else 0,
             1 if "inflow_buffer" in compiled.effects else 0,
         )
-        # containment check: a fluid particle past the first dummy layer has leaked
-        half = 0.5 * compiled.dx
-        self._wall_cores = [(r.x0 + half, r.x1 - half, r.z0 + half, r.z1 - half) for r in sc.wall_rects()]
+        self.last_dt = 0.0
+        self.refresh_walls()
         self.datum = float(sc["datum_z"])
+        self.effects = build_effects(compiled)
+        self.n_present0 = self.n_present()
+
+    def refresh_walls(self) -> None:
+        """Walls present now, for the containment check (a fluid particle past the first
+        dummy layer has leaked)."""
+        half = 0.5 * self.c.dx
+        self._wall_cores = [(r.x0 + half, r.x1 - half, r.z0 + half, r.z1 - half) for r in self.c.scene.wall_rects(self.t)]
+
+    def n_present(self) -> int:
+        """Fluid and buffer particles: what open boundaries inject and delete."""
+        k = self.store.kinds
+        return int(np.count_nonzero((k == FLUID) | (k == INFLOW) | (k == OUTFLOW)))
+
+    @property
+    def injected(self) -> int:
+        return sum(e.injected for e in self.effects if hasattr(e, "injected"))
+
+    @property
+    def deleted(self) -> int:
+        return sum(e.deleted for e in self.effects if hasattr(e, "deleted"))
+
+    @property
+    def series_names(self) -> list[str]:
+        names = list(SERIES)
+        for e in self.effects:
+            names += list(e.series_names)
+        return names
 
     @property
     def store(self):
@@ -93,7 +121,24 @@ class Simulation:
         self.t += dt
         self.steps += 1
         self.sweeps += 4
+        self.last_dt = dt
+        for e in self.effects:
+            e.after_step(self)
         return dt
+
+    def check_bookkeeping(self) -> None:
+        """injected - deleted = present - initial, exactly (open boundaries)."""
+        lhs = self.injected - self.deleted
+        rhs = self.n_present() - self.n_present0
+        if lhs != rhs:
+            raise RuntimeError(
+                f"particle bookkeeping broken at t = {self.t:.6g} s: injected - deleted = {lhs} "
+                f"but present - initial = {rhs}"
+            )
+
+    def next_event(self) -> float:
+        """Earliest time an effect must be stepped to exactly (a gate opening)."""
+        return min((e.next_event() for e in self.effects if hasattr(e, "next_event")), default=math.inf)
 
     def _check_status(self, status: int, bad: int) -> None:
         if status == 0:
@@ -129,7 +174,10 @@ class Simulation:
             "max_drho": float(np.max(np.abs(rho / self.c.rho0 - 1.0))) if rho.size else 0.0,
             "n_fluid": float(fl.sum()),
             "n_total": float(s.n),
-        }
+            "n_present": float(self.n_present()),
+            "n_injected": float(self.injected),
+            "n_deleted": float(self.deleted),
+        } | {k: v for e in self.effects for k, v in e.sample(self).items()}
 
     def check_containment(self) -> None:
         """Raise if a fluid particle has passed the first dummy layer of a wall."""
@@ -184,13 +232,13 @@ def run(scene: Scene, out: str | os.PathLike, progress: bool | None = None, thre
     t_end = float(sc["t_end"])
     out_dt = float(sc["output_interval"])
     ser_dt = float(sc["series_interval"])
-    writer = RunWriter(out, compiled, list(SERIES))
+    writer = RunWriter(out, compiled, sim.series_names)
     bar = ProgressBar(t_end, label=sc.name, enabled=progress)
 
     guard = _SignalGuard()
     guard.install()
     status = "running"
-    rows = {k: [] for k in SERIES}
+    rows = {k: [] for k in sim.series_names}
     start = time.perf_counter()
     try:
         sim.sweep()  # pressures of the initial state, for frame 0
@@ -203,16 +251,17 @@ def run(scene: Scene, out: str | os.PathLike, progress: bool | None = None, thre
         eps = 1e-9 * out_dt
         while sim.t < t_end - eps:
             next_out = min(n_frame * out_dt, t_end)
-            dt = sim.step(next_out - sim.t)
+            dt = sim.step(min(next_out, sim.next_event()) - sim.t)
             if sim.t >= next_series - eps or sim.t >= next_out - eps:
                 for k, v in sim.sample(dt).items():
                     rows[k].append(v)
                 next_series = (math.floor(sim.t / ser_dt + 1e-9) + 1) * ser_dt
                 sim.check_containment()
             if sim.t >= next_out - eps:
+                sim.check_bookkeeping()
                 with guard.writing():
                     writer.append_series(rows)
-                    rows = {k: [] for k in SERIES}
+                    rows = {k: [] for k in sim.series_names}
                     writer.write_frame(sim.t, sim.steps, compiled.store)
                 n_frame += 1
             bar.update(sim.t, f"step {sim.steps}")
