@@ -73,6 +73,7 @@ py.install_sources(
   'python/weirsph/progress.py',
   'python/weirsph/analysis.py',
   'python/weirsph/boundaries.py',
+  'python/weirsph/monitors.py',
   'python/weirsph/hydraulics.py',
   'python/weirsph/probes.py',
   subdir: 'weirsph',
@@ -81,5 +82,9 @@ py.install_sources(
   'python/weirsph/scenes/hydrostatic_tank.toml',
   'python/weirsph/scenes/dam_break.toml',
   'python/weirsph/scenes/tank_with_step.toml',
+  'python/weirsph/scenes/open_channel.toml',
+  'python/weirsph/scenes/sharp_crested_weir.toml',
+  'python/weirsph/scenes/draining_tank.toml',
+  'python/weirsph/scenes/weir_gate.toml',
   subdir: 'weirsph/scenes',
 )

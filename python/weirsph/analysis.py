@@ -33,7 +33,11 @@ class Result:
 
     Attributes
     ----------
-    series : dict of name -> 1-D array (time [s], E_pot [J/m], E_kin [J/m], max_drho, ...)
+    series : dict of name -> array: 1-D time series (time [s], E_pot [J/m], E_kin [J/m], max_drho,
+        gauge levels [m], discharges [m^2/s], ...) and 2-D (samples x bins) nappe envelopes and
+        vertical profiles of the probes
+    series_attrs : dict of name -> array: constants of the series, e.g. ``nappe_X`` (bin centres
+        of the nappe envelopes) and ``<profile>_z`` (elevations of a profile's points [m])
     parameters : dict of resolved parameters (dx, c0, depth, ...)
     status : 'complete', 'interrupted', 'unstable' or 'running' (killed)
     """
@@ -49,6 +53,7 @@ class Result:
             self.scene_toml = str(f["scene"].attrs["resolved_toml"])
             self.parameters = {k: _plain(v) for k, v in f["parameters"].attrs.items()}
             self.series = {k: f["series"][k][()] for k in f["series"]}
+            self.series_attrs = {k: np.asarray(v) for k, v in f["series"].attrs.items()}
             # a frame cut short by a hard kill (no time attribute or a missing field) is skipped
             frames = f["frames"]
             self.frame_names = [

@@ -262,4 +262,11 @@ def build_effects(compiled) -> list[Effect]:
         out.append(OutflowBuffer(compiled, sc["outflow"]))
     if "sinks" in compiled.effects:
         out.append(Sinks(compiled, sc["sink"]))
+    if "probes" in compiled.effects or "steady_stop" in compiled.effects:
+        from .monitors import Probes, SteadyStop
+
+        if "probes" in compiled.effects:
+            out.append(Probes(compiled))
+        if "steady_stop" in compiled.effects:
+            out.append(SteadyStop(compiled, sc["steady_stop"]))
     return out

@@ -5,11 +5,13 @@
     weirsph run SCENE --out DIR [--set KEY=VALUE ...] [--threads N] [--progress | --no-progress]
     weirsph scenes
     weirsph plot DIR/run.h5 [MORE_RUNS ...] [--out DIR] [--time T]
+    weirsph animate DIR/run.h5 [--out FILE.gif] [--fps N] [--every K]
 
 SCENE is a built-in scene name (``weirsph scenes`` lists them) or a TOML file.  ``--set``
 overrides any scene value, e.g. ``--set resolution=30 --set t_end=2.5
 --set hydrostatic_correction=false`` (resolution means H/dx, t_end is in seconds).
-``run`` writes DIR/run.h5 and DIR/run.xdmf and ends with one summary line.
+``run`` writes DIR/run.h5 and DIR/run.xdmf and ends with one summary line.  ``animate``
+writes a GIF of the pressure-coloured particles (default DIR/animation.gif) and prints its path.
 
 Errors print one line ``weirsph: error: ...`` on stderr, never a traceback, and exit with
 2 (bad scene, bad option or unreadable run file), 3 (the run went unstable), 130 (interrupted
@@ -47,6 +49,12 @@ def _positive_int(text: str) -> int:
     return n
 
 
+def _gif_path(text: str) -> str:
+    if not text.lower().endswith(".gif"):
+        raise argparse.ArgumentTypeError(f"expected a file name ending in .gif, got {text!r}")
+    return text
+
+
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
@@ -70,13 +78,25 @@ def build_parser() -> argparse.ArgumentParser:
 
     pl = sub.add_parser("plot", help="draw a run's standard figures as PNG",
                         description="Draw the figures named in each run's scene (its 'figures' list) as PNG. "
-                                    "pressure_snapshot: one per run; energy_drift: all runs overlaid.")
+                                    "energy_drift and head_history: all runs overlaid; every other figure "
+                                    "(pressure_snapshot, nappe_profiles, weir_profiles, streamlines, discharges): "
+                                    "one per run.")
     pl.add_argument("runs", metavar="RUN", nargs="+", help="run file (DIR/run.h5) or run directory")
     pl.add_argument("--out", "-o", metavar="DIR", default=None,
                     help="directory for the PNG files (default: next to each run file; "
                          "figures of several runs go next to the first)")
     pl.add_argument("--time", "-t", metavar="T", type=float, default=None,
                     help="also draw a pressure snapshot of the frame nearest to time T [s]")
+
+    an = sub.add_parser("animate", help="write a GIF of a run's particles coloured by pressure",
+                        description="Write a GIF of the particles coloured by p/(rho0 g H), colour limits fixed "
+                                    "over the run, one image per output frame (or every K-th).")
+    an.add_argument("run", metavar="RUN", help="run file (DIR/run.h5) or run directory")
+    an.add_argument("--out", "-o", metavar="FILE.gif", type=_gif_path, default=None,
+                    help="the GIF to write (default: animation.gif next to the run file)")
+    an.add_argument("--fps", metavar="N", type=_positive_int, default=10, help="frames per second (default 10)")
+    an.add_argument("--every", metavar="K", type=_positive_int, default=1,
+                    help="draw every K-th output frame (default 1: all)")
     return p
 
 
@@ -117,7 +137,17 @@ def _cmd_plot(args) -> int:
     return EXIT_OK
 
 
-COMMANDS = {"run": _cmd_run, "scenes": _cmd_scenes, "plot": _cmd_plot}
+def _cmd_animate(args) -> int:
+    from .analysis import Result
+    from .plots import animate
+
+    result = Result(args.run)
+    for path in animate(result, out=args.out, fps=args.fps, every=args.every):
+        print(path)
+    return EXIT_OK
+
+
+COMMANDS = {"run": _cmd_run, "scenes": _cmd_scenes, "plot": _cmd_plot, "animate": _cmd_animate}
 
 
 def _fail(message: str, code: int) -> int:

@@ -30,7 +30,8 @@ FRAME_FIELDS = ("x", "z", "u", "w", "rho", "p", "kind")
 class RunWriter:
     """Writes one run into ``directory/run.h5`` and ``directory/run.xdmf``."""
 
-    def __init__(self, directory: str | os.PathLike, compiled, series_names: list[str]):
+    def __init__(self, directory: str | os.PathLike, compiled, series_names: list[str],
+                 series_widths: dict | None = None, constants: dict | None = None):
         self.dir = Path(directory)
         self.dir.mkdir(parents=True, exist_ok=True)
         self.path = self.dir / "run.h5"
@@ -50,8 +51,15 @@ class RunWriter:
             prm.attrs[k] = v
         f.create_group("frames")
         ser = f.create_group("series")
+        widths = series_widths or {}
         for name in series_names:
-            ser.create_dataset(name, shape=(0,), maxshape=(None,), chunks=(1024,), dtype="f8")
+            k = widths.get(name)
+            if k is None:
+                ser.create_dataset(name, shape=(0,), maxshape=(None,), chunks=(1024,), dtype="f8")
+            else:  # a profile or envelope: one row per sample
+                ser.create_dataset(name, shape=(0, k), maxshape=(None, k), chunks=(64, k), dtype="f8")
+        for name, value in (constants or {}).items():
+            ser.attrs[name] = np.asarray(value, dtype=float)
         self.frames: list[tuple[str, float, int]] = []
         f.flush()
 
@@ -74,13 +82,18 @@ class RunWriter:
         for name, values in rows.items():
             ds = ser[name]
             k = ds.shape[0]
-            ds.resize((k + len(values),))
-            ds[k:] = values
+            if ds.ndim == 1:
+                ds.resize((k + len(values),))
+            else:
+                ds.resize((k + len(values), ds.shape[1]))
+            ds[k:] = np.asarray(values, dtype=float)
         self.file.flush()
 
-    def close(self, status: str, summary: str = "") -> None:
+    def close(self, status: str, summary: str = "", attrs: dict | None = None) -> None:
         if self.file is None:
             return
+        for k, v in (attrs or {}).items():
+            self.file.attrs[k] = v
         self.file.attrs["status"] = status
         self.file.attrs["summary"] = summary
         self.file.close()

@@ -206,6 +206,7 @@ PROBE = {
     "quantity": Key((str,), "u", choices=("u", "w", "p")),
     "X": Key((list,), [-1.0, 2.0], check=_interval),
     "h0": Key(NUMBER, None, check=_positive),
+    "width": Key(NUMBER, None, check=_positive),
 }
 STEADY = {
     "discharge": Key((str,), required=True),
@@ -214,7 +215,8 @@ STEADY = {
     "tolerance": Key(NUMBER, 0.01, check=_positive),
     "after": Key(NUMBER, 0.0, check=_nonnegative),
 }
-FIGURES = ("pressure_snapshot", "energy_drift")
+FIGURES = ("pressure_snapshot", "energy_drift", "head_history", "nappe_profiles", "weir_profiles", "streamlines",
+           "discharges")
 
 
 def _type_name(types):

@@ -93,6 +93,17 @@ class Simulation:
         return sum(e.deleted for e in self.effects if hasattr(e, "deleted"))
 
     @property
+    def series_widths(self) -> dict:
+        return {k: v for e in self.effects for k, v in getattr(e, "series_widths", {}).items()}
+
+    @property
+    def series_constants(self) -> dict:
+        return {k: v for e in self.effects for k, v in getattr(e, "constants", {}).items()}
+
+    def steady(self):
+        return next((e for e in self.effects if e.name == "steady_stop"), None)
+
+    @property
     def series_names(self) -> list[str]:
         names = list(SERIES)
         for e in self.effects:
@@ -232,7 +243,8 @@ def run(scene: Scene, out: str | os.PathLike, progress: bool | None = None, thre
     t_end = float(sc["t_end"])
     out_dt = float(sc["output_interval"])
     ser_dt = float(sc["series_interval"])
-    writer = RunWriter(out, compiled, sim.series_names)
+    writer = RunWriter(out, compiled, sim.series_names, sim.series_widths, sim.series_constants)
+    steady = sim.steady()
     bar = ProgressBar(t_end, label=sc.name, enabled=progress)
 
     guard = _SignalGuard()
@@ -252,11 +264,16 @@ def run(scene: Scene, out: str | os.PathLike, progress: bool | None = None, thre
         while sim.t < t_end - eps:
             next_out = min(n_frame * out_dt, t_end)
             dt = sim.step(min(next_out, sim.next_event()) - sim.t)
+            stop_now = False
             if sim.t >= next_series - eps or sim.t >= next_out - eps:
-                for k, v in sim.sample(dt).items():
+                row = sim.sample(dt)
+                for k, v in row.items():
                     rows[k].append(v)
                 next_series = (math.floor(sim.t / ser_dt + 1e-9) + 1) * ser_dt
                 sim.check_containment()
+                if steady is not None and steady.observe(sim.t, row):
+                    stop_now = True
+                    next_out = sim.t
             if sim.t >= next_out - eps:
                 sim.check_bookkeeping()
                 with guard.writing():
@@ -265,6 +282,8 @@ def run(scene: Scene, out: str | os.PathLike, progress: bool | None = None, thre
                     writer.write_frame(sim.t, sim.steps, compiled.store)
                 n_frame += 1
             bar.update(sim.t, f"step {sim.steps}")
+            if stop_now:
+                break
         status = "complete"
     except InstabilityError:
         status = "unstable"
@@ -281,7 +300,10 @@ def run(scene: Scene, out: str | os.PathLike, progress: bool | None = None, thre
                 n_rows = min(len(v) for v in rows.values())  # a sample cut short by a signal is dropped
                 if n_rows:
                     writer.append_series({k: v[:n_rows] for k, v in rows.items()})
-            writer.close(status, summary.line())
+            extra = {}
+            if steady is not None:
+                extra["steady_time"] = steady.stopped_at if steady.stopped_at is not None else float("nan")
+            writer.close(status, summary.line(), extra)
         guard.restore()
         if not quiet:
             print(summary.line(), flush=True)

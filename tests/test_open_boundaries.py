@@ -1,0 +1,145 @@
+"""Open boundaries (METHOD §5-7): inflow and outflow buffers, sinks, gates, bookkeeping,
+and the coarse weir and draining-tank cases against the imposed q and the Gamma solution."""
+
+import math
+
+import numpy as np
+import pytest
+
+import weirsph
+from weirsph.compile import compile_scene
+from weirsph.hydraulics import draining_tank_head
+from weirsph.particles import FLUID, INFLOW, OUTFLOW, WALL, WALL_FIRST
+from weirsph.solver import Simulation
+
+
+def _bookkeeping_exact(series):
+    lhs = series["n_injected"] - series["n_deleted"]
+    rhs = series["n_present"] - series["n_present"][0]
+    np.testing.assert_array_equal(lhs, rhs)
+
+
+@pytest.fixture(scope="module")
+def channel(tmp_path_factory):
+    scene = weirsph.load_scene("open_channel", resolution=10, t_end=1.5)
+    return weirsph.run(scene, out=tmp_path_factory.mktemp("channel"), quiet=True)
+
+
+def test_inflow_buffer_count_constant(channel):
+    """A steady inflow keeps the buffer's particle count constant (METHOD §5)."""
+    n = channel.series["inflow_buffer_count"]
+    assert n[0] == 4 * 10  # 4 columns x 10 rows at H/dx = 10
+    assert np.all(n == n[0])
+    assert channel.series["n_injected"][-1] > 100  # particles really were recycled
+
+
+def test_channel_carries_the_imposed_discharge(channel):
+    """U H = 0.1 m^2/s through mid-channel within 2 %, depth 0.2 m within 2 %."""
+    t = channel.series["time"]
+    late = t > 0.5
+    q = channel.series["q_mid"][late].mean()
+    assert abs(q / 0.1 - 1) < 0.02, q
+    h = channel.series["h_mid"][late]
+    assert np.abs(h / 0.2 - 1).max() < 0.02
+
+
+def test_outflow_sends_no_wave_upstream(channel):
+    """Fluid leaves through the outflow without a pressure wave running back: the level
+    near the inflow stays within dx/4 of the initial depth (a reflected drawdown or
+    pile-up of a fraction F = U/sqrt(gH) = 0.36 of the depth would be ~0.07 m)."""
+    h = channel.series["h_up"]
+    assert np.abs(h - 0.2).max() < 0.25 * 0.02
+
+
+def test_bookkeeping_is_exact(channel):
+    _bookkeeping_exact(channel.series)
+    assert channel.series["n_deleted"][-1] > 100
+
+
+def test_hydrograph_adds_and_removes_rows():
+    """A depth table that rises then falls adds buffer rows and removes them again."""
+    scene = weirsph.load_scene(
+        "open_channel", resolution=10,
+        **{"inflow.depth": [[0.0, 0.2], [0.1, 0.26], [0.2, 0.2]]},
+    )
+    sim = Simulation(compile_scene(scene))
+    counts = []
+    while sim.t < 0.3:
+        sim.step(0.3 - sim.t)
+        counts.append(sim.store.count(INFLOW))
+    assert counts[0] == 40 and max(counts) == 4 * 13 and counts[-1] == 40
+    sim.check_bookkeeping()
+
+
+def test_measured_depth_follows_the_level():
+    """With depth = "measured", H starts at the level measured inside the domain."""
+    scene = weirsph.load_scene("open_channel", resolution=10, **{"inflow.depth": "measured",
+                               "inflow.velocity": None, "inflow.discharge": 0.1})
+    sim = Simulation(compile_scene(scene))
+    inflow = sim.effects[0]
+    assert abs(inflow.H - 0.2) < 1e-12
+    assert abs(inflow.velocity(0.0) - 0.5) < 1e-12
+
+
+def test_gate_removal_rebuilds_the_walls():
+    """A plate removed at t > 0 disappears and the remaining wall gets a new first layer."""
+    scene = weirsph.load_scene("hydrostatic_tank", resolution=10, **{
+        "plate": [{"x": 1.0 - 0.2, "z": [0.5, 0.9], "remove_at": 0.01, "name": "gate"}],
+    })
+    sim = Simulation(compile_scene(scene))
+    walls0 = sim.store.count(WALL) + sim.store.count(WALL_FIRST)
+    while sim.t < 0.02:
+        sim.step(sim.next_event() - sim.t if sim.next_event() > sim.t else 0.02 - sim.t)
+    walls1 = sim.store.count(WALL) + sim.store.count(WALL_FIRST)
+    assert walls1 < walls0
+    x, z = sim.store.x, sim.store.z
+    gone = (sim.store.kinds != FLUID) & (x > 0.8) & (x < 1.0) & (z > 0.5)
+    assert not gone.any()
+    assert sim.store.count(FLUID) == 200
+
+
+def test_outflow_threshold_inside_fluid_is_refused():
+    with pytest.raises(weirsph.SceneError, match="outflow threshold lies inside the fluid"):
+        weirsph.load_scene("open_channel", **{"outflow.x": 1.0})
+
+
+def test_inflow_deeper_than_domain_is_refused():
+    with pytest.raises(weirsph.SceneError, match="deeper than the domain"):
+        weirsph.load_scene("open_channel", **{"inflow.depth": 0.8})
+
+
+def test_coarse_weir_reaches_steady_discharge(tmp_path):
+    """The sharp-crested weir at H/dx = 20 from the Rehbock start reaches the steady-state
+    stop with the discharge over the weir within 3 % of the imposed q = 0.203 m^2/s."""
+    scene = weirsph.load_scene("sharp_crested_weir", resolution=20, t_end=5.0)
+    r = weirsph.run(scene, out=tmp_path, quiet=True)
+    assert r.status == "complete"
+    import h5py
+
+    with h5py.File(r.path) as f:
+        t_steady = float(f.attrs["steady_time"])
+    assert math.isfinite(t_steady) and t_steady < 5.0
+    t = r.series["time"]
+    steady = (t > t_steady - 0.5) & (t <= t_steady)  # the second half of the steady window
+    q = r.series["q_up"][steady].mean()  # approach flow = the discharge over the weir
+    assert abs(q / 0.203 - 1) < 0.03, q
+    # downstream, the supercritical jet is only 2-3 particles thick at this resolution and
+    # the strip estimator under-reads it a little: mass balance within 5 %
+    q_out = r.series["q_out"][steady].mean()
+    assert abs(q_out / q - 1) < 0.05, (q, q_out)
+    _bookkeeping_exact(r.series)
+
+
+def test_coarse_draining_tank_follows_gamma(tmp_path):
+    """h(t) of the tank draining over the weir stays within 20 % of delta = 0.1 m of the
+    Gamma solution (METHOD §7.2) after the start-up transient."""
+    scene = weirsph.load_scene("draining_tank", resolution=20, t_end=4.0)
+    r = weirsph.run(scene, out=tmp_path, quiet=True)
+    t = r.series["time"]
+    h = r.series["level"] - 0.4
+    ha = draining_tank_head(t, 1.0, 0.4, 0.1)
+    sel = t > 0.5
+    assert np.abs(h[sel] - ha[sel]).max() < 0.02
+    # the head keeps falling towards zero
+    assert h[-50:].mean() < 0.35 * 0.1
+    _bookkeeping_exact(r.series)
