@@ -84,6 +84,9 @@ class Probes(Effect):
                 out[name] = float(P.section_discharge(x, z, s.u, vol, kk, p["x"], dx, window="tent"))
             elif p["type"] == "nappe":
                 up, lo = P.nappe_envelopes(x, z, k, self.crest[0], self.crest[1], p["_h0"], dx, p["_bins"])
+                # the lower nappe starts at the crest edge: a bin reaching upstream of it would
+                # hold the water column against the plate
+                lo = np.where(p["_bins"] - 0.5 * dx / p["_h0"] < 0.0, np.nan, lo)
                 out[name + "_upper"] = up
                 out[name + "_lower"] = lo
             else:

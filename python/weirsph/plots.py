@@ -869,9 +869,9 @@ def streamlines(result, out_dir: str | os.PathLike | None = None, prefix: str = 
     inflow, i.e. a steady flow, else the last frame only), and cells whose mean fill fraction is
     below ``min_fill`` are masked as dry (0.3: about half a spacing beyond a free surface, and
     a jet one particle thick, fill ~0.56, still counts as water).  The colour range is the 1-99 %
-    range of the water pressures, so that one splash does not wash out the colours.  Particle volumes are taken as dx^2 (frames carry no
-    mass; exact within the weak compressibility).  With a [weir] in the scene a second file
-    zooms on the weir.
+    range of the water pressures (:func:`color_limits`), so that one splash does not wash out
+    the colours.  Particle volumes are taken as dx^2 (frames carry no mass; exact within the
+    weak compressibility).  With a [weir] in the scene a second file zooms on the weir.
 
     Returns
     -------
@@ -954,8 +954,9 @@ def streamlines(result, out_dir: str | os.PathLike | None = None, prefix: str = 
         else:
             cb = fig.colorbar(mappable, ax=ax, shrink=0.9, extend="both")
         cb.set_label(clabel)
-        ax.set_title(f"{result.scene_name}: streamlines of the interpolated velocity ({avg}; max |u| = {speed_max:.3g} m/s)\n"
-                     f"{run_label(result)}; particles at t = {last.time:.3g} s coloured by pressure", fontsize=9)
+        ax.set_title(f"{result.scene_name}: streamlines of the interpolated velocity "
+                     f"({avg}; max |u| = {speed_max:.3g} m/s)\n{run_label(result)}; "
+                     f"particles at t = {last.time:.3g} s coloured by pressure", fontsize=9)
         paths.append(_save(fig, _out_dir(result, out_dir) / f"{prefix}{fname}"))
     return paths
 
@@ -1000,8 +1001,10 @@ def discharges(result, out_dir: str | os.PathLike | None = None, prefix: str = "
         ax.plot(tt, q, color=c, linewidth=0.7, alpha=0.35)
         zr = f", z = {p['z'][0]:g}-{p['z'][1]:g} m" if p.get("z") else ""
         mean = float(np.nanmean(q[mask[: q.size]])) if mask[: q.size].any() else math.nan
-        ax.plot(tt, running_mean(q, n), color=c, linewidth=1.6,
-                label=f"{p['name']} (x = {p['x']:g} m{zr})" + (f"; last-window mean {mean:.4g} m$^2$/s" if steady else ""))
+        label = f"{p['name']} (x = {p['x']:g} m{zr})"
+        if steady:
+            label += f"; last-window mean {mean:.4g} m$^2$/s"
+        ax.plot(tt, running_mean(q, n), color=c, linewidth=1.6, label=label)
 
     def colour_for(zc):
         for p in probes:
@@ -1040,7 +1043,8 @@ def discharges(result, out_dir: str | os.PathLike | None = None, prefix: str = "
     ax.set_xlabel("t [s]")
     ax.set_ylabel(r"q [m$^2$/s]")
     ax.set_title(f"{result.scene_name}: discharge per unit width (light: raw, bold: running mean over {smooth:.2g} s)\n"
-                 f"{run_label(result)}" + (f"; last window: {_window_label(result, mask)}" if steady else ""), fontsize=9)
+                 + run_label(result) + (f"; last window: {_window_label(result, mask)}" if steady else ""),
+                 fontsize=9)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7.5, loc="best")
     return [_save(fig, _out_dir(result, out_dir) / f"{prefix}discharges.png")]
@@ -1116,7 +1120,8 @@ def animate(result, out: str | os.PathLike | None = None, fps: int = 10, every: 
             ax.set_xlabel("x [m]")
             ax.set_ylabel("z [m]")
             tstar = fr.time * math.sqrt(g / H) if g > 0 and H > 0 else float("nan")
-            ax.set_title(f"{result.scene_name}: t = {fr.time:.3f} s, t* = {tstar:.3g}   (frame {ks[j]} of {len(result) - 1})\n"
+            ax.set_title(f"{result.scene_name}: t = {fr.time:.3f} s, t* = {tstar:.3g}   "
+                         f"(frame {ks[j]} of {len(result) - 1})\n"
                          f"{run_label(result)}", fontsize=10)
             if j == 0:  # lay out once, then keep the axes still from frame to frame
                 fig.canvas.draw()

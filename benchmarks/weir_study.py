@@ -1,0 +1,128 @@
+"""Figures of the weir cases (METHOD §7.2-7.4), printed as JSON lines and a Markdown table.
+
+    python benchmarks/weir_study.py weir --resolutions 40 80 --start rehbock still
+    python benchmarks/weir_study.py drain --resolutions 20 40
+    python benchmarks/weir_study.py cost --resolutions 40      # correction on/off CPU time
+
+weir:  steady discharge (approach section x = 1.0 m) against q = 0.203 m^2/s, upstream level
+       far from the weir (x = 0.3 m) against 0.52 m, RMS of Z between the time-averaged SPH
+       nappes and the Lodomez polynomials, time to the steady-state stop.
+drain: time for the draining tank's head to fall to 0.2 delta, SPH against Gamma.
+cost:  wall time of weir_gate and sharp_crested_weir with the correction on and off,
+       run back to back, as a ratio.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+
+import h5py
+import numpy as np
+
+import weirsph
+from weirsph.hydraulics import draining_tank_time, lodomez_lower, lodomez_upper, nappe_rms, rehbock_head
+
+
+def _steady_window(r, seconds=1.0):
+    with h5py.File(r.path) as f:
+        ts = float(f.attrs.get("steady_time", float("nan")))
+    t = r.series["time"]
+    end = ts if math.isfinite(ts) else t[-1]
+    return ts, (t > end - seconds) & (t <= end)
+
+
+def weir(resolution, start, out, threads, t_end):
+    scene = weirsph.load_scene("sharp_crested_weir", resolution=resolution, t_end=t_end,
+                               **{"fluid[0].start": start})
+    t0 = time.perf_counter()
+    r = weirsph.run(scene, out=f"{out}/weir_res{resolution:g}_{start}", threads=threads)
+    wall = time.perf_counter() - t0
+    ts, sel = _steady_window(r)
+    s = r.series
+    with h5py.File(r.path) as f:
+        X = f["series"].attrs["nappe_X"]
+    up = np.nanmean(s["nappe_upper"][sel], axis=0)
+    lo = np.nanmean(s["nappe_lower"][sel], axis=0)
+    row = {
+        "case": "sharp_crested_weir", "resolution": resolution, "start": start,
+        "steady_time_s": ts, "q_up": float(s["q_up"][sel].mean()), "q_out": float(s["q_out"][sel].mean()),
+        "q_error_percent": 100 * (float(s["q_up"][sel].mean()) / 0.203 - 1),
+        "h_far_m": float(s["h_far"][sel].mean()), "h_up_m": float(s["h_up"][sel].mean()),
+        "rms_upper": float(nappe_rms(X, up, "upper")), "rms_lower": float(nappe_rms(X, lo, "lower")),
+        "particles": int(s["n_total"][-1]), "steps": int(s["step"][-1]), "wall_s": wall,
+    }
+    print(json.dumps(row), flush=True)
+    return row
+
+
+def drain(resolution, correction, out, threads):
+    scene = weirsph.load_scene("draining_tank", resolution=resolution, t_end=8.0, hydrostatic_correction=correction)
+    t0 = time.perf_counter()
+    r = weirsph.run(scene, out=f"{out}/drain_res{resolution:g}_{'corr' if correction else 'nocorr'}", threads=threads)
+    wall = time.perf_counter() - t0
+    t, h = r.series["time"], r.series["level"] - 0.4
+    # running mean over 0.1 s smooths the particle-level noise of the gauge
+    k = max(1, int(round(0.1 / np.median(np.diff(t)))))
+    hs = np.convolve(h, np.ones(k) / k, mode="same")
+    below = np.flatnonzero(hs <= 0.02)
+    t_sph = float(t[below[0]]) if below.size else float("nan")
+    t_gamma = float(draining_tank_time(0.02, 1.0, 0.4, 0.1))
+    row = {"case": "draining_tank", "resolution": resolution, "correction": correction,
+           "t_0.2delta_sph": t_sph, "t_0.2delta_gamma": t_gamma,
+           "error_percent": 100 * (t_sph / t_gamma - 1), "h_end": float(hs[-k:].mean()), "wall_s": wall}
+    print(json.dumps(row), flush=True)
+    return row
+
+
+def cost(resolution, out, threads):
+    rows = []
+    for name, kw in (("weir_gate", {}), ("sharp_crested_weir", {"resolution": resolution, "t_end": 1.0, "steady_stop": None})):
+        walls = {}
+        for corr in (True, False, True, False):
+            scene = weirsph.load_scene(name, hydrostatic_correction=corr, **kw)
+            t0 = time.perf_counter()
+            weirsph.run(scene, out=f"{out}/cost_{name}_{corr}", threads=threads, quiet=True)
+            walls.setdefault(corr, []).append(time.perf_counter() - t0)
+        on, off = min(walls[True]), min(walls[False])
+        row = {"case": name, "wall_on_s": on, "wall_off_s": off, "overhead_percent": 100 * (on / off - 1)}
+        print(json.dumps(row), flush=True)
+        rows.append(row)
+    return rows
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("what", choices=["weir", "drain", "cost"])
+    ap.add_argument("--resolutions", type=float, nargs="+", default=[40])
+    ap.add_argument("--start", nargs="+", default=["rehbock"], choices=["rehbock", "still"])
+    ap.add_argument("--t-end", type=float, default=8.0)
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--out", default="runs/weir_study")
+    a = ap.parse_args()
+    if a.what == "weir":
+        rows = [weir(r, s, a.out, a.threads, a.t_end) for r in a.resolutions for s in a.start]
+        print("\n| H/dx | start | steady at [s] | q [m^2/s] (err) | q downstream | level x=0.3 m [m] | RMS upper | RMS lower | particles | steps | wall [s] |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|")
+        for r in rows:
+            print(f"| {r['resolution']:g} | {r['start']} | {r['steady_time_s']:.2f} | {r['q_up']:.4f} ({r['q_error_percent']:+.1f} %) | "
+                  f"{r['q_out']:.4f} | {r['h_far_m']:.4f} | {r['rms_upper']:.3f} | {r['rms_lower']:.3f} | {r['particles']} | {r['steps']} | {r['wall_s']:.0f} |")
+    elif a.what == "drain":
+        rows = [drain(r, c, a.out, a.threads) for r in a.resolutions for c in (True, False)]
+        print("\n| H/dx | correction | t(h = 0.2 delta) SPH [s] | Gamma [s] | error | h at t = 8 s [m] | wall [s] |")
+        print("|---|---|---|---|---|---|---|")
+        for r in rows:
+            print(f"| {r['resolution']:g} | {'on' if r['correction'] else 'off'} | {r['t_0.2delta_sph']:.2f} | {r['t_0.2delta_gamma']:.2f} | "
+                  f"{r['error_percent']:+.1f} % | {r['h_end']:.4f} | {r['wall_s']:.0f} |")
+    else:
+        rows = [x for r in a.resolutions for x in cost(r, a.out, a.threads)]
+        print("\n| case | wall, correction on [s] | off [s] | overhead |")
+        print("|---|---|---|---|")
+        for r in rows:
+            print(f"| {r['case']} | {r['wall_on_s']:.1f} | {r['wall_off_s']:.1f} | {r['overhead_percent']:+.1f} % |")
+
+
+if __name__ == "__main__":
+    main()
