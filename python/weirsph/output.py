@@ -144,7 +144,8 @@ def open_run(path: str | os.PathLike) -> h5py.File:
     if not path.is_file():
         raise RunFileError(f"{path}: no such file")
     try:
-        f = h5py.File(path, "r")
+        # no file lock: a run still being written (frames are flushed) can be read
+        f = h5py.File(path, "r", locking=False)
     except OSError as e:
         raise RunFileError(f"{path}: not a readable HDF5 file ({e})") from None
     if f.attrs.get("format") != FORMAT:
