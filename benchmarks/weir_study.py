@@ -64,14 +64,23 @@ def drain(resolution, correction, out, threads):
     r = weirsph.run(scene, out=f"{out}/drain_res{resolution:g}_{'corr' if correction else 'nocorr'}", threads=threads)
     wall = time.perf_counter() - t0
     t, h = r.series["time"], r.series["level"] - 0.4
-    # running mean over 0.1 s smooths the particle-level noise of the gauge
-    k = max(1, int(round(0.1 / np.median(np.diff(t)))))
-    hs = np.convolve(h, np.ones(k) / k, mode="same")
-    below = np.flatnonzero(hs <= 0.02)
-    t_sph = float(t[below[0]]) if below.size else float("nan")
+    # Gamma assumes a horizontal surface; the release starts the tank sloshing, so compare
+    # the head averaged over one period of the first sloshing mode, w^2 = g k tanh(k w),
+    # k = pi/L (1.23 s for L = 1 m, w = 0.4 m)
+    kk = math.pi / 1.0
+    period = 2 * math.pi / math.sqrt(9.81 * kk * math.tanh(kk * 0.4))
+    k = max(1, int(round(period / np.median(np.diff(t)))))
+    def crossing(n):
+        hs = np.convolve(h, np.ones(n) / n, mode="valid")
+        ts = t[n // 2 : n // 2 + hs.size]
+        below = np.flatnonzero(hs <= 0.02)
+        return (float(ts[below[0]]) if below.size else float("nan")), hs
+
+    t_sph, hs = crossing(k)
+    t_inst, _ = crossing(max(1, int(round(0.1 / np.median(np.diff(t))))))  # 0.1 s mean only
     t_gamma = float(draining_tank_time(0.02, 1.0, 0.4, 0.1))
     row = {"case": "draining_tank", "resolution": resolution, "correction": correction,
-           "t_0.2delta_sph": t_sph, "t_0.2delta_gamma": t_gamma,
+           "t_0.2delta_sph": t_sph, "t_0.2delta_sph_unaveraged": t_inst, "t_0.2delta_gamma": t_gamma,
            "error_percent": 100 * (t_sph / t_gamma - 1), "h_end": float(hs[-k:].mean()), "wall_s": wall}
     print(json.dumps(row), flush=True)
     return row
@@ -111,11 +120,11 @@ def main() -> None:
                   f"{r['q_out']:.4f} | {r['h_far_m']:.4f} | {r['rms_upper']:.3f} | {r['rms_lower']:.3f} | {r['particles']} | {r['steps']} | {r['wall_s']:.0f} |")
     elif a.what == "drain":
         rows = [drain(r, c, a.out, a.threads) for r in a.resolutions for c in (True, False)]
-        print("\n| H/dx | correction | t(h = 0.2 delta) SPH [s] | Gamma [s] | error | h at t = 8 s [m] | wall [s] |")
-        print("|---|---|---|---|---|---|---|")
+        print("\n| H/dx | correction | t(h = 0.2 delta), SPH sloshing-averaged [s] | SPH 0.1 s mean [s] | Gamma [s] | error | h at t = 8 s [m] | wall [s] |")
+        print("|---|---|---|---|---|---|---|---|")
         for r in rows:
-            print(f"| {r['resolution']:g} | {'on' if r['correction'] else 'off'} | {r['t_0.2delta_sph']:.2f} | {r['t_0.2delta_gamma']:.2f} | "
-                  f"{r['error_percent']:+.1f} % | {r['h_end']:.4f} | {r['wall_s']:.0f} |")
+            print(f"| {r['resolution']:g} | {'on' if r['correction'] else 'off'} | {r['t_0.2delta_sph']:.2f} | {r['t_0.2delta_sph_unaveraged']:.2f} | "
+                  f"{r['t_0.2delta_gamma']:.2f} | {r['error_percent']:+.1f} % | {r['h_end']:.4f} | {r['wall_s']:.0f} |")
     else:
         rows = [x for r in a.resolutions for x in cost(r, a.out, a.threads)]
         print("\n| case | wall, correction on [s] | off [s] | overhead |")
