@@ -143,3 +143,33 @@ def test_coarse_draining_tank_follows_gamma(tmp_path):
     # the head keeps falling towards zero
     assert h[-50:].mean() < 0.35 * 0.1
     _bookkeeping_exact(r.series)
+
+
+def test_inflow_imposes_q_exactly_when_depth_is_off_lattice():
+    """H = 0.21 m at dx = 0.02 m is 10.5 rows: the buffer carries 10 rows (0.2 m), so the
+    velocity must be q/(10 dx) for the injected flux to be q."""
+    scene = weirsph.load_scene("open_channel", resolution=10, **{
+        "inflow.velocity": None, "inflow.discharge": 0.1, "inflow.depth": 0.21})
+    sim = Simulation(compile_scene(scene))
+    inflow = sim.effects[0]
+    rows = inflow.n_rows(0.21)
+    assert rows == 10
+    assert abs(inflow.velocity(0.0) * rows * scene.dx - 0.1) < 1e-12
+
+
+def test_rehbock_start_sets_the_inflow_depth():
+    """METHOD §6: the reservoir depth w + h0 is also the inflow depth."""
+    from weirsph.hydraulics import rehbock_head
+
+    scene = weirsph.load_scene("sharp_crested_weir", resolution=20, **{"inflow.discharge": 0.1})
+    h0 = rehbock_head(0.1, 0.3)
+    assert abs(scene["inflow"]["depth"] - (0.3 + h0)) < 1e-12
+    assert abs(scene["fluid"][0]["z"][1] - (0.3 + h0)) < 1e-12
+    assert abs(scene["fluid"][0]["velocity"][0] - 0.1 / (0.3 + h0)) < 1e-12
+
+
+@pytest.mark.parametrize("name", ["dt", "E_pot", "nappe_upper", "a/b"])
+def test_probe_names_may_not_clash_with_series(name):
+    probes = [{"name": "nappe", "type": "nappe"}, {"name": name, "type": "gauge", "x": 1.0}]
+    with pytest.raises(weirsph.SceneError, match="probe\\[[01]\\]: name"):
+        weirsph.load_scene("sharp_crested_weir", resolution=20, probe=probes, steady_stop=None)

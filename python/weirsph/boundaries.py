@@ -16,7 +16,7 @@ import numpy as np
 
 from .compile import hydrostatic_density, snap, wall_dummies
 from .particles import FLUID, INFLOW, OUTFLOW, WALL, WALL_FIRST
-from .scene import table_value
+from .scene import SceneError, table_value
 
 
 class Effect:
@@ -70,7 +70,7 @@ class InflowBuffer(Effect):
         if self.measured:
             lvl = _measured_level(compiled.store, self.level_x, dx)
             if not math.isfinite(lvl):
-                raise ValueError(f"inflow: no fluid at level_x = {self.level_x} m to measure the inflow depth from")
+                raise SceneError(f"inflow: no fluid at level_x = {self.level_x} m to measure the inflow depth from")
             self.H = lvl - self.bed
         else:
             self.H = table_value(spec["depth"], 0.0)
@@ -85,7 +85,10 @@ class InflowBuffer(Effect):
     def velocity(self, t: float) -> float:
         if self.spec["velocity"] is not None:
             return table_value(self.spec["velocity"], t)
-        return table_value(self.spec["discharge"], t) / self.H if self.H > 0 else 0.0
+        # the buffer carries n_rows lattice rows, i.e. a depth n_rows dx: U = q/(n_rows dx)
+        # imposes q exactly whatever H/dx is
+        depth = self.n_rows(self.H) * self.dx
+        return table_value(self.spec["discharge"], t) / depth if depth > 0 else 0.0
 
     def n_rows(self, H: float) -> int:
         """Rows whose centre (j + 1/2) dx lies below the surface."""
@@ -190,7 +193,12 @@ class OutflowBuffer(Effect):
         enter = (kind == FLUID) & (s.x >= self.x_out)
         s.kind[: s.n][enter] = OUTFLOW
         out = s.kinds == OUTFLOW
-        leave = np.flatnonzero(out & ((s.x >= self.x_end) | (s.x < self.x_out - self.c.dx)))
+        gone = (s.x >= self.x_end) | (s.x < self.x_out - self.c.dx)
+        # a frozen particle that was falling when it entered drifts down: remove it when it
+        # reaches a wall rather than let it pass through
+        for x0, x1, z0, z1 in sim._wall_cores:
+            gone |= (s.x > x0) & (s.x < x1) & (s.z > z0) & (s.z < z1)
+        leave = np.flatnonzero(out & gone)
         if leave.size:
             self.deleted += s.delete(leave)
 

@@ -197,6 +197,8 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_OK
     except OSError as e:
         return _fail(f"{e.filename + ': ' if getattr(e, 'filename', None) else ''}{e.strerror or e}", EXIT_OS)
+    except (RuntimeError, ValueError) as e:  # an internal check failed: one line, not a traceback
+        return _fail(f"{type(e).__name__}: {e}", EXIT_OS)
 
 
 if __name__ == "__main__":  # python -m weirsph.cli

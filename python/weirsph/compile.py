@@ -1,6 +1,6 @@
 """Compile a validated scene into particles, a cell grid and the effects that run.
 
-Everything sits on one lattice of spacing dx anchored at the domain's lower-left corner:
+Everything sits on one lattice of spacing dx, cell centres at (i + 1/2) dx from the origin:
 each lattice cell is solid (its centre inside a wall), fluid (inside a fluid block) or
 open.  Fluid particles sit at fluid cell centres; dummy particles at solid cell centres
 within ``wall_layers`` cells of an open cell.  So the nearest fluid row is one full dx from

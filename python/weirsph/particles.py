@@ -73,6 +73,7 @@ class ParticleStore:
             self.state[s, col] = val
         self.m[s] = m
         self.kind[s] = kind
+        self.aux[s, 2] = self.m[s] / self.state[s, 4]  # V = m/rho until the next sweep
         self.n += k
         return s
 

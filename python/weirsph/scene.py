@@ -34,6 +34,7 @@ from __future__ import annotations
 import copy
 import math
 import re
+import re
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -41,6 +42,13 @@ from pathlib import Path
 from typing import Any
 
 __all__ = ["Scene", "SceneError", "load_scene", "validate", "builtin_scenes", "apply_overrides", "parse_value"]
+
+
+#: series every run writes (solver.SERIES) and those of the built-in effects: probe names must differ
+RESERVED_SERIES = (
+    "time", "step", "dt", "E_pot", "E_kin", "max_drho", "n_fluid", "n_total", "n_present", "n_injected",
+    "n_deleted", "inflow_depth", "inflow_velocity", "inflow_buffer_count", "outflow_buffer_count",
+)
 
 
 class SceneError(ValueError):
@@ -508,9 +516,21 @@ def _check_open_boundaries(top: dict) -> None:
                     f"(fluid[{k}] reaches x = {bx1}); place it downstream of the initial fluid"
                 )
     names = [p["name"] for p in top["probe"]]
+    reserved = set(RESERVED_SERIES)
     for k, p in enumerate(top["probe"]):
         if names.count(p["name"]) > 1:
             raise SceneError(f"probe[{k}]: name {p['name']!r} is used twice")
+        if not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", p["name"]):
+            raise SceneError(f"probe[{k}]: name {p['name']!r} must be letters, digits and '_', starting with a letter")
+        taken = {p["name"]} | ({p["name"] + "_upper", p["name"] + "_lower"} if p["type"] == "nappe" else set())
+        clash = taken & (reserved | {n + s for n in names if n != p["name"] for s in ("", "_upper", "_lower")})
+        if clash:
+            raise SceneError(f"probe[{k}]: name {p['name']!r} clashes with the series {', '.join(sorted(clash))}")
+    if inflow is not None and top["probe"] and any(pp["type"] == "nappe" and pp["h0"] is None for pp in top["probe"]) \
+            and inflow["discharge"] is None:
+        raise SceneError("a nappe probe without 'h0' needs an inflow 'discharge' to derive h0 from")
+    if inflow is None and any(pp["type"] == "nappe" and pp["h0"] is None for pp in top["probe"]):
+        raise SceneError("a nappe probe without 'h0' needs an [inflow] with a 'discharge' to derive h0 from")
         if p["type"] in ("gauge", "discharge", "profile") and p["x"] is None:
             raise SceneError(f"probe[{k}] ('{p['name']}'): a {p['type']} probe needs 'x' [m]")
         if p["type"] == "profile" and p["z"] is None:
@@ -550,6 +570,8 @@ def _resolve_start(top: dict) -> None:
             h0 = float(rehbock_head(q, w, g))
             b["z"] = [weir["bed"], weir["bed"] + w + h0]
             b["velocity"] = [q / (w + h0), 0.0]
+            if isinstance(inflow["depth"], (int, float)):
+                inflow["depth"] = w + h0  # METHOD §6: the reservoir depth is the inflow depth
         else:
             b["z"] = [weir["bed"], weir["bed"] + w]
             b["velocity"] = [0.0, 0.0]
@@ -574,7 +596,9 @@ def required_c0(data: dict) -> float:
     if inflow is not None:
         if inflow["velocity"] is not None:
             umax = max(umax, abs(table_max(inflow["velocity"])))
-        elif not isinstance(inflow["depth"], str):
+        elif isinstance(inflow["depth"], str):  # measured: the reference depth stands for H
+            umax = max(umax, abs(table_max(inflow["discharge"])) / data["depth"])
+        else:
             # q/H at the smallest positive depth of the table
             d = inflow["depth"]
             depths = [d] if isinstance(d, (int, float)) else [r[1] for r in d if r[1] > 0]

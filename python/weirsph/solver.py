@@ -22,9 +22,10 @@ from .output import RunWriter
 from .boundaries import build_effects
 from .particles import FLUID, INFLOW, OUTFLOW
 from .progress import ProgressBar
-from .scene import Scene
+from .scene import RESERVED_SERIES, Scene
 
 SERIES = ("time", "step", "dt", "E_pot", "E_kin", "max_drho", "n_fluid", "n_total", "n_present", "n_injected", "n_deleted")
+assert set(SERIES) <= set(RESERVED_SERIES)
 
 
 class InstabilityError(RuntimeError):
@@ -276,6 +277,7 @@ def run(scene: Scene, out: str | os.PathLike, progress: bool | None = None, thre
                     next_out = sim.t
             if sim.t >= next_out - eps:
                 sim.check_bookkeeping()
+                sim.sweep()  # pressures and volumes of the state written, new particles included
                 with guard.writing():
                     writer.append_series(rows)
                     rows = {k: [] for k in sim.series_names}
@@ -291,6 +293,9 @@ def run(scene: Scene, out: str | os.PathLike, progress: bool | None = None, thre
     except KeyboardInterrupt:
         status = "interrupted"
         raise RunInterrupted("run interrupted; frames written so far are kept") from None
+    except BaseException:
+        status = "failed"
+        raise
     finally:
         wall = time.perf_counter() - start
         bar.close()
