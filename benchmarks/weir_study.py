@@ -89,14 +89,23 @@ def drain(resolution, correction, out, threads):
 def cost(resolution, out, threads):
     rows = []
     for name, kw in (("weir_gate", {}), ("sharp_crested_weir", {"resolution": resolution, "t_end": 1.0, "steady_stop": None})):
-        walls = {}
+        walls, per = {}, {}
         for corr in (True, False, True, False):
             scene = weirsph.load_scene(name, hydrostatic_correction=corr, **kw)
             t0 = time.perf_counter()
-            weirsph.run(scene, out=f"{out}/cost_{name}_{corr}", threads=threads, quiet=True)
-            walls.setdefault(corr, []).append(time.perf_counter() - t0)
+            r = weirsph.run(scene, out=f"{out}/cost_{name}_{corr}", threads=threads, quiet=True)
+            wall = time.perf_counter() - t0
+            # the two runs differ in steps and particles (the physics differs), so the cost of
+            # the term itself is the time per particle-step
+            s = r.series
+            particle_steps = float(np.trapezoid(s["n_total"], s["step"]))
+            walls.setdefault(corr, []).append(wall)
+            per.setdefault(corr, []).append(wall / particle_steps)
         on, off = min(walls[True]), min(walls[False])
-        row = {"case": name, "wall_on_s": on, "wall_off_s": off, "overhead_percent": 100 * (on / off - 1)}
+        pon, poff = min(per[True]), min(per[False])
+        row = {"case": name, "wall_on_s": on, "wall_off_s": off, "wall_ratio_percent": 100 * (on / off - 1),
+               "us_per_particle_step_on": 1e6 * pon, "us_per_particle_step_off": 1e6 * poff,
+               "overhead_percent": 100 * (pon / poff - 1)}
         print(json.dumps(row), flush=True)
         rows.append(row)
     return rows
@@ -127,10 +136,11 @@ def main() -> None:
                   f"{r['t_0.2delta_gamma']:.2f} | {r['error_percent']:+.1f} % | {r['h_end']:.4f} | {r['wall_s']:.0f} |")
     else:
         rows = [x for r in a.resolutions for x in cost(r, a.out, a.threads)]
-        print("\n| case | wall, correction on [s] | off [s] | overhead |")
-        print("|---|---|---|---|")
+        print("\n| case | wall, correction on [s] | off [s] | wall ratio | us/particle-step on | off | overhead per particle-step |")
+        print("|---|---|---|---|---|---|---|")
         for r in rows:
-            print(f"| {r['case']} | {r['wall_on_s']:.1f} | {r['wall_off_s']:.1f} | {r['overhead_percent']:+.1f} % |")
+            print(f"| {r['case']} | {r['wall_on_s']:.1f} | {r['wall_off_s']:.1f} | {r['wall_ratio_percent']:+.1f} % | "
+                  f"{r['us_per_particle_step_on']:.3f} | {r['us_per_particle_step_off']:.3f} | {r['overhead_percent']:+.1f} % |")
 
 
 if __name__ == "__main__":
