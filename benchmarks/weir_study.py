@@ -34,11 +34,14 @@ def _steady_window(r, seconds=1.0):
     return ts, (t > end - seconds) & (t <= end)
 
 
-def weir(resolution, start, out, threads, t_end):
-    scene = weirsph.load_scene("sharp_crested_weir", resolution=resolution, t_end=t_end,
-                               **{"fluid[0].start": start})
+def weir(resolution, start, out, threads, t_end, tolerance=None):
+    values = {"fluid[0].start": start}
+    if tolerance is not None:
+        values["steady_stop.tolerance"] = tolerance
+    scene = weirsph.load_scene("sharp_crested_weir", resolution=resolution, t_end=t_end, **values)
     t0 = time.perf_counter()
-    r = weirsph.run(scene, out=f"{out}/weir_res{resolution:g}_{start}", threads=threads)
+    tag = f"weir_res{resolution:g}_{start}" + (f"_tol{tolerance:g}" if tolerance is not None else "")
+    r = weirsph.run(scene, out=f"{out}/{tag}", threads=threads)
     wall = time.perf_counter() - t0
     ts, sel = _steady_window(r)
     s = r.series
@@ -47,7 +50,7 @@ def weir(resolution, start, out, threads, t_end):
     up = np.nanmean(s["nappe_upper"][sel], axis=0)
     lo = np.nanmean(s["nappe_lower"][sel], axis=0)
     row = {
-        "case": "sharp_crested_weir", "resolution": resolution, "start": start,
+        "case": "sharp_crested_weir", "resolution": resolution, "start": start, "tolerance": scene["steady_stop"]["tolerance"],
         "steady_time_s": ts, "q_up": float(s["q_up"][sel].mean()), "q_out": float(s["q_out"][sel].mean()),
         "q_error_percent": 100 * (float(s["q_up"][sel].mean()) / 0.203 - 1),
         "h_far_m": float(s["h_far"][sel].mean()), "h_up_m": float(s["h_up"][sel].mean()),
@@ -117,11 +120,12 @@ def main() -> None:
     ap.add_argument("--resolutions", type=float, nargs="+", default=[40])
     ap.add_argument("--start", nargs="+", default=["rehbock"], choices=["rehbock", "still"])
     ap.add_argument("--t-end", type=float, default=8.0)
+    ap.add_argument("--tolerance", type=float, default=None, help="steady-stop tolerance (scene default 0.01)")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--out", default="runs/weir_study")
     a = ap.parse_args()
     if a.what == "weir":
-        rows = [weir(r, s, a.out, a.threads, a.t_end) for r in a.resolutions for s in a.start]
+        rows = [weir(r, s, a.out, a.threads, a.t_end, a.tolerance) for r in a.resolutions for s in a.start]
         print("\n| H/dx | start | steady at [s] | q [m^2/s] (err) | q downstream | level x=0.3 m [m] | RMS upper | RMS lower | particles | steps | wall [s] |")
         print("|---|---|---|---|---|---|---|---|---|---|---|")
         for r in rows:
