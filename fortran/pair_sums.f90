@@ -38,21 +38,22 @@ contains
     real(dp) :: xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, voli
     real(dp) :: xij, zij, r2, r, f, volj, rhoj, pt, fm, q2, frep
     real(dp) :: sdiv, sdiff, sfx, sfz, srx, srz
-    real(dp) :: fac, inv_d2, r2max, r02, corr, gx, gz
+    real(dp) :: fac, inv_d2, r2max, r02, gx, gz, drho
+    logical :: use_corr
 
     fac = -2.0_dp*kernel_norm(prm%dx)/(prm%dx*prm%dx)
     inv_d2 = 1.0_dp/(prm%dx*prm%dx)
     r2max = support_radius2(prm%dx)
     r02 = prm%dx*prm%dx
-    corr = prm%correction
+    use_corr = prm%correction /= 0.0_dp
     gx = prm%gx
     gz = prm%gz
 
     !$omp parallel do schedule(static) default(none) &
     !$omp shared(n, state, m, kind, aux, rates, prm, grid, cell_of, cell_start, order) &
-    !$omp shared(fac, inv_d2, r2max, r02, corr, gx, gz) &
+    !$omp shared(fac, inv_d2, r2max, r02, use_corr, gx, gz) &
     !$omp private(i, j, k, kfirst, klast, cx, cz, dcz, xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, voli) &
-    !$omp private(xij, zij, r2, r, f, volj, rhoj, pt, fm, q2, frep, sdiv, sdiff, sfx, sfz, srx, srz)
+    !$omp private(xij, zij, r2, r, f, volj, rhoj, pt, fm, q2, frep, sdiv, sdiff, sfx, sfz, srx, srz, drho)
     do i = 1, n
       if (kind(i) /= kind_fluid) then
         ! buffers move with their own (prescribed or frozen) velocity; walls stay put
@@ -100,8 +101,11 @@ contains
           rhoj = state(j, irho)
           ! continuity: velocity divergence and Ferrari diffusion with Pi_ij
           sdiv = sdiv + volj*((ui - state(j, iu))*xij + (wi - state(j, iw))*zij)*f
-          sdiff = sdiff + max(ci, aux(j, ic))*volj &
-                  *(rhoi - rhoj - corr*0.5_dp*(ai + aux(j, irc2))*(gx*xij + gz*zij))*f*r
+          drho = rhoi - rhoj
+          ! loop-invariant test: the compiler unswitches it, so a scene without the
+          ! correction does not pay for Pi_ij
+          if (use_corr) drho = drho - 0.5_dp*(ai + aux(j, irc2))*(gx*xij + gz*zij)
+          sdiff = sdiff + max(ci, aux(j, ic))*volj*drho*f*r
           ! momentum: Hu & Adams inter-particle pressure
           pt = (rhoj*pi + rhoi*aux(j, ip))/(rhoi + rhoj)
           fm = (vi2 + volj*volj)*pt*f

@@ -20,7 +20,7 @@ module weirsph_sph_types
     real(dp) :: c0 = 0.0_dp            !< reference sound speed [m/s]
     real(dp) :: gx = 0.0_dp, gz = 0.0_dp   !< gravity [m/s^2]
     real(dp) :: repulsion_d = 0.0_dp   !< wall repulsion strength D [m^2/s^2]
-    real(dp) :: correction = 1.0_dp    !< 1: hydrostatic correction Pi_ij on, 0: Ferrari's original
+    real(dp) :: correction = 1.0_dp    !< /= 0: hydrostatic correction Pi_ij on, 0: Ferrari's original
     logical :: wall_repulsion = .true. !< first-layer repulsion on/off
     logical :: inflow = .false.        !< inflow buffer particles present (METHOD §5)
   end type sph_params
