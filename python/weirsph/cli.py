@@ -70,7 +70,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a scene value, e.g. resolution=30 (H/dx), t_end=2.5 [s], "
                         "hydrostatic_correction=false, effects.wall_repulsion=false; repeatable")
     r.add_argument("--threads", "-j", metavar="N", type=_positive_int, default=None,
-                   help="OpenMP threads of the Fortran core (default: OMP_NUM_THREADS or all cores)")
+                   help="OpenMP threads of the Fortran core (default: OMP_NUM_THREADS if set, else 1 below 20,000 particles and all cores above)")
     r.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="show a progress bar on stderr (default: only when stderr is a terminal)")
 

@@ -24,6 +24,8 @@ from .particles import FLUID, INFLOW, OUTFLOW
 from .progress import ProgressBar
 from .scene import RESERVED_SERIES, Scene
 
+SMALL_RUN = 20000  #: particles below which a run defaults to one OpenMP thread
+
 SERIES = ("time", "step", "dt", "E_pot", "E_kin", "max_drho", "n_fluid", "n_total", "n_present", "n_injected", "n_deleted")
 assert set(SERIES) <= set(RESERVED_SERIES)
 
@@ -236,9 +238,15 @@ def run(scene: Scene, out: str | os.PathLike, progress: bool | None = None, thre
     """
     from .analysis import Result
 
+    compiled = compile_scene(scene)
+    previous_threads = set_threads(None)
     if threads:
         set_threads(threads)
-    compiled = compile_scene(scene)
+    elif "OMP_NUM_THREADS" not in os.environ and compiled.store.n < SMALL_RUN:
+        # below ~20k particles the OpenMP fork/join of each loop costs more than a second
+        # thread gains (1.36x at 22k on 2 cores), and waiting threads spin: on a busy
+        # machine a 2-thread small run can be many times slower than a 1-thread one
+        set_threads(1)
     sim = Simulation(compiled)
     sc = compiled.scene
     t_end = float(sc["t_end"])
@@ -310,6 +318,7 @@ def run(scene: Scene, out: str | os.PathLike, progress: bool | None = None, thre
                 extra["steady_time"] = steady.stopped_at if steady.stopped_at is not None else float("nan")
             writer.close(status, summary.line(), extra)
         guard.restore()
+        set_threads(previous_threads)
         if not quiet:
             print(summary.line(), flush=True)
     return Result(writer.path)
