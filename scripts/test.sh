@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Install what the tests need (scripts/setup.sh) and run the default test suite.
-# Extra arguments go to pytest, e.g. `bash scripts/test.sh -m slow` for the long runs.
+# Extra arguments go to pytest, e.g. `bash scripts/test.sh -m slow` runs only the long runs.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
