@@ -23,7 +23,7 @@ import h5py
 import numpy as np
 
 import weirsph
-from weirsph.hydraulics import draining_tank_time, lodomez_lower, lodomez_upper, nappe_rms, rehbock_head
+from weirsph.hydraulics import draining_tank_time, nappe_rms
 
 
 def _steady_window(r, seconds=1.0):

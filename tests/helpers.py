@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -163,3 +167,21 @@ def hydrostatic_block(phys: Physics, nx: int, nz: int, balanced: bool):
     store = ParticleStore(64)
     store.add(x, z, 0.0, 0.0, rho, rho * dx * dx, FLUID)
     return store
+
+
+# --------------------------------------------------------------------------- the command line
+#: environment of CLI subprocesses: the suite shares its cores, never oversubscribe OpenMP
+ENV = dict(os.environ, OMP_NUM_THREADS="1")
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def weirsph_cmd() -> list[str]:
+    """The installed console script (next to this interpreter), else ``python -m weirsph.cli``."""
+    script = Path(sys.executable).with_name("weirsph")
+    return [str(script)] if script.is_file() else [sys.executable, "-m", "weirsph.cli"]
+
+
+def run_cli(*args, timeout=120) -> subprocess.CompletedProcess:
+    """Run ``weirsph ARGS`` and capture its output."""
+    return subprocess.run(weirsph_cmd() + [str(a) for a in args], capture_output=True, text=True, env=ENV,
+                          timeout=timeout)

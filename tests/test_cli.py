@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import os
 import re
 import subprocess
 import sys
@@ -16,25 +15,17 @@ import pytest
 from matplotlib.image import imread
 
 import weirsph
+from helpers import ENV, PNG_MAGIC, run_cli
 from weirsph import cli, plots
 
-ENV = dict(os.environ, OMP_NUM_THREADS="1")  # the suite shares its cores; never oversubscribe OpenMP
 SUMMARY = re.compile(
     r"^weirsph: (?P<status>\w+): (?P<n>\d+) particles \((?P<fluid>\d+) fluid\), (?P<steps>\d+) steps, "
     r"[\d.]+ s wall, [\d.e+-]+ particle-steps/s$"
 )
-PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
-def weirsph_cmd() -> list[str]:
-    """The installed console script (next to this interpreter), else ``python -m weirsph.cli``."""
-    script = Path(sys.executable).with_name("weirsph")
-    return [str(script)] if script.is_file() else [sys.executable, "-m", "weirsph.cli"]
 
 
-def run_cli(*args, timeout=120) -> subprocess.CompletedProcess:
-    return subprocess.run(weirsph_cmd() + [str(a) for a in args], capture_output=True, text=True, env=ENV,
-                          timeout=timeout)
 
 
 @pytest.fixture(scope="module")

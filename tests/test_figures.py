@@ -8,9 +8,6 @@ from real run files and reads as a picture, not that the physics has converged.
 from __future__ import annotations
 
 import math
-import os
-import subprocess
-import sys
 import warnings
 from pathlib import Path
 
@@ -19,21 +16,14 @@ import pytest
 from PIL import Image, ImageSequence
 
 import weirsph
+from helpers import PNG_MAGIC, run_cli
 from weirsph import hydraulics, plots
 from weirsph.output import RunFileError
 
-ENV = dict(os.environ, OMP_NUM_THREADS="1")
-PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
-def weirsph_cmd() -> list[str]:
-    script = Path(sys.executable).with_name("weirsph")
-    return [str(script)] if script.is_file() else [sys.executable, "-m", "weirsph.cli"]
 
 
-def run_cli(*args, timeout=120) -> subprocess.CompletedProcess:
-    return subprocess.run(weirsph_cmd() + [str(a) for a in args], capture_output=True, text=True, env=ENV,
-                          timeout=timeout)
 
 
 def assert_image(path: Path, min_size: int = 300) -> np.ndarray:

@@ -9,7 +9,7 @@ import pytest
 import weirsph
 from weirsph.compile import compile_scene
 from weirsph.hydraulics import draining_tank_head
-from weirsph.particles import FLUID, INFLOW, OUTFLOW, WALL, WALL_FIRST
+from weirsph.particles import FLUID, INFLOW, WALL, WALL_FIRST
 from weirsph.solver import Simulation
 
 

@@ -8,7 +8,6 @@ import os
 import shutil
 import signal
 import subprocess
-import sys
 import time
 import tomllib
 import xml.etree.ElementTree as ET
@@ -19,17 +18,13 @@ import numpy as np
 import pytest
 
 import weirsph
+from helpers import ENV, weirsph_cmd
 from weirsph.output import FRAME_FIELDS, RunFileError
 from weirsph.particles import FLUID
 
 RES, T_END, OUT_DT = 10, 0.05, 0.01  # 200 fluid particles, about 65 steps
-ENV = dict(os.environ, OMP_NUM_THREADS="1")  # the suite shares its cores; never oversubscribe OpenMP
 
 
-def weirsph_cmd() -> list[str]:
-    """The installed console script (next to this interpreter), else ``python -m weirsph.cli``."""
-    script = Path(sys.executable).with_name("weirsph")
-    return [str(script)] if script.is_file() else [sys.executable, "-m", "weirsph.cli"]
 
 
 def cli(*args, timeout=120) -> subprocess.CompletedProcess:

@@ -12,7 +12,6 @@ series_interval into /series (METHOD §7; functions in :mod:`weirsph.probes`).
 
 from __future__ import annotations
 
-import math
 from collections import deque
 
 import numpy as np

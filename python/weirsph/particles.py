@@ -11,7 +11,6 @@ import numpy as np
 
 # particle kinds (fortran/particle_kinds.f90)
 FLUID, WALL, WALL_FIRST, INFLOW, OUTFLOW = 0, 1, 2, 3, 4
-KIND_NAMES = {FLUID: "fluid", WALL: "wall", WALL_FIRST: "wall_first", INFLOW: "inflow", OUTFLOW: "outflow"}
 
 # state columns: x, z, u, w, rho; aux columns: p, c, V, rho/c^2
 STATE_FIELDS = ("x", "z", "u", "w", "rho")

@@ -34,9 +34,8 @@ from __future__ import annotations
 import copy
 import math
 import re
-import re
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -351,13 +350,6 @@ class Scene:
         """Times > 0 at which a removable wall part (gate) disappears."""
         ts = {w["remove_at"] for key in ("wall", "plate") for w in self.data[key]}
         return sorted(t for t in ts if t is not None and t > 0)
-
-    def fluid_bounds(self, block: dict) -> Rect:
-        if block["shape"] == "rectangle":
-            return Rect(*block["x"], *block["z"])
-        xs = [p[0] for p in block["points"]]
-        zs = [p[1] for p in block["points"]]
-        return Rect(min(xs), max(xs), min(zs), max(zs))
 
 
 def _check_geometry(data: dict) -> None:
