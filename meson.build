@@ -20,7 +20,10 @@ incdir_f2py = run_command(py,
 inc_np = include_directories(incdir_numpy, incdir_f2py)
 fortranobject_c = incdir_f2py / 'fortranobject.c'
 
-fortran_args = ['-fno-range-check']
+# -fno-semantic-interposition: the module procedures (is_wall, row_range, gauss_exp, ...) are
+# global symbols of a shared object, which GCC would otherwise call through the PLT and
+# never inline across files.
+fortran_args = ['-fno-range-check', '-fno-semantic-interposition']
 if get_option('native')
   fortran_args += ['-march=native']
 endif

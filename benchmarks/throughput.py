@@ -1,15 +1,24 @@
-"""Throughput of the RK4 step on the hydrostatic tank (issue: performance).
+"""Throughput of the time step on the hydrostatic tank (issue: performance).
 
-For each target particle count the tank's resolution is chosen (fluid = 2 (H/dx)^2), the
-scene compiled once, a few warm-up steps taken, then a fixed number of steps timed around
-the Fortran call only.  Prints one JSON line per run and a Markdown table.
+For each target particle count the tank's resolution is chosen (fluid = 2 (H/dx)^2) and one
+subprocess compiles the scene, takes a few warm-up steps, then times ``Simulation.step``
+(the whole per-step path a user gets: the Fortran step and the Python around it) for every
+thread count, **interleaved step by step** on identical copies of the state: a thread
+count's steps are taken next to the others', so a machine shared with other work (here:
+two cores and other people's simulations) slows all of them alike and the ratios hold.
+Each thread count's copy starts from the same state and takes the same steps, so at the end
+the copies are compared bit for bit: thread-count independence checked on every run.
 
-    python benchmarks/throughput.py --particles 5000 20000 100000 --threads 1 2 --steps 20
+    python benchmarks/throughput.py --particles 5000 20000 100000 1000000 --threads 1 2 --steps 20
 
-Figures: particle-steps/s = particles x steps / s (all particles: fluid and dummy);
-particle-sweeps/s = particles x force sweeps / s (4 per RK4 step, 2 per symplectic step,
-``--integrator``); pair interactions/s = (sum over fluid particles of neighbours inside the
-support) x sweeps / s; peak resident memory per particle.
+Figures per run (one JSON line, then a Markdown table):
+  particle-steps/s   = particles x steps / s, from the median step time (and from the best)
+  particle-sweeps/s  = particles x force sweeps / s (4 per RK4 step, 2 per symplectic step)
+  pair interactions/s = (sum over fluid particles of neighbours inside the support) x sweeps / s
+  peak RSS B/particle = the process's peak resident memory, scene compiler and warm-up steps
+                       included, taken before the benchmark makes its extra copies of the
+                       state, over the particle count
+  speedup            = median (and best) step time on the first thread count over each other
 """
 
 from __future__ import annotations
@@ -18,77 +27,118 @@ import argparse
 import json
 import math
 import resource
+import subprocess
+import sys
 import time
 
 import numpy as np
 
-import weirsph
-from weirsph import _core
-from weirsph.particles import FLUID
+#: per-particle arrays a step changes (the rest, geometry and work arrays, are shared)
+EVOLVING = ("state", "rates", "aux", "y0", "acc")
 
 
 def pair_count(sim) -> int:
     """Ordered fluid-neighbour pairs inside the support (what one sweep evaluates)."""
-    s = sim.store
-    g = sim.c.grid
+    from weirsph import _core
+    from weirsph.particles import FLUID
+
+    s, g = sim.store, sim.c.grid
     n = s.n
-    max_pairs = 40 * n
-    pi = np.zeros(max_pairs, dtype=np.int32)
-    pj = np.zeros(max_pairs, dtype=np.int32)
+    counts = np.zeros(n, dtype=np.int32)
     cell_of = np.zeros(n, dtype=np.int32)
     order = np.zeros(n, dtype=np.int32)
     cell_start = np.zeros(g.ncell + 1, dtype=np.int32)
-    x = np.ascontiguousarray(s.x)
-    z = np.ascontiguousarray(s.z)
-    npairs, status = _core.neighbour_pairs(x, z, 3.0 * sim.c.dx, *g.args(), cell_of, cell_start, order, pi, pj)
-    fluid = s.kinds == FLUID
-    k = min(npairs, max_pairs)
-    return int(np.count_nonzero(fluid[pi[:k] - 1]))
+    status = _core.neighbour_counts(np.ascontiguousarray(s.x), np.ascontiguousarray(s.z), 3.0 * sim.c.dx,
+                                    *g.args(), cell_of, cell_start, order, counts)
+    if status != 0:
+        raise RuntimeError(f"neighbour_counts: status {status}")
+    return int(counts[s.kinds == FLUID].sum(dtype=np.int64))
 
 
-def one(target: int, threads: int, steps: int, warmup: int, integrator: str = "rk4") -> dict:
+def measure(target: int, threads: list[int], steps: int, warmup: int, integrator: str) -> list[dict]:
+    """One particle count, every thread count interleaved; a dict per thread count."""
+    import weirsph
+    from weirsph.particles import FLUID
+
     resolution = max(10, round(math.sqrt(target / 2.0)))
-    weirsph.set_threads(threads)
-    scene = weirsph.load_scene("hydrostatic_tank", resolution=resolution, integrator=integrator)
-    sim = weirsph.Simulation(weirsph.compile_scene(scene))
+    weirsph.set_threads(threads[0])
+    sim = weirsph.Simulation(weirsph.compile_scene(
+        weirsph.load_scene("hydrostatic_tank", resolution=resolution, integrator=integrator)))
     for _ in range(warmup):
         sim.step(1.0)
-    sweeps0 = sim.sweeps
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        sim.step(1.0)
-    sec = time.perf_counter() - t0
-    sweeps = sim.sweeps - sweeps0
     n = sim.store.n
-    pairs = pair_count(sim)
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-    return {
-        "particles": n, "fluid": sim.store.count(FLUID), "resolution": resolution, "threads": threads,
-        "steps": steps, "seconds": sec, "particle_steps_per_s": n * steps / sec,
-        "particle_sweeps_per_s": n * sweeps / sec, "neighbours_per_fluid": pairs / max(1, sim.store.count(FLUID)),
-        "pair_interactions_per_s": pairs * sweeps / sec, "peak_rss_bytes_per_particle": rss / n,
-    }
+    s = sim.store
+    copies = {th: {name: getattr(s, name).copy(order="K") for name in EVOLVING} for th in threads}
+    times = {th: [] for th in threads}
+    t_sim = sim.t
+    for k in range(steps):
+        # alternate which thread count goes first, so neither always follows the other
+        for th in (threads if k % 2 == 0 else threads[::-1]):
+            for name in EVOLVING:
+                setattr(s, name, copies[th][name])
+            weirsph.set_threads(th)
+            sweeps0 = sim.sweeps
+            t0 = time.perf_counter()
+            sim.step(1.0)
+            times[th].append(time.perf_counter() - t0)
+            sweeps_per_step = sim.sweeps - sweeps0
+    sim.t = t_sim  # (the tank has no time-dependent input; t only counts steps here)
+    ref = copies[threads[0]]
+    identical = {th: all(np.array_equal(ref[name][:n], copies[th][name][:n]) for name in ("state", "rates"))
+                 for th in threads}
+    pairs = pair_count(sim)
+    fluid = sim.store.count(FLUID)
+    rows = []
+    t_first = np.array(times[threads[0]])
+    for th in threads:
+        t = np.array(times[th])
+        med, best = float(np.median(t)), float(t.min())
+        rows.append({
+            "particles": n, "fluid": fluid, "resolution": resolution, "threads": th, "steps": steps,
+            "sweeps_per_step": sweeps_per_step, "seconds": float(t.sum()), "median_step_s": med, "best_step_s": best,
+            "particle_steps_per_s": n / med, "particle_steps_per_s_best": n / best,
+            "particle_sweeps_per_s": n * sweeps_per_step / med,
+            "neighbours_per_fluid": pairs / max(1, fluid),
+            "pair_interactions_per_s": pairs * sweeps_per_step / med,
+            "speedup": float(np.median(t_first)) / med, "speedup_best": float(t_first.min()) / best,
+            "bitwise_identical_to_first": bool(identical[th]),
+            "peak_rss_bytes_per_particle": rss / n,
+        })
+    return rows
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--particles", type=int, nargs="+", default=[5000, 20000, 100000])
     ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
-    ap.add_argument("--steps", type=int, default=20)
+    ap.add_argument("--steps", type=int, default=20, help="timed steps per thread count")
     ap.add_argument("--warmup", type=int, default=3)
-    ap.add_argument("--integrator", default="rk4", choices=sorted(weirsph.scene.INTEGRATORS))
+    ap.add_argument("--integrator", default="rk4", choices=["rk4", "symplectic"])
+    ap.add_argument("--one", action="store_true", help=argparse.SUPPRESS)  # the per-count subprocess
     a = ap.parse_args()
+    if a.one:
+        for r in measure(a.particles[0], a.threads, a.steps, a.warmup, a.integrator):
+            print(json.dumps(r), flush=True)
+        return
     rows = []
     for target in a.particles:
-        for th in a.threads:
-            r = one(target, th, a.steps, a.warmup, a.integrator)
-            print(json.dumps(r), flush=True)
-            rows.append(r)
-    print("\n| particles | threads | steps | s | particle-steps/s | particle-sweeps/s | neighbours | pair interactions/s | peak RSS B/particle |")
-    print("|---|---|---|---|---|---|---|---|---|")
+        # a fresh process per particle count: its peak memory is that run's alone
+        cmd = [sys.executable, __file__, "--one", "--particles", str(target), "--threads", *map(str, a.threads),
+               "--steps", str(a.steps), "--warmup", str(a.warmup), "--integrator", a.integrator]
+        out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
+        for line in out.splitlines():
+            if line.startswith("{"):
+                print(line, flush=True)
+                rows.append(json.loads(line))
+    print("\n| particles | threads | steps | median step s | particle-steps/s (best) | particle-sweeps/s | "
+          "neighbours | pair interactions/s | speedup (best) | bitwise = 1 thread | peak RSS B/particle |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
-        print(f"| {r['particles']} | {r['threads']} | {r['steps']} | {r['seconds']:.2f} | {r['particle_steps_per_s']:.3g} | "
-              f"{r['particle_sweeps_per_s']:.3g} | {r['neighbours_per_fluid']:.1f} | {r['pair_interactions_per_s']:.3g} | "
+        print(f"| {r['particles']:,} | {r['threads']} | {r['steps']} | {r['median_step_s']:.4f} | "
+              f"{r['particle_steps_per_s']:.3g} ({r['particle_steps_per_s_best']:.3g}) | {r['particle_sweeps_per_s']:.3g} | "
+              f"{r['neighbours_per_fluid']:.1f} | {r['pair_interactions_per_s']:.3g} | "
+              f"{r['speedup']:.2f} ({r['speedup_best']:.2f}) | {'yes' if r['bitwise_identical_to_first'] else 'NO'} | "
               f"{r['peak_rss_bytes_per_particle']:.0f} |")
 
 

@@ -17,6 +17,17 @@ subroutine kernel_values(n, r2, d, w, f)
   f = kernel_grad_factor(r2, d)
 end subroutine kernel_values
 
+!> exp(-s2) as every pair sum evaluates it (kernel.f90: gauss_exp), for 0 <= s2 <= 9.
+subroutine gaussian_exp(n, s2, e)
+  use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
+  use weirsph_kernel, only: gauss_exp
+  implicit none
+  integer(c_int32_t), intent(in) :: n
+  real(c_double), intent(in) :: s2(n)
+  real(c_double), intent(inout) :: e(n)
+  e = gauss_exp(s2)
+end subroutine gaussian_exp
+
 !> Tait pressure p and sound speed c from density rho.
 subroutine eos_pressure(n, rho, rho0, c0, p, c)
   use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
@@ -95,6 +106,64 @@ subroutine neighbour_pairs(n, x, z, support, xmin, zmin, cell_size, ncx, ncz, nc
   end do
 end subroutine neighbour_pairs
 
+!> The cell list alone (cell_list.f90), as every force sweep builds it: the neighbour
+!> search's share of a step, for benchmarks/profile_step.py. status as force_sweep.
+subroutine cell_list(n, x, z, xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, status)
+  use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
+  use weirsph_cell_list, only: build_cell_list
+  implicit none
+  integer(c_int32_t), intent(in) :: n, ncx, ncz, ncell1
+  real(c_double), intent(in) :: x(n), z(n), xmin, zmin, cell_size
+  integer(c_int32_t), intent(inout) :: cell_of(n), cell_start(ncell1), order(n)
+  integer(c_int32_t), intent(out) :: status
+  if (ncell1 < ncx*ncz + 1) then
+    status = -1
+    return
+  end if
+  call build_cell_list(n, x, z, xmin, zmin, cell_size, ncx, ncz, cell_of, cell_start, order, status)
+end subroutine cell_list
+
+!> counts(i) = the number of particles j /= i with squared distance below support**2
+!> (1 - 1e-12), as neighbour_pairs finds them, without storing the pairs (4 bytes a
+!> particle instead of 8 a pair).
+subroutine neighbour_counts(n, x, z, support, xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, &
+                            counts, status)
+  use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
+  use weirsph_cell_list, only: build_cell_list, row_range
+  use weirsph_kernel, only: kappa, support_radius2
+  implicit none
+  integer(c_int32_t), intent(in) :: n, ncx, ncz, ncell1
+  real(c_double), intent(in) :: x(n), z(n), support, xmin, zmin, cell_size
+  integer(c_int32_t), intent(inout) :: cell_of(n), cell_start(ncell1), order(n), counts(n)
+  integer(c_int32_t), intent(out) :: status
+  integer(c_int32_t) :: i, j, k, kfirst, klast, cx, cz, dcz
+  real(c_double) :: r2max
+  if (ncell1 < ncx*ncz + 1) then
+    status = -1
+    return
+  end if
+  call build_cell_list(n, x, z, xmin, zmin, cell_size, ncx, ncz, cell_of, cell_start, order, status)
+  if (status /= 0) return
+  r2max = support_radius2(support/kappa)
+  !$omp parallel do schedule(static) default(none) shared(n, x, z, ncx, ncz, cell_of, cell_start, order, counts, r2max) &
+  !$omp private(i, j, k, kfirst, klast, cx, cz, dcz)
+  do i = 1, n
+    counts(i) = 0
+    cx = mod(cell_of(i) - 1, ncx)
+    cz = (cell_of(i) - 1)/ncx
+    do dcz = -1, 1
+      call row_range(cx, cz + dcz, ncx, ncz, cell_start, kfirst, klast)
+      do k = kfirst, klast
+        j = order(k)
+        if (j == i) cycle
+        if ((x(i) - x(j))**2 + (z(i) - z(j))**2 >= r2max) cycle
+        counts(i) = counts(i) + 1
+      end do
+    end do
+  end do
+  !$omp end parallel do
+end subroutine neighbour_counts
+
 !> One force sweep (sweep.f90): EOS, wall pressure, and all rates. face and plates describe
 !> the thin plates (thin_plates.f90; n_plates = 0: none, face all 0). status: 0 ok,
 !> -1 cell_start too small, > 0 index of a particle outside the grid.
@@ -106,7 +175,7 @@ subroutine force_sweep(cap, n, state, m, kind, face, aux, rates, &
   use weirsph_sweep, only: sweep => force_sweep
   implicit none
   integer(c_int32_t), intent(in) :: cap, n, ncx, ncz, ncell1, wall_repulsion, inflow, n_plates
-  real(c_double), intent(inout) :: state(cap, 5), aux(cap, 4), rates(cap, 5)
+  real(c_double), intent(inout) :: state(cap, 5), aux(4, cap), rates(cap, 5)
   real(c_double), intent(in) :: m(cap)
   integer(c_int32_t), intent(in) :: kind(cap), face(cap)
   real(c_double), intent(in) :: plates(4, 16)  ! 16 = max_thin_plates (sph_types.f90)
@@ -135,7 +204,7 @@ subroutine rk4_step(cap, n, state, m, kind, face, aux, rates, y0, acc, &
   use weirsph_time_stages, only: step => rk4_step
   implicit none
   integer(c_int32_t), intent(in) :: cap, n, ncx, ncz, ncell1, wall_repulsion, inflow, n_plates
-  real(c_double), intent(inout) :: state(cap, 5), aux(cap, 4), rates(cap, 5), y0(cap, 5), acc(cap, 5)
+  real(c_double), intent(inout) :: state(cap, 5), aux(4, cap), rates(cap, 5), y0(cap, 5), acc(cap, 5)
   real(c_double), intent(in) :: m(cap)
   integer(c_int32_t), intent(in) :: kind(cap), face(cap)
   real(c_double), intent(in) :: plates(4, 16)  ! 16 = max_thin_plates (sph_types.f90)
@@ -170,7 +239,7 @@ subroutine symplectic_step(cap, n, state, m, kind, face, aux, rates, y0, &
   use weirsph_time_stages, only: step => symplectic_step
   implicit none
   integer(c_int32_t), intent(in) :: cap, n, ncx, ncz, ncell1, wall_repulsion, inflow, n_plates
-  real(c_double), intent(inout) :: state(cap, 5), aux(cap, 4), rates(cap, 5), y0(cap, 5)
+  real(c_double), intent(inout) :: state(cap, 5), aux(4, cap), rates(cap, 5), y0(cap, 5)
   real(c_double), intent(in) :: m(cap)
   integer(c_int32_t), intent(in) :: kind(cap), face(cap)
   real(c_double), intent(in) :: plates(4, 16)  ! 16 = max_thin_plates (sph_types.f90)

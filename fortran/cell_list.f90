@@ -23,25 +23,37 @@ contains
     real(dp), intent(in) :: xmin, zmin, cell_size
     integer(ik), intent(out) :: cell_of(*), cell_start(*), order(*)
     integer(ik), intent(out) :: status
-    integer(ik) :: i, c, cx, cz, ncell
+    integer(ik) :: i, c, cx, cz, ncell, first_out
     real(dp) :: inv_h, sx, sz
 
     ncell = ncx*ncz
     inv_h = 1.0_dp/cell_size
-    status = 0
-    cell_start(1:ncell + 1) = 0
+    ! binning is independent per particle; the first particle outside the grid is a min
+    ! reduction, so status does not depend on the thread count
+    first_out = n + 1
+    !$omp parallel do schedule(static) default(none) shared(n, x, z, xmin, zmin, inv_h, ncx, ncz, cell_of) &
+    !$omp private(i, sx, sz, cx, cz) reduction(min: first_out)
     do i = 1, n
       sx = (x(i) - xmin)*inv_h
       sz = (z(i) - zmin)*inv_h
       ! written so that NaN coordinates fail the test too
       if (.not. (sx >= 0.0_dp .and. sx < real(ncx, dp) .and. sz >= 0.0_dp .and. sz < real(ncz, dp))) then
-        status = i
-        return
+        first_out = min(first_out, i)
+        cycle
       end if
       cx = int(sx, ik)
       cz = int(sz, ik)
-      c = cz*ncx + cx + 1
-      cell_of(i) = c
+      cell_of(i) = cz*ncx + cx + 1
+    end do
+    !$omp end parallel do
+    if (first_out <= n) then
+      status = first_out
+      return
+    end if
+    status = 0
+    cell_start(1:ncell + 1) = 0
+    do i = 1, n
+      c = cell_of(i)
       cell_start(c + 1) = cell_start(c + 1) + 1
     end do
     ! cell_start(c+1) becomes one past the end of cell c

@@ -8,9 +8,9 @@
 !> Sources f are the fluid particles and the buffers that carry fluid values.
 module weirsph_extrapolation
   use weirsph_kinds, only: dp, ik
-  use weirsph_sph_types, only: sph_params, cell_grid, ix, iz, irho, ip, ivol
+  use weirsph_sph_types, only: sph_params, cell_grid, ix, iz, irho, ip, ivol, naux
   use weirsph_particle_kinds, only: is_fluid_source
-  use weirsph_kernel, only: support_radius2, kernel_norm, kernel_tail
+  use weirsph_kernel, only: support_radius2, kernel_norm, kernel_tail, gauss_exp
   use weirsph_cell_list, only: row_range
   use weirsph_thin_plates, only: plate_near, pair_visible
   implicit none
@@ -23,7 +23,7 @@ contains
   pure subroutine hydrostatic_extrapolation(b, cap, state, kind, face, aux, prm, grid, cell_of, cell_start, order, &
                                             by_volume, p, found)
     integer(ik), intent(in) :: b, cap
-    real(dp), intent(in) :: state(cap, *), aux(cap, *)
+    real(dp), intent(in) :: state(cap, *), aux(naux, *)
     integer(ik), intent(in) :: kind(*), face(*), cell_of(*), cell_start(*), order(*)
     type(sph_params), intent(in) :: prm
     type(cell_grid), intent(in) :: grid
@@ -58,10 +58,10 @@ contains
         if (near) then
           if (.not. pair_visible(prm, state(j, ix), state(j, iz), xb, zb, face(b))) cycle
         end if
-        w = phi*(exp(-r2*inv_d2) - kernel_tail)
-        if (by_volume) w = w*aux(j, ivol)
+        w = phi*(gauss_exp(r2*inv_d2) - kernel_tail)
+        if (by_volume) w = w*aux(ivol, j)
         sw = sw + w
-        swp = swp + (aux(j, ip) + state(j, irho)*(prm%gx*xbj + prm%gz*zbj))*w
+        swp = swp + (aux(ip, j) + state(j, irho)*(prm%gx*xbj + prm%gz*zbj))*w
       end do
     end do
     found = sw > 0.0_dp

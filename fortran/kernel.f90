@@ -4,12 +4,14 @@
 !>   phi      = 1 / (pi d^2 (1 - (1 + kappa^2) exp(-kappa^2)))
 !>   grad_i W = F(r) x_ij  with  F = -2 phi exp(-s^2) / d^2
 !>
-!> Writing the gradient as F x_ij means a pair needs one exp and no square root.
+!> Writing the gradient as F x_ij means a pair needs one exp and no square root, and that
+!> exp is exp(-s^2) on 0 <= s^2 < kappa^2 only: gauss_exp evaluates it from a table and a
+!> short polynomial, as accurate as the library exp and several times cheaper per pair.
 module weirsph_kernel
   use weirsph_kinds, only: dp
   implicit none
   private
-  public :: kappa, kernel_norm, kernel_tail, kernel_w, kernel_grad_factor, support_radius2
+  public :: kappa, kernel_norm, kernel_tail, kernel_w, kernel_grad_factor, support_radius2, gauss_exp
 
   real(dp), parameter :: kappa = 3.0_dp                    !< support radius in units of d
   real(dp), parameter :: pi = 3.14159265358979323846_dp
@@ -22,7 +24,38 @@ module weirsph_kernel
   !> paper's 28 neighbours of an interior lattice particle.
   real(dp), parameter :: support_margin = 1.0_dp - 1.0e-12_dp
 
+  !> gauss_exp's table: exp(-j/64) for j = 0 .. 64 kappa^2 (577 values, 4.6 kB), evaluated
+  !> by the compiler (correctly rounded).
+  integer, parameter :: table_steps = 64
+  integer, parameter :: table_last = nint(table_steps*kappa*kappa)
+  integer :: table_j  ! the implied-do index of exp_table's constructor, never assigned at run time
+  real(dp), parameter :: exp_table(0:table_last) = &
+    [(exp(-real(table_j, dp)/real(table_steps, dp)), table_j = 0, table_last)]
+  !> Taylor coefficients (-1)^k / k! of exp(-t), k = 0 .. 6
+  real(dp), parameter :: c2 = 1.0_dp/2.0_dp, c3 = 1.0_dp/6.0_dp, c4 = 1.0_dp/24.0_dp, &
+                         c5 = 1.0_dp/120.0_dp, c6 = 1.0_dp/720.0_dp
+
 contains
+
+  !> exp(-s2) for 0 <= s2 <= kappa^2, the Gaussian of every pair (METHOD §2).
+  !>
+  !> s2 = j/64 + t with j = floor(64 s2 + 1/2): 64 s2 is exact (a power of two) and so is
+  !> t = s2 - j/64 (Sterbenz), |t| <= 1/128. Then exp(-s2) = exp(-j/64) exp(-t), the first
+  !> factor from the table, the second from its Taylor polynomial to t^6, whose remainder
+  !> (1/128)^7/7! = 3.5e-19 is far below the double-precision rounding 1.1e-16. Adding the
+  !> small exp(-t) - 1 part last leaves the table's and the sum's roundings: within about
+  !> 1 ulp of exp(-s2) (tests/test_kernel.py measures it in extended precision). No
+  !> branch, no library call, the same result on every thread and machine.
+  pure elemental real(dp) function gauss_exp(s2) result(e)
+    real(dp), intent(in) :: s2
+    integer :: j
+    real(dp) :: t
+    j = int(real(table_steps, dp)*s2 + 0.5_dp)
+    t = s2 - real(j, dp)/real(table_steps, dp)
+    ! exp(-t) - 1 is below 0.008 in size, so its rounding hardly reaches the sum
+    e = exp_table(j)*(-t*(1.0_dp - t*(c2 - t*(c3 - t*(c4 - t*(c5 - t*c6))))))
+    e = exp_table(j) + e
+  end function gauss_exp
 
   !> Squared support radius (kappa d)^2, less the margin above.
   pure elemental real(dp) function support_radius2(d) result(r2max)
@@ -42,7 +75,7 @@ contains
     if (r2 >= support_radius2(d)) then
       w = 0.0_dp
     else
-      w = kernel_norm(d)*(exp(-r2/(d*d)) - kernel_tail)
+      w = kernel_norm(d)*(gauss_exp(r2/(d*d)) - kernel_tail)
     end if
   end function kernel_w
 
@@ -52,7 +85,7 @@ contains
     if (r2 >= support_radius2(d)) then
       f = 0.0_dp
     else
-      f = -2.0_dp*kernel_norm(d)*exp(-r2/(d*d))/(d*d)
+      f = -2.0_dp*kernel_norm(d)*gauss_exp(r2/(d*d))/(d*d)
     end if
   end function kernel_grad_factor
 end module weirsph_kernel

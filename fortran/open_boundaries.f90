@@ -8,7 +8,7 @@
 !> depth). Velocity is prescribed, so untouched. Outflow particles are frozen: nothing here.
 module weirsph_open_boundaries
   use weirsph_kinds, only: dp, ik
-  use weirsph_sph_types, only: sph_params, cell_grid, irho, ip, ic, ivol, irc2
+  use weirsph_sph_types, only: sph_params, cell_grid, irho, ip, ic, ivol, irc2, naux
   use weirsph_particle_kinds, only: kind_inflow
   use weirsph_eos, only: tait_density, tait_sound_speed
   use weirsph_extrapolation, only: hydrostatic_extrapolation
@@ -23,7 +23,7 @@ contains
     real(dp), intent(inout) :: state(cap, *)
     real(dp), intent(in) :: m(*)
     integer(ik), intent(in) :: kind(*), face(*)
-    real(dp), intent(inout) :: aux(cap, *)
+    real(dp), intent(inout) :: aux(naux, *)
     type(sph_params), intent(in) :: prm
     type(cell_grid), intent(in) :: grid
     integer(ik), intent(in) :: cell_of(*), cell_start(*), order(*)
@@ -43,10 +43,10 @@ contains
       rhob = tait_density(pb, prm%rho0, prm%c0)
       cb = tait_sound_speed(rhob, prm%rho0, prm%c0)
       state(i, irho) = rhob
-      aux(i, ip) = pb
-      aux(i, ic) = cb
-      aux(i, ivol) = m(i)/rhob
-      aux(i, irc2) = rhob/(cb*cb)
+      aux(ip, i) = pb
+      aux(ic, i) = cb
+      aux(ivol, i) = m(i)/rhob
+      aux(irc2, i) = rhob/(cb*cb)
     end do
     !$omp end parallel do
   end subroutine inflow_pressure

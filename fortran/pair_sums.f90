@@ -15,9 +15,9 @@
 !> zero at r0 and so at rest on the uniform lattice.
 module weirsph_pair_sums
   use weirsph_kinds, only: dp, ik
-  use weirsph_sph_types, only: sph_params, cell_grid, ix, iz, iu, iw, irho, ip, ic, ivol, irc2
+  use weirsph_sph_types, only: sph_params, cell_grid, ix, iz, iu, iw, irho, ip, ic, ivol, irc2, naux
   use weirsph_particle_kinds, only: kind_fluid, kind_wall_first, kind_inflow, kind_outflow
-  use weirsph_kernel, only: support_radius2, kernel_norm
+  use weirsph_kernel, only: support_radius2, kernel_norm, gauss_exp
   use weirsph_cell_list, only: row_range
   use weirsph_thin_plates, only: plate_near, pair_visible
   implicit none
@@ -28,7 +28,7 @@ contains
 
   subroutine fluid_rates(cap, n, state, m, kind, face, aux, rates, prm, grid, cell_of, cell_start, order)
     integer(ik), intent(in) :: cap, n
-    real(dp), intent(in) :: state(cap, *), m(*), aux(cap, *)
+    real(dp), intent(in) :: state(cap, *), m(*), aux(naux, *)
     integer(ik), intent(in) :: kind(*), face(*)
     real(dp), intent(inout) :: rates(cap, *)
     type(sph_params), intent(in) :: prm
@@ -76,11 +76,11 @@ contains
       ui = state(i, iu)
       wi = state(i, iw)
       rhoi = state(i, irho)
-      pi = aux(i, ip)
-      ci = aux(i, ic)
-      voli = aux(i, ivol)
+      pi = aux(ip, i)
+      ci = aux(ic, i)
+      voli = aux(ivol, i)
       vi2 = voli*voli
-      ai = aux(i, irc2)
+      ai = aux(irc2, i)
       ! only a particle near a thin plate can have a neighbour hidden behind it
       near = plates
       if (near) near = plate_near(prm, xi, zi)
@@ -103,19 +103,19 @@ contains
           if (near) then
             if (.not. pair_visible(prm, xi, zi, state(j, ix), state(j, iz), face(j))) cycle
           end if
-          f = fac*exp(-r2*inv_d2)
+          f = fac*gauss_exp(r2*inv_d2)
           r = sqrt(r2)
-          volj = aux(j, ivol)
+          volj = aux(ivol, j)
           rhoj = state(j, irho)
           ! continuity: velocity divergence and Ferrari diffusion with Pi_ij
           sdiv = sdiv + volj*((ui - state(j, iu))*xij + (wi - state(j, iw))*zij)*f
           drho = rhoi - rhoj
           ! loop-invariant test: the compiler unswitches it, so a scene without the
           ! correction does not pay for Pi_ij
-          if (use_corr) drho = drho - 0.5_dp*(ai + aux(j, irc2))*(gx*xij + gz*zij)
-          sdiff = sdiff + max(ci, aux(j, ic))*volj*drho*f*r
+          if (use_corr) drho = drho - 0.5_dp*(ai + aux(irc2, j))*(gx*xij + gz*zij)
+          sdiff = sdiff + max(ci, aux(ic, j))*volj*drho*f*r
           ! momentum: Hu & Adams inter-particle pressure
-          pt = (rhoj*pi + rhoi*aux(j, ip))/(rhoi + rhoj)
+          pt = (rhoj*pi + rhoi*aux(ip, j))/(rhoi + rhoj)
           fm = (vi2 + volj*volj)*pt*f
           sfx = sfx + fm*xij
           sfz = sfz + fm*zij

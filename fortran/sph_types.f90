@@ -1,8 +1,11 @@
 !> Plain parameter records passed between the internal modules (never module state).
 !>
-!> Field layout of the arrays Python owns (column indices, Fortran order, shape (cap, ncol)):
+!> Field layout of the arrays Python owns:
 !>   state(:, 1:5) = x, z, u, w, rho      rates(:, 1:5) = dx/dt, dz/dt, du/dt, dw/dt, drho/dt
-!>   aux(:, 1:4)   = p, c, V = m/rho, rho/c^2
+!>     (shape (cap, 5), a column per field: the stage updates stream whole columns)
+!>   aux(1:4, :)   = p, c, V = m/rho, rho/c^2
+!>     (shape (4, cap), a particle's four values side by side: the pair loops gather all
+!>     four for every neighbour j, from one cache line instead of four)
 module weirsph_sph_types
   use weirsph_kinds, only: dp, ik
   implicit none

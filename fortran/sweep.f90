@@ -7,7 +7,7 @@
 !>   5. fluid pair sums (METHOD §3)
 module weirsph_sweep
   use weirsph_kinds, only: dp, ik
-  use weirsph_sph_types, only: sph_params, cell_grid, ix, iz, irho, ip, ic, ivol, irc2
+  use weirsph_sph_types, only: sph_params, cell_grid, ix, iz, irho, ip, ic, ivol, irc2, naux
   use weirsph_particle_kinds, only: is_wall
   use weirsph_eos, only: tait_pressure, tait_sound_speed
   use weirsph_cell_list, only: build_cell_list
@@ -25,7 +25,7 @@ contains
     integer(ik), intent(in) :: cap, n
     real(dp), intent(in) :: state(cap, *), m(*)
     integer(ik), intent(in) :: kind(*)
-    real(dp), intent(inout) :: aux(cap, *)
+    real(dp), intent(inout) :: aux(naux, *)
     type(sph_params), intent(in) :: prm
     integer(ik) :: i
     real(dp) :: rho, c
@@ -34,10 +34,10 @@ contains
       if (is_wall(kind(i))) cycle
       rho = state(i, irho)
       c = tait_sound_speed(rho, prm%rho0, prm%c0)
-      aux(i, ip) = tait_pressure(rho, prm%rho0, prm%c0)
-      aux(i, ic) = c
-      aux(i, ivol) = m(i)/rho
-      aux(i, irc2) = rho/(c*c)
+      aux(ip, i) = tait_pressure(rho, prm%rho0, prm%c0)
+      aux(ic, i) = c
+      aux(ivol, i) = m(i)/rho
+      aux(irc2, i) = rho/(c*c)
     end do
     !$omp end parallel do
   end subroutine fluid_eos
@@ -48,7 +48,7 @@ contains
     real(dp), intent(inout) :: state(cap, *)
     real(dp), intent(in) :: m(*)
     integer(ik), intent(in) :: kind(*), face(*)
-    real(dp), intent(inout) :: aux(cap, *), rates(cap, *)
+    real(dp), intent(inout) :: aux(naux, *), rates(cap, *)
     type(sph_params), intent(in) :: prm
     type(cell_grid), intent(in) :: grid
     integer(ik), intent(out) :: cell_of(*), cell_start(*), order(*)

@@ -12,7 +12,7 @@
 !> their own velocity and keep u, w and rho as the first sweep of the step left them.
 module weirsph_time_stages
   use weirsph_kinds, only: dp, ik
-  use weirsph_sph_types, only: sph_params, cell_grid, nstate, ix, iz, iu, iw, irho
+  use weirsph_sph_types, only: sph_params, cell_grid, nstate, ix, iz, iu, iw, irho, naux
   use weirsph_particle_kinds, only: kind_fluid, is_wall
   use weirsph_sweep, only: force_sweep
   implicit none
@@ -34,23 +34,32 @@ contains
     real(dp), intent(in) :: courant, dt_max
     real(dp), intent(out) :: dt
     integer(ik), intent(out) :: bad
-    integer(ik) :: i
+    integer(ik) :: i, first_bad
     real(dp) :: u2max, a2max, u2, a2
     u2max = 0.0_dp
     a2max = 0.0_dp
-    bad = 0
+    first_bad = huge(first_bad)
+    ! max and min reductions do not depend on the order: the same dt and bad on any thread count
+    !$omp parallel do schedule(static) default(none) shared(n, state, kind, rates) private(i, u2, a2) &
+    !$omp reduction(max: u2max, a2max) reduction(min: first_bad)
     do i = 1, n
       if (kind(i) /= kind_fluid) cycle
       u2 = state(i, iu)**2 + state(i, iw)**2
       a2 = rates(i, iu)**2 + rates(i, iw)**2
       if (.not. (u2 + a2 < huge(1.0_dp))) then
-        bad = i
-        dt = 0.0_dp
-        return
+        first_bad = min(first_bad, i)
+        cycle
       end if
       u2max = max(u2max, u2)
       a2max = max(a2max, a2)
     end do
+    !$omp end parallel do
+    bad = 0
+    if (first_bad /= huge(first_bad)) then
+      bad = first_bad
+      dt = 0.0_dp
+      return
+    end if
     dt = min(dt_max, courant*prm%dx/(prm%c0 + sqrt(u2max)))
     if (a2max > 0.0_dp) dt = min(dt, 0.25_dp*sqrt(prm%dx/sqrt(a2max)))
   end subroutine stable_dt
@@ -71,6 +80,21 @@ contains
     end do
     !$omp end parallel do
   end subroutine stage_update
+
+  !> y = x on the first n rows (every column), split over the threads like the other loops.
+  subroutine copy_rows(cap, n, x, y)
+    integer(ik), intent(in) :: cap, n
+    real(dp), intent(in) :: x(cap, *)
+    real(dp), intent(inout) :: y(cap, *)
+    integer(ik) :: i, c
+    !$omp parallel do schedule(static) default(none) shared(n, x, y) private(i, c)
+    do i = 1, n
+      do c = 1, nstate
+        y(i, c) = x(i, c)
+      end do
+    end do
+    !$omp end parallel do
+  end subroutine copy_rows
 
   !> acc = acc + w k for non-wall particles.
   subroutine accumulate(cap, n, kind, k, w, acc)
@@ -97,14 +121,13 @@ contains
     real(dp), intent(inout) :: state(cap, *)
     real(dp), intent(in) :: m(*)
     integer(ik), intent(in) :: kind(*), face(*)
-    real(dp), intent(inout) :: aux(cap, *), rates(cap, *), y0(cap, *), acc(cap, *)
+    real(dp), intent(inout) :: aux(naux, *), rates(cap, *), y0(cap, *), acc(cap, *)
     type(sph_params), intent(in) :: prm
     type(cell_grid), intent(in) :: grid
     integer(ik), intent(out) :: cell_of(*), cell_start(*), order(*)
     real(dp), intent(in) :: courant, dt_max
     real(dp), intent(out) :: dt
     integer(ik), intent(out) :: status, bad
-    integer(ik) :: i
 
     dt = 0.0_dp
     bad = 0
@@ -119,10 +142,8 @@ contains
       status = step_not_finite
       return
     end if
-    do i = 1, nstate
-      y0(1:n, i) = state(1:n, i)
-      acc(1:n, i) = rates(1:n, i)
-    end do
+    call copy_rows(cap, n, state, y0)
+    call copy_rows(cap, n, rates, acc)
 
     call stage_update(cap, n, kind, y0, rates, 0.5_dp*dt, state)
     call force_sweep(cap, n, state, m, kind, face, aux, rates, prm, grid, cell_of, cell_start, order, status)
@@ -195,14 +216,13 @@ contains
     real(dp), intent(inout) :: state(cap, *)
     real(dp), intent(in) :: m(*)
     integer(ik), intent(in) :: kind(*), face(*)
-    real(dp), intent(inout) :: aux(cap, *), rates(cap, *), y0(cap, *)
+    real(dp), intent(inout) :: aux(naux, *), rates(cap, *), y0(cap, *)
     type(sph_params), intent(in) :: prm
     type(cell_grid), intent(in) :: grid
     integer(ik), intent(out) :: cell_of(*), cell_start(*), order(*)
     real(dp), intent(in) :: courant, dt_max
     real(dp), intent(out) :: dt
     integer(ik), intent(out) :: status, bad
-    integer(ik) :: i
 
     dt = 0.0_dp
     bad = 0
@@ -217,9 +237,7 @@ contains
       status = step_not_finite
       return
     end if
-    do i = 1, nstate
-      y0(1:n, i) = state(1:n, i)
-    end do
+    call copy_rows(cap, n, state, y0)
 
     call stage_update(cap, n, kind, y0, rates, 0.5_dp*dt, state)
     call force_sweep(cap, n, state, m, kind, face, aux, rates, prm, grid, cell_of, cell_start, order, status)

@@ -5,7 +5,7 @@
 !> neighbour has p = 0, rho = rho0.
 module weirsph_walls
   use weirsph_kinds, only: dp, ik
-  use weirsph_sph_types, only: sph_params, cell_grid, iu, iw, irho, ip, ic, ivol, irc2
+  use weirsph_sph_types, only: sph_params, cell_grid, iu, iw, irho, ip, ic, ivol, irc2, naux
   use weirsph_particle_kinds, only: is_wall
   use weirsph_eos, only: tait_density, tait_sound_speed
   use weirsph_extrapolation, only: hydrostatic_extrapolation
@@ -19,7 +19,7 @@ contains
     integer(ik), intent(in) :: cap, n
     real(dp), intent(inout) :: state(cap, *)
     integer(ik), intent(in) :: kind(*), face(*)
-    real(dp), intent(inout) :: aux(cap, *)
+    real(dp), intent(inout) :: aux(naux, *)
     type(sph_params), intent(in) :: prm
     type(cell_grid), intent(in) :: grid
     integer(ik), intent(in) :: cell_of(*), cell_start(*), order(*)
@@ -40,10 +40,10 @@ contains
       state(i, irho) = rhow
       state(i, iu) = 0.0_dp
       state(i, iw) = 0.0_dp
-      aux(i, ip) = pw
-      aux(i, ic) = cw
-      aux(i, ivol) = prm%dx*prm%dx
-      aux(i, irc2) = rhow/(cw*cw)
+      aux(ip, i) = pw
+      aux(ic, i) = cw
+      aux(ivol, i) = prm%dx*prm%dx
+      aux(irc2, i) = rhow/(cw*cw)
     end do
     !$omp end parallel do
   end subroutine wall_pressure

@@ -96,7 +96,7 @@ def sweep(store: ParticleStore, phys: Physics, grid: Grid | None = None):
         grid = grid_around(store.x, store.z, KAPPA * phys.dx)
     cell_start = np.zeros(grid.ncell + 1, dtype=np.int32)
     status = _core.force_sweep(
-        store.n, store.state, store.m, store.kind, store.face, store.aux, store.rates,
+        store.n, store.state, store.m, store.kind, store.face, store.aux.T, store.rates,
         *phys.args(), *grid.args(), store.cell_of, cell_start, store.order,
     )
     return int(status), cell_start

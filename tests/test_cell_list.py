@@ -200,3 +200,44 @@ def test_pairs_just_inside_support_across_cell_boundaries():
         pairs, npairs, status, *_ = cell_pairs(x, z, h, Grid(xmin, -h, h, k + 3, 2))
         assert status == 0
         assert pairs == brute_set(x, z, h) == {(0, 1), (1, 0)}
+
+
+@pytest.mark.parametrize("layout", ["uniform", "clustered"])
+def test_neighbour_counts_match_brute_force(layout):
+    """neighbour_counts (the benchmarks' pair count, no pair list) gives each particle the
+    number of brute-force neighbours, on one thread and on two."""
+    rng = np.random.default_rng(11)
+    support = 0.06
+    x, z = (uniform_set if layout == "uniform" else clustered_set)(rng, 500, 1.0)
+    grid = grid_around(x, z, support)
+    i, _ = ref.brute_pairs(x, z, support)
+    expected = np.bincount(i, minlength=x.size)
+    assert expected.sum() > 100 and expected.max() > expected.min()
+    before = _core.omp_threads(0)
+    try:
+        for threads in (1, 2):
+            _core.omp_threads(threads)
+            counts = np.zeros(x.size, dtype=np.int32)
+            cell_of, order = np.zeros(x.size, dtype=np.int32), np.zeros(x.size, dtype=np.int32)
+            cell_start = np.zeros(grid.ncell + 1, dtype=np.int32)
+            status = _core.neighbour_counts(x, z, support, *grid.args(), cell_of, cell_start, order, counts)
+            assert status == 0
+            assert np.array_equal(counts, expected)
+    finally:
+        _core.omp_threads(before)
+
+
+def test_cell_list_alone_is_the_sweeps_list():
+    """_core.cell_list (the profile's neighbour-search timing) builds the same list as the
+    search behind neighbour_pairs, sorted by cell; a particle outside the grid is named."""
+    rng = np.random.default_rng(12)
+    x, z = uniform_set(rng, 300, 1.0)
+    grid = grid_around(x, z, 0.06)
+    _, _, status, cell_of, cell_start, order = cell_pairs(x, z, 0.06, grid)
+    assert status == 0
+    c_of, c_start, c_order = (np.zeros_like(a) for a in (cell_of, cell_start, order))
+    assert _core.cell_list(x, z, *grid.args(), c_of, c_start, c_order) == 0
+    assert np.array_equal(c_of, cell_of) and np.array_equal(c_start, cell_start) and np.array_equal(c_order, order)
+    check_list_invariants(x, z, grid, c_of, c_start, c_order)
+    x[17] = np.nan
+    assert _core.cell_list(x, z, *grid.args(), c_of, c_start, c_order) == 18

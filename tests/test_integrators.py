@@ -35,7 +35,7 @@ def step(name: str, s: ParticleStore, phys: Physics, grid, cell_start, courant: 
     """One step of integrator ``name`` on a store's own arrays; returns (dt, status, bad)."""
     work = [getattr(s, w) for w in INTEGRATORS[name].work]
     return getattr(_core, INTEGRATORS[name].routine)(
-        s.n, s.state, s.m, s.kind, s.face, s.aux, s.rates, *work, *phys.args(), *grid.args(),
+        s.n, s.state, s.m, s.kind, s.face, s.aux.T, s.rates, *work, *phys.args(), *grid.args(),
         s.cell_of, cell_start, s.order, courant, dt_max,
     )
 

@@ -60,6 +60,27 @@ def test_second_moment_formula_against_quadrature():
     assert abs(quad / ref.kernel_second_moment(d) - 1.0) < 1e-9
 
 
+def test_gaussian_exp_within_one_and_a_half_ulp():
+    """exp(-s^2) as the pair sums evaluate it (a table of exp(-j/64) and a degree-6 Taylor
+    polynomial, kernel.f90) is within 1.5 ulp of exp(-s^2) in extended precision over the
+    whole support 0 <= s^2 <= 9, table nodes and midpoints between them included (1.34 ulp at
+    worst in 2e6 points; libm's exp: 0.70); a polynomial one degree shorter is 2.8 ulp off at
+    the midpoints, a wrong table entry or coefficient far more."""
+    rng = np.random.default_rng(7)
+    nodes = np.arange(577) / 64.0
+    s2 = np.concatenate([rng.uniform(0.0, 9.0, 200_000), nodes, nodes[:-1] + 1 / 128,
+                         np.nextafter(nodes[:-1] + 1 / 128, 0.0), np.nextafter(nodes[1:], 0.0)])
+    e = np.zeros_like(s2)
+    _core.gaussian_exp(s2, e)
+    exact = np.exp(-s2.astype(np.longdouble))
+    if np.finfo(np.longdouble).eps >= np.finfo(np.float64).eps:
+        pytest.skip("no extended precision on this platform")
+    ulp = np.spacing(exact.astype(np.float64))
+    err = np.abs(e.astype(np.longdouble) - exact) / ulp
+    assert float(err.max()) <= 1.5, float(err.max())
+    assert np.all(e[s2 == 0.0] == 1.0)
+
+
 @pytest.mark.parametrize("d", [1.0, 0.02])
 def test_values_match_method(d):
     """W and F agree with METHOD §2 written out (reference.py), and phi d^2 = 0.318703."""

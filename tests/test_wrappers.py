@@ -29,7 +29,7 @@ def routines():
 
 def test_all_routines_found():
     assert set(routines()) >= {
-        "kernel_values", "eos_pressure", "eos_density", "omp_threads", "neighbour_pairs",
+        "kernel_values", "gaussian_exp", "eos_pressure", "eos_density", "omp_threads", "neighbour_pairs", "neighbour_counts",
         "force_sweep", "rk4_step", "particle_kind_codes",
     }
 
@@ -52,7 +52,7 @@ def no_copy_messages(capfd):
 
 def _args(store, phys, grid, cell_start):
     return (
-        store.n, store.state, store.m, store.kind, store.face, store.aux, store.rates,
+        store.n, store.state, store.m, store.kind, store.face, store.aux.T, store.rates,
         *phys.args(), *grid.args(), store.cell_of, cell_start, store.order,
     )
 
@@ -93,7 +93,7 @@ def test_rk4_step_store_arrays_not_copied(capfd, scene):
     capfd.readouterr()
     s = store
     dt, status, bad = _core.rk4_step(
-        s.n, s.state, s.m, s.kind, s.face, s.aux, s.rates, s.y0, s.acc, *phys.args(), *grid.args(),
+        s.n, s.state, s.m, s.kind, s.face, s.aux.T, s.rates, s.y0, s.acc, *phys.args(), *grid.args(),
         s.cell_of, cell_start, s.order, 0.5, 1.0,
     )
     assert status == 0 and bad == 0 and dt > 0
@@ -112,7 +112,7 @@ def test_simulation_path_not_copied(capfd):
 
 @pytest.mark.parametrize(
     "bad",
-    ["state_c_order", "state_float32", "rates_c_order", "aux_float32", "kind_int64", "face_int64", "m_float32", "cell_start_int64"],
+    ["state_c_order", "state_float32", "rates_c_order", "aux_c_order", "aux_float32", "kind_int64", "face_int64", "m_float32", "cell_start_int64"],
 )
 def test_wrong_arrays_are_copied_or_refused(capfd, scene, bad):
     """A C-ordered or wrong-dtype array either raises (intent(inout): a copy would lose the

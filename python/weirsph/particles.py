@@ -35,7 +35,8 @@ class ParticleStore:
     ----------
     state : (capacity, 5) float64, Fortran order. x [m], z [m], u [m/s], w [m/s], rho [kg/m^3].
     rates : (capacity, 5) float64. Time derivatives of ``state``.
-    aux : (capacity, 4) float64. p [Pa], c [m/s], V [m^2], rho/c^2 [kg s^2/m^5].
+    aux : (capacity, 4) float64, C order (a particle's four values side by side; Fortran
+        takes ``aux.T``, shape (4, capacity)). p [Pa], c [m/s], V [m^2], rho/c^2 [kg s^2/m^5].
     y0, acc : (capacity, 5) float64. RK4 work arrays.
     m : (capacity,) float64. Mass per unit width [kg/m].
     kind : (capacity,) int32. Particle kind (FLUID, WALL, ...).
@@ -60,6 +61,10 @@ class ParticleStore:
         "cell_of": (None, np.int32),
         "order": (None, np.int32),
     }
+    #: arrays kept in C order, a particle's row contiguous: the pair loops gather every
+    #: column of ``aux`` for each neighbour, so one cache line serves all four (Fortran
+    #: receives the transpose, an F-ordered (4, capacity) view, without a copy)
+    ROW_MAJOR = frozenset({"aux"})
 
     def __init__(self, capacity: int = 1024):
         self.n = 0
@@ -71,7 +76,7 @@ class ParticleStore:
         new = {}
         for name, (cols, dtype) in self.ARRAYS.items():
             shape = (capacity,) if cols is None else (capacity, cols)
-            new[name] = np.zeros(shape, dtype=dtype, order="F")
+            new[name] = np.zeros(shape, dtype=dtype, order="C" if name in self.ROW_MAJOR else "F")
         if old is not None:
             for name, arr in new.items():
                 arr[:n] = getattr(self, name)[:n]

@@ -164,7 +164,7 @@ class Simulation:
         """One force sweep on the current state (rates in store.rates, p in store.aux)."""
         s, g = self.store, self.c.grid
         status = _core.force_sweep(
-            s.n, s.state, s.m, s.kind, s.face, s.aux, s.rates, *self.flags, *self.c.plates, *g.args(),
+            s.n, s.state, s.m, s.kind, s.face, s.aux.T, s.rates, *self.flags, *self.c.plates, *g.args(),
             s.cell_of, self.c.cell_start, s.order,
         )
         self._check_status(-1 if status < 0 else min(status, 1), status)
@@ -173,7 +173,7 @@ class Simulation:
         s, g = self.store, self.c.grid
         work = [getattr(s, name) for name in self.integrator.work]  # read each step: capacity may grow
         dt, status, bad = self._step_routine(
-            s.n, s.state, s.m, s.kind, s.face, s.aux, s.rates, *work, *self.flags, *self.c.plates, *g.args(),
+            s.n, s.state, s.m, s.kind, s.face, s.aux.T, s.rates, *work, *self.flags, *self.c.plates, *g.args(),
             s.cell_of, self.c.cell_start, s.order, self.courant, dt_max,
         )
         self._check_status(status, bad)

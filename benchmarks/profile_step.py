@@ -1,0 +1,168 @@
+"""Where the time of one step goes, on the hydrostatic tank (issue: performance).
+
+Times, interleaved round by round on the same state (so a busy machine slows all alike),
+the pieces a step is made of, each through its own wrapper:
+
+  cell list      ``_core.cell_list``: binning and counting sort (the neighbour search)
+  force sweep    ``_core.force_sweep``: cell list + EOS + dummy-wall and inflow pressure + pair sums
+  Fortran step   ``_core.rk4_step`` (or ``symplectic_step``): its sweeps + stage updates + dt
+  step           ``Simulation.step``: the Fortran step + the Python around it (status and
+                 thin-plate checks, the scene's effects)
+
+and prints each share of the step:
+  neighbour search = sweeps x cell list
+  EOS, wall pressure and pair sums = sweeps x (force sweep - cell list)
+  stage updates, copies, dt = Fortran step - sweeps x force sweep
+  Python = step - Fortran step
+With ``--perf`` (Linux ``perf`` installed) it also samples the step loop and splits the sums
+by Fortran routine (pair sums, EOS, wall extrapolation, stage updates, ...).
+
+    python benchmarks/profile_step.py --particles 20000 1000000 --rounds 10 [--perf]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+#: Fortran symbols (substrings) -> the part of the step they belong to, for --perf
+PERF_GROUPS = [
+    ("pair sums (fluid_rates)", "pair_sums_MOD_fluid_rates"),
+    ("dummy-wall and inflow pressure", "walls_MOD"),
+    ("dummy-wall and inflow pressure", "extrapolation_MOD"),
+    ("dummy-wall and inflow pressure", "open_boundaries_MOD"),
+    ("EOS", "sweep_MOD_fluid_eos"),
+    ("EOS", "eos_MOD"),
+    ("cell list", "cell_list_MOD"),
+    ("stage updates, copies, dt", "time_stages_MOD"),
+    ("thin-plate visibility", "thin_plates_MOD"),
+    ("memory copies (libc)", "memmove"),
+    ("memory copies (libc)", "memcpy"),
+]
+
+
+def build(target: int, integrator: str):
+    import weirsph
+
+    resolution = max(10, round(math.sqrt(target / 2.0)))
+    sim = weirsph.Simulation(weirsph.compile_scene(
+        weirsph.load_scene("hydrostatic_tank", resolution=resolution, integrator=integrator)))
+    for _ in range(3):
+        sim.step(1.0)
+    return sim
+
+
+def timings(target: int, rounds: int, integrator: str, threads: int) -> dict:
+    import weirsph
+    from weirsph import _core
+
+    weirsph.set_threads(threads)
+    sim = build(target, integrator)
+    s, g = sim.store, sim.c.grid
+    n = s.n
+    sweeps = sim.integrator.sweeps
+    cell_of, order = np.zeros(n, dtype=np.int32), np.zeros(n, dtype=np.int32)
+    cell_start = np.zeros(g.ncell + 1, dtype=np.int32)
+    t = {"cell list": [], "force sweep": [], "Fortran step": [], "step": []}
+    keep = s.state.copy(order="F")
+    for _ in range(rounds):
+        x, z = s.state[:n, 0], s.state[:n, 1]  # contiguous columns of the F-ordered state
+        t0 = time.perf_counter()
+        _core.cell_list(x, z, *g.args(), cell_of, cell_start, order)
+        t1 = time.perf_counter()
+        sim.sweep()
+        t2 = time.perf_counter()
+        work = [getattr(s, name) for name in sim.integrator.work]
+        sim._step_routine(s.n, s.state, s.m, s.kind, s.face, s.aux.T, s.rates, *work, *sim.flags, *sim.c.plates,
+                          *g.args(), s.cell_of, sim.c.cell_start, s.order, sim.courant, 1.0)
+        t3 = time.perf_counter()
+        s.state[:n] = keep[:n]  # the Fortran step moved the particles: back to the same state
+        sim.step(1.0)
+        t4 = time.perf_counter()
+        s.state[:n] = keep[:n]
+        for key, dt in zip(t, (t1 - t0, t2 - t1, t3 - t2, t4 - t3)):
+            t[key].append(dt)
+    med = {k: float(np.median(v)) for k, v in t.items()}
+    parts = {
+        "neighbour search (cell list)": sweeps * med["cell list"],
+        "EOS, wall pressure, pair sums": sweeps * (med["force sweep"] - med["cell list"]),
+        "stage updates, copies, dt": med["Fortran step"] - sweeps * med["force sweep"],
+        "Python around the step": med["step"] - med["Fortran step"],
+    }
+    return {"particles": n, "threads": threads, "sweeps_per_step": sweeps, "rounds": rounds,
+            "median_s": med, "parts_s": parts, "step_s": med["step"]}
+
+
+def perf_split(target: int, steps: int, integrator: str, threads: int) -> dict | None:
+    """Sample `steps` steps with perf; share of the samples per PERF_GROUPS group."""
+    if shutil.which("perf") is None:
+        return None
+    with tempfile.TemporaryDirectory() as tmp:
+        data = os.path.join(tmp, "perf.data")
+        cmd = ["perf", "record", "-q", "-o", data, sys.executable, __file__, "--loop", str(steps),
+               "--particles", str(target), "--integrator", integrator, "--threads", str(threads)]
+        if subprocess.run(cmd, capture_output=True).returncode != 0:
+            return None
+        rep = subprocess.run(["perf", "report", "-i", data, "--no-children", "--sort", "symbol", "--stdio"],
+                             capture_output=True, text=True).stdout
+    shares: dict[str, float] = {}
+    for line in rep.splitlines():
+        parts = line.split()
+        if not parts or not parts[0].endswith("%"):
+            continue
+        pct = float(parts[0].rstrip("%"))
+        sym = parts[-1]
+        group = next((g for g, key in PERF_GROUPS if key in sym), None)
+        if group is None:
+            group = "exp (libm)" if "exp" in sym and "MOD" not in sym else "other (Python, numpy, kernel)"
+        shares[group] = shares.get(group, 0.0) + pct
+    return dict(sorted(shares.items(), key=lambda kv: -kv[1]))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--particles", type=int, nargs="+", default=[20000])
+    ap.add_argument("--rounds", type=int, default=10)
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--integrator", default="rk4", choices=["rk4", "symplectic"])
+    ap.add_argument("--perf", action="store_true", help="also split the time by Fortran routine with perf")
+    ap.add_argument("--loop", type=int, help=argparse.SUPPRESS)  # the process perf samples
+    a = ap.parse_args()
+    if a.loop:
+        import weirsph
+        weirsph.set_threads(a.threads)
+        sim = build(a.particles[0], a.integrator)
+        for _ in range(a.loop):
+            sim.step(1.0)
+        return
+    for target in a.particles:
+        r = timings(target, a.rounds, a.integrator, a.threads)
+        if a.perf:
+            r["perf_percent"] = perf_split(target, max(20, 2 * a.rounds), a.integrator, a.threads)
+        print(json.dumps(r), flush=True)
+        step = r["step_s"]
+        print(f"\n{r['particles']:,} particles, {a.threads} thread(s), {a.integrator}: "
+              f"median step {step * 1e3:.1f} ms ({r['particles'] / step:.3g} particle-steps/s)")
+        print("| part of the step | ms | share |")
+        print("|---|---|---|")
+        for k, v in r["parts_s"].items():
+            print(f"| {k} | {v * 1e3:.2f} | {100 * v / step:.1f} % |")
+        if r.get("perf_percent"):
+            print("\nperf samples of the step loop (start-up included):")
+            print("| routine group | samples |")
+            print("|---|---|")
+            for k, v in r["perf_percent"].items():
+                print(f"| {k} | {v:.1f} % |")
+
+
+if __name__ == "__main__":
+    main()
