@@ -72,8 +72,17 @@ def timings(target: int, rounds: int, integrator: str, threads: int) -> dict:
     sweeps = sim.integrator.sweeps
     cell_of, order = np.zeros(n, dtype=np.int32), np.zeros(n, dtype=np.int32)
     cell_start = np.zeros(g.ncell + 1, dtype=np.int32)
-    t = {"cell list": [], "force sweep": [], "Fortran step": [], "step": []}
+    t = {"cell list": [], "force sweep": [], "Fortran step": [], "step": [], "Fortran inside step": []}
     keep = s.state.copy(order="F")
+    routine = sim._step_routine
+
+    def timed_routine(*args):  # the Fortran call inside Simulation.step, timed on its own
+        t0 = time.perf_counter()
+        out = routine(*args)
+        t["Fortran inside step"].append(time.perf_counter() - t0)
+        return out
+
+    sim._step_routine = timed_routine
     for _ in range(rounds):
         x, z = s.state[:n, 0], s.state[:n, 1]  # contiguous columns of the F-ordered state
         t0 = time.perf_counter()
@@ -82,22 +91,27 @@ def timings(target: int, rounds: int, integrator: str, threads: int) -> dict:
         sim.sweep()
         t2 = time.perf_counter()
         work = [getattr(s, name) for name in sim.integrator.work]
-        sim._step_routine(s.n, s.state, s.m, s.kind, s.face, s.aux.T, s.rates, *work, *sim.flags, *sim.c.plates,
-                          *g.args(), s.cell_of, sim.c.cell_start, s.order, sim.courant, 1.0)
+        routine(s.n, s.state, s.m, s.kind, s.face, s.aux.T, s.rates, *work, *sim.flags, *sim.c.plates,
+                *g.args(), s.cell_of, sim.c.cell_start, s.order, sim.courant, 1.0)
         t3 = time.perf_counter()
         s.state[:n] = keep[:n]  # the Fortran step moved the particles: back to the same state
-        sim.step(1.0)
         t4 = time.perf_counter()
+        sim.step(1.0)
+        t5 = time.perf_counter()
         s.state[:n] = keep[:n]
-        for key, dt in zip(t, (t1 - t0, t2 - t1, t3 - t2, t4 - t3)):
+        for key, dt in zip(t, (t1 - t0, t2 - t1, t3 - t2, t5 - t4)):
             t[key].append(dt)
-    med = {k: float(np.median(v)) for k, v in t.items()}
+    sim._step_routine = routine
+    a = {k: np.array(v) for k, v in t.items()}
+    # each part from the same round's pieces (taken back to back), then the median over rounds:
+    # on a machine whose speed drifts, differences of separate medians can even come out negative
     parts = {
-        "neighbour search (cell list)": sweeps * med["cell list"],
-        "EOS, wall pressure, pair sums": sweeps * (med["force sweep"] - med["cell list"]),
-        "stage updates, copies, dt": med["Fortran step"] - sweeps * med["force sweep"],
-        "Python around the step": med["step"] - med["Fortran step"],
+        "neighbour search (cell list)": float(np.median(sweeps * a["cell list"])),
+        "EOS, wall pressure, pair sums": float(np.median(sweeps * (a["force sweep"] - a["cell list"]))),
+        "stage updates, copies, dt": float(np.median(a["Fortran step"] - sweeps * a["force sweep"])),
+        "Python around the step": float(np.median(a["step"] - a["Fortran inside step"])),
     }
+    med = {k: float(np.median(v)) for k, v in a.items()}
     return {"particles": n, "threads": threads, "sweeps_per_step": sweeps, "rounds": rounds,
             "median_s": med, "parts_s": parts, "step_s": med["step"]}
 

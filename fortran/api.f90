@@ -145,7 +145,7 @@ subroutine neighbour_counts(n, x, z, support, xmin, zmin, cell_size, ncx, ncz, n
   call build_cell_list(n, x, z, xmin, zmin, cell_size, ncx, ncz, cell_of, cell_start, order, status)
   if (status /= 0) return
   r2max = support_radius2(support/kappa)
-  !$omp parallel do schedule(static) default(none) shared(n, x, z, ncx, ncz, cell_of, cell_start, order, counts, r2max) &
+  !$omp parallel do schedule(dynamic, 256) default(none) shared(n, x, z, ncx, ncz, cell_of, cell_start, order, counts, r2max) &
   !$omp private(i, j, k, kfirst, klast, cx, cz, dcz)
   do i = 1, n
     counts(i) = 0
@@ -175,7 +175,7 @@ subroutine force_sweep(cap, n, state, m, kind, face, aux, rates, &
   use weirsph_sweep, only: sweep => force_sweep
   implicit none
   integer(c_int32_t), intent(in) :: cap, n, ncx, ncz, ncell1, wall_repulsion, inflow, n_plates
-  real(c_double), intent(inout) :: state(cap, 5), aux(4, cap), rates(cap, 5)
+  real(c_double), intent(inout) :: state(cap, 5), aux(5, cap), rates(cap, 5)
   real(c_double), intent(in) :: m(cap)
   integer(c_int32_t), intent(in) :: kind(cap), face(cap)
   real(c_double), intent(in) :: plates(4, 16)  ! 16 = max_thin_plates (sph_types.f90)
@@ -204,7 +204,7 @@ subroutine rk4_step(cap, n, state, m, kind, face, aux, rates, y0, acc, &
   use weirsph_time_stages, only: step => rk4_step
   implicit none
   integer(c_int32_t), intent(in) :: cap, n, ncx, ncz, ncell1, wall_repulsion, inflow, n_plates
-  real(c_double), intent(inout) :: state(cap, 5), aux(4, cap), rates(cap, 5), y0(cap, 5), acc(cap, 5)
+  real(c_double), intent(inout) :: state(cap, 5), aux(5, cap), rates(cap, 5), y0(cap, 5), acc(cap, 5)
   real(c_double), intent(in) :: m(cap)
   integer(c_int32_t), intent(in) :: kind(cap), face(cap)
   real(c_double), intent(in) :: plates(4, 16)  ! 16 = max_thin_plates (sph_types.f90)
@@ -239,7 +239,7 @@ subroutine symplectic_step(cap, n, state, m, kind, face, aux, rates, y0, &
   use weirsph_time_stages, only: step => symplectic_step
   implicit none
   integer(c_int32_t), intent(in) :: cap, n, ncx, ncz, ncell1, wall_repulsion, inflow, n_plates
-  real(c_double), intent(inout) :: state(cap, 5), aux(4, cap), rates(cap, 5), y0(cap, 5)
+  real(c_double), intent(inout) :: state(cap, 5), aux(5, cap), rates(cap, 5), y0(cap, 5)
   real(c_double), intent(in) :: m(cap)
   integer(c_int32_t), intent(in) :: kind(cap), face(cap)
   real(c_double), intent(in) :: plates(4, 16)  ! 16 = max_thin_plates (sph_types.f90)

@@ -8,7 +8,7 @@
 !> depth). Velocity is prescribed, so untouched. Outflow particles are frozen: nothing here.
 module weirsph_open_boundaries
   use weirsph_kinds, only: dp, ik
-  use weirsph_sph_types, only: sph_params, cell_grid, irho, ip, ic, ivol, irc2, naux
+  use weirsph_sph_types, only: sph_params, cell_grid, irho, ip, ic, ivol, ihrc2, iphi, naux
   use weirsph_particle_kinds, only: kind_inflow
   use weirsph_eos, only: tait_density, tait_sound_speed
   use weirsph_extrapolation, only: hydrostatic_extrapolation
@@ -32,7 +32,7 @@ contains
     logical :: found
 
     ! buffer rows are not sources (is_fluid_source), so each iteration reads no row it writes
-    !$omp parallel do schedule(static) default(none) &
+    !$omp parallel do schedule(dynamic, 256) default(none) &
     !$omp shared(cap, n, state, m, kind, face, aux, prm, grid, cell_of, cell_start, order) private(i, pb, rhob, cb, found)
     do i = 1, n
       if (kind(i) /= kind_inflow) cycle
@@ -46,7 +46,7 @@ contains
       aux(ip, i) = pb
       aux(ic, i) = cb
       aux(ivol, i) = m(i)/rhob
-      aux(irc2, i) = rhob/(cb*cb)
+      aux(ihrc2, i) = 0.5_dp*rhob/(cb*cb)  ! (phi: fluid_eos has set it)
     end do
     !$omp end parallel do
   end subroutine inflow_pressure

@@ -1,9 +1,12 @@
 !> Right-hand sides of the fluid particles: one gather loop per particle i that writes only
-!> to particle i (results do not depend on the thread count). METHOD §3:
+!> to particle i (results do not depend on the thread count, nor on how the particles are
+!> dealt out: dynamically, in chunks of 256, since walls and buffers cost next to nothing
+!> here and fluid particles near a wall or the surface fewer pairs). METHOD §3:
 !>
 !>   Drho_i/Dt = rho_i sum_j V_j (u_i - u_j) . grad_i W_ij
 !>             - sum_j c_ij V_j (rho_i - rho_j + Pi_ij) n_ij . grad_i W_ij          (continuity)
 !>   Pi_ij     = (1/2)(rho_i/c_i^2 + rho_j/c_j^2) (-g . x_ij)                         (hydrostatic correction)
+!>             = (aux(ihrc2, i) + aux(ihrc2, j)) (aux(iphi, j) - aux(iphi, i))          (as evaluated)
 !>   Du_i/Dt   = -(1/m_i) sum_j (V_i^2 + V_j^2) pt_ij grad_i W_ij + g + f_rep        (Hu & Adams 2006)
 !>   pt_ij     = (rho_j p_i + rho_i p_j)/(rho_i + rho_j)
 !>
@@ -15,7 +18,7 @@
 !> zero at r0 and so at rest on the uniform lattice.
 module weirsph_pair_sums
   use weirsph_kinds, only: dp, ik
-  use weirsph_sph_types, only: sph_params, cell_grid, ix, iz, iu, iw, irho, ip, ic, ivol, irc2, naux
+  use weirsph_sph_types, only: sph_params, cell_grid, ix, iz, iu, iw, irho, ip, ic, ivol, ihrc2, iphi, naux
   use weirsph_particle_kinds, only: kind_fluid, kind_wall_first, kind_inflow, kind_outflow
   use weirsph_kernel, only: support_radius2, kernel_norm, gauss_exp
   use weirsph_cell_list, only: row_range
@@ -36,7 +39,7 @@ contains
     integer(ik), intent(in) :: cell_of(*), cell_start(*), order(*)
 
     integer(ik) :: i, j, k, kfirst, klast, cx, cz, dcz
-    real(dp) :: xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, voli
+    real(dp) :: xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, voli, phii
     real(dp) :: xij, zij, r2, r, f, volj, rhoj, pt, fm, q2, frep
     real(dp) :: sdiv, sdiff, sfx, sfz, srx, srz
     real(dp) :: fac, inv_d2, r2max, r02, gx, gz, drho
@@ -51,10 +54,10 @@ contains
     gz = prm%gz
     plates = prm%n_plates > 0
 
-    !$omp parallel do schedule(static) default(none) &
+    !$omp parallel do schedule(dynamic, 256) default(none) &
     !$omp shared(n, state, m, kind, face, aux, rates, prm, grid, cell_of, cell_start, order) &
     !$omp shared(fac, inv_d2, r2max, r02, use_corr, plates, gx, gz) &
-    !$omp private(i, j, k, kfirst, klast, cx, cz, dcz, xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, voli) &
+    !$omp private(i, j, k, kfirst, klast, cx, cz, dcz, xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, voli, phii) &
     !$omp private(xij, zij, r2, r, f, volj, rhoj, pt, fm, q2, frep, sdiv, sdiff, sfx, sfz, srx, srz, drho, near)
     do i = 1, n
       if (kind(i) /= kind_fluid) then
@@ -80,7 +83,8 @@ contains
       ci = aux(ic, i)
       voli = aux(ivol, i)
       vi2 = voli*voli
-      ai = aux(irc2, i)
+      ai = aux(ihrc2, i)
+      phii = aux(iphi, i)
       ! only a particle near a thin plate can have a neighbour hidden behind it
       near = plates
       if (near) near = plate_near(prm, xi, zi)
@@ -112,7 +116,7 @@ contains
           drho = rhoi - rhoj
           ! loop-invariant test: the compiler unswitches it, so a scene without the
           ! correction does not pay for Pi_ij
-          if (use_corr) drho = drho - 0.5_dp*(ai + aux(irc2, j))*(gx*xij + gz*zij)
+          if (use_corr) drho = drho + (ai + aux(ihrc2, j))*(aux(iphi, j) - phii)
           sdiff = sdiff + max(ci, aux(ic, j))*volj*drho*f*r
           ! momentum: Hu & Adams inter-particle pressure
           pt = (rhoj*pi + rhoi*aux(ip, j))/(rhoi + rhoj)

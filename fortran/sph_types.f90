@@ -3,18 +3,20 @@
 !> Field layout of the arrays Python owns:
 !>   state(:, 1:5) = x, z, u, w, rho      rates(:, 1:5) = dx/dt, dz/dt, du/dt, dw/dt, drho/dt
 !>     (shape (cap, 5), a column per field: the stage updates stream whole columns)
-!>   aux(1:4, :)   = p, c, V = m/rho, rho/c^2
-!>     (shape (4, cap), a particle's four values side by side: the pair loops gather all
-!>     four for every neighbour j, from one cache line instead of four)
+!>   aux(1:5, :)   = p, c, V = m/rho, rho/(2 c^2), phi = g . x
+!>     (shape (5, cap), a particle's values side by side: the pair loops gather them all
+!>     for every neighbour j, from one or two cache lines instead of five). The last two
+!>     make the hydrostatic correction Pi_ij = (rho_i/(2c_i^2) + rho_j/(2c_j^2)) (phi_j - phi_i)
+!>     (METHOD §3; -g . x_ij = phi_j - phi_i) an add, a subtract and a multiply per pair.
 module weirsph_sph_types
   use weirsph_kinds, only: dp, ik
   implicit none
   private
   public :: sph_params, cell_grid
-  public :: ix, iz, iu, iw, irho, ip, ic, ivol, irc2, nstate, naux, max_thin_plates
+  public :: ix, iz, iu, iw, irho, ip, ic, ivol, ihrc2, iphi, nstate, naux, max_thin_plates
 
   integer, parameter :: ix = 1, iz = 2, iu = 3, iw = 4, irho = 5, nstate = 5
-  integer, parameter :: ip = 1, ic = 2, ivol = 3, irc2 = 4, naux = 4
+  integer, parameter :: ip = 1, ic = 2, ivol = 3, ihrc2 = 4, iphi = 5, naux = 5
   integer, parameter :: max_thin_plates = 16
 
   !> Physical and numerical constants of one run (METHOD §1-4).

@@ -7,7 +7,7 @@
 !>   5. fluid pair sums (METHOD §3)
 module weirsph_sweep
   use weirsph_kinds, only: dp, ik
-  use weirsph_sph_types, only: sph_params, cell_grid, ix, iz, irho, ip, ic, ivol, irc2, naux
+  use weirsph_sph_types, only: sph_params, cell_grid, ix, iz, irho, ip, ic, ivol, ihrc2, iphi, naux
   use weirsph_particle_kinds, only: is_wall
   use weirsph_eos, only: tait_pressure, tait_sound_speed
   use weirsph_cell_list, only: build_cell_list
@@ -20,7 +20,7 @@ module weirsph_sweep
 
 contains
 
-  !> Pressure, sound speed, volume and rho/c^2 of every non-wall particle.
+  !> Pressure, sound speed, volume, rho/(2 c^2) and phi = g . x of every non-wall particle.
   subroutine fluid_eos(cap, n, state, m, kind, aux, prm)
     integer(ik), intent(in) :: cap, n
     real(dp), intent(in) :: state(cap, *), m(*)
@@ -37,7 +37,8 @@ contains
       aux(ip, i) = tait_pressure(rho, prm%rho0, prm%c0)
       aux(ic, i) = c
       aux(ivol, i) = m(i)/rho
-      aux(irc2, i) = rho/(c*c)
+      aux(ihrc2, i) = 0.5_dp*rho/(c*c)
+      aux(iphi, i) = prm%gx*state(i, ix) + prm%gz*state(i, iz)
     end do
     !$omp end parallel do
   end subroutine fluid_eos

@@ -5,7 +5,7 @@
 !> neighbour has p = 0, rho = rho0.
 module weirsph_walls
   use weirsph_kinds, only: dp, ik
-  use weirsph_sph_types, only: sph_params, cell_grid, iu, iw, irho, ip, ic, ivol, irc2, naux
+  use weirsph_sph_types, only: sph_params, cell_grid, ix, iz, iu, iw, irho, ip, ic, ivol, ihrc2, iphi, naux
   use weirsph_particle_kinds, only: is_wall
   use weirsph_eos, only: tait_density, tait_sound_speed
   use weirsph_extrapolation, only: hydrostatic_extrapolation
@@ -27,8 +27,9 @@ contains
     real(dp) :: pw, rhow, cw
     logical :: found
 
-    ! walls read only fluid-source rows and write only their own rows: no race
-    !$omp parallel do schedule(static) default(none) &
+    ! walls read only fluid-source rows and write only their own rows: no race; dynamic
+    ! chunks, as the dummies sit together at the end of the store or between the fluid
+    !$omp parallel do schedule(dynamic, 256) default(none) &
     !$omp shared(cap, n, state, kind, face, aux, prm, grid, cell_of, cell_start, order) private(i, pw, rhow, cw, found)
     do i = 1, n
       if (.not. is_wall(kind(i))) cycle
@@ -43,7 +44,8 @@ contains
       aux(ip, i) = pw
       aux(ic, i) = cw
       aux(ivol, i) = prm%dx*prm%dx
-      aux(irc2, i) = rhow/(cw*cw)
+      aux(ihrc2, i) = 0.5_dp*rhow/(cw*cw)
+      aux(iphi, i) = prm%gx*state(i, ix) + prm%gz*state(i, iz)
     end do
     !$omp end parallel do
   end subroutine wall_pressure

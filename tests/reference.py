@@ -177,6 +177,7 @@ def force_sweep(
         rho, u, w  : the state after the sweep (dummy walls get rho from the extrapolated
                      pressure and zero velocity, METHOD §4; other particles unchanged)
         p, c, vol, rho_c2 : pressure, sound speed, volume and rho/c^2 of every particle
+        half_rho_c2, phi  : rho/(2 c^2) and g . x (the solver's stored form of Pi_ij's factors)
         rates      : (N, 5) array of dx/dt, dz/dt, du/dt, dw/dt, drho/dt
         parts      : dict of the separate terms of the fluid rates (for targeted tests):
                      'div' (rho_i sum V_j (u_i - u_j).grad W), 'diff' (the diffusion term),
@@ -322,6 +323,8 @@ def force_sweep(
         "c": c,
         "vol": vol,
         "rho_c2": rho_c2,
+        "half_rho_c2": 0.5 * rho_c2,
+        "phi": gx * x + gz * z,
         "rates": rates,
         "parts": parts,
     }

@@ -362,7 +362,7 @@ def test_a_new_row_carries_nothing_of_a_deleted_one():
     new = slice(2, 4)
     for name in ("rates", "y0", "acc", "cell_of", "order"):
         assert np.all(getattr(store, name)[new] == 0), name
-    assert np.all(store.aux[new, [0, 1, 3]] == 0)
+    assert np.all(store.aux[new][:, [0, 1, 3, 4]] == 0)
     assert np.all(store.aux[new, 2] == 2.0 / 1000.0)
 
 

@@ -317,3 +317,57 @@ def test_run_records_integrator_and_sweeps(tmp_path):
         dt_cfl = INTEGRATORS[name].courant * r.parameters["dx"] / r.parameters["c0"]
         assert np.all(r.series["dt"][1:] <= dt_cfl * (1 + 1e-12))
         assert r.scene["integrator"] == name  # the resolved scene keeps it too
+
+
+# --------------------------------------------------------------------------- one step against NumPy
+def reference_rk4_step(store: ParticleStore, phys: Physics, dt: float) -> np.ndarray:
+    """One classic RK4 step (METHOD §3) with every right-hand side from the brute-force NumPy
+    sums (tests/reference.py): each sweep resets the dummies' density and velocity and the
+    inflow buffer's density, the stages move every particle that is not a wall."""
+    import reference as ref
+
+    n = store.n
+    m, kind = store.m[:n].copy(), store.kind[:n].copy()
+    moving = ~np.isin(kind, (WALL, WALL_FIRST))
+
+    def sweep(y):
+        out = ref.force_sweep(*(y[:, k] for k in range(5)), m, kind, **phys.ref_kwargs())
+        y = y.copy()
+        y[:, 2], y[:, 3], y[:, 4] = out["u"], out["w"], out["rho"]
+        return y, out["rates"]
+
+    y, k1 = sweep(store.state[:n].copy())
+    y0, acc = y.copy(), k1.copy()
+    for h, w in ((0.5 * dt, 2.0), (0.5 * dt, 2.0), (dt, 1.0)):
+        y[moving] = y0[moving] + h * k1[moving]
+        y, k1 = sweep(y)
+        acc[moving] += w * k1[moving]
+    y[moving] = y0[moving] + dt / 6.0 * acc[moving]
+    return y
+
+
+@pytest.mark.parametrize("correction", [1.0, 0.0], ids=["corr", "nocorr"])
+@pytest.mark.parametrize("gravity", [(0.0, -9.81), (1.7, -9.6)], ids=["g_down", "g_tilted"])
+def test_rk4_step_matches_numpy_reference(correction, gravity):
+    """One fused Fortran RK4 step (table exponential, gathered aux, the correction as
+    (A_i + A_j)(phi_j - phi_i)) against RK4 on the plain NumPy sums, on jittered water with
+    random velocities, dummy walls and both buffers: every field within 1e-12 of the step's
+    own change of that field (its largest |y1 - y0| over the moving particles); measured:
+    positions identical, velocities 1e-15, densities 3e-14 (the dummies' extrapolated
+    densities included)."""
+    phys = Physics(gx=gravity[0], gz=gravity[1], correction=correction, inflow=1)
+    store = random_scene(np.random.default_rng(21), phys)
+    n = store.n
+    dt = 2.0e-4  # below the CFL limit of this scene (0.25 dx / (c0 + |u|) = 2.4e-4 s)
+    expected = reference_rk4_step(store, phys, dt)
+    start = store.state[:n].copy()
+    grid = grid_around(store.x, store.z, KAPPA * phys.dx)
+    cell_start = np.zeros(grid.ncell + 1, dtype=np.int32)
+    taken, status, bad = step("rk4", store, phys, grid, cell_start, 0.25, dt)
+    assert status == 0 and taken == dt
+    moving = ~np.isin(store.kinds, (WALL, WALL_FIRST))
+    for k, name in enumerate(("x", "z", "u", "w", "rho")):
+        change = np.max(np.abs(expected[moving, k] - start[moving, k]))
+        err = np.max(np.abs(store.state[:n, k] - expected[:, k]))
+        assert change > 0.0, name
+        assert err <= 1e-12 * change, f"{name}: {err:.3e} of a change {change:.3e} ({err / change:.2e})"

@@ -110,23 +110,28 @@ def test_inflow_deeper_than_domain_is_refused():
 
 def test_coarse_weir_reaches_steady_discharge(tmp_path):
     """The sharp-crested weir at H/dx = 20 from the Rehbock start reaches the steady-state
-    stop with the discharge over the weir within 3 % of the imposed q = 0.203 m^2/s."""
-    scene = weirsph.load_scene("sharp_crested_weir", resolution=20, t_end=5.0)
+    stop with the discharge over the weir within 3 % of the imposed q = 0.203 m^2/s, and the
+    water leaving downstream balances it within 3 %.
+
+    The stop may not fire before 3 s (``after``): until then the downstream pool is still
+    filling, which the exact bookkeeping shows (over 2 to 3 s, 0.19 m^2/s deleted against
+    0.20 to 0.21 injected, q_out 4 to 6 % below q_up); from 3 s on, q_out and the deletion
+    rate stay within 2 % of q_up."""
+    scene = weirsph.load_scene("sharp_crested_weir", resolution=20, t_end=5.5, **{"steady_stop.after": 3.0})
     r = weirsph.run(scene, out=tmp_path, quiet=True)
     assert r.status == "complete"
     import h5py
 
     with h5py.File(r.path) as f:
         t_steady = float(f.attrs["steady_time"])
-    assert math.isfinite(t_steady) and t_steady < 5.0
+    assert math.isfinite(t_steady) and 3.0 < t_steady < 5.5
     t = r.series["time"]
-    steady = (t > t_steady - 0.5) & (t <= t_steady)  # the second half of the steady window
+    steady = (t > t_steady - 1.0) & (t <= t_steady)  # the steady window
     q = r.series["q_up"][steady].mean()  # approach flow = the discharge over the weir
     assert abs(q / 0.203 - 1) < 0.03, q
-    # downstream, the supercritical jet is only 2-3 particles thick at this resolution and
-    # the strip estimator under-reads it a little: mass balance within 5 %
+    # downstream, the supercritical jet is only 2-3 particles thick at this resolution
     q_out = r.series["q_out"][steady].mean()
-    assert abs(q_out / q - 1) < 0.05, (q, q_out)
+    assert abs(q_out / q - 1) < 0.03, (q, q_out)
     _bookkeeping_exact(r.series)
 
 

@@ -13,7 +13,7 @@ from weirsph.particles import FLUID, INFLOW, OUTFLOW, WALL, WALL_FIRST
 
 TOL = 1e-10
 STATE_COLS = ("x", "z", "u", "w", "rho")
-AUX_COLS = ("p", "c", "vol", "rho_c2")
+AUX_COLS = ("p", "c", "vol", "half_rho_c2", "phi")
 
 
 def reference_of(store, phys):

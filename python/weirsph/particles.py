@@ -23,9 +23,9 @@ def output_kinds(store) -> np.ndarray:
     kinds[(face > 0) & (face % 2 == 0)] = GHOST
     return kinds
 
-# state columns: x, z, u, w, rho; aux columns: p, c, V, rho/c^2
+# state columns: x, z, u, w, rho; aux columns: p, c, V, rho/(2 c^2), phi = g . x
 STATE_FIELDS = ("x", "z", "u", "w", "rho")
-AUX_FIELDS = ("p", "c", "vol", "rho_c2")
+AUX_FIELDS = ("p", "c", "vol", "half_rho_c2", "phi")
 
 
 class ParticleStore:
@@ -35,8 +35,9 @@ class ParticleStore:
     ----------
     state : (capacity, 5) float64, Fortran order. x [m], z [m], u [m/s], w [m/s], rho [kg/m^3].
     rates : (capacity, 5) float64. Time derivatives of ``state``.
-    aux : (capacity, 4) float64, C order (a particle's four values side by side; Fortran
-        takes ``aux.T``, shape (4, capacity)). p [Pa], c [m/s], V [m^2], rho/c^2 [kg s^2/m^5].
+    aux : (capacity, 5) float64, C order (a particle's values side by side; Fortran takes
+        ``aux.T``, shape (5, capacity)). p [Pa], c [m/s], V [m^2], rho/(2 c^2) [kg s^2/m^5],
+        phi = g . x [m^2/s^2] (the last two for the hydrostatic correction).
     y0, acc : (capacity, 5) float64. RK4 work arrays.
     m : (capacity,) float64. Mass per unit width [kg/m].
     kind : (capacity,) int32. Particle kind (FLUID, WALL, ...).
@@ -52,7 +53,7 @@ class ParticleStore:
     ARRAYS = {
         "state": (5, np.float64),
         "rates": (5, np.float64),
-        "aux": (4, np.float64),
+        "aux": (5, np.float64),
         "y0": (5, np.float64),
         "acc": (5, np.float64),
         "m": (None, np.float64),
@@ -62,7 +63,7 @@ class ParticleStore:
         "order": (None, np.int32),
     }
     #: arrays kept in C order, a particle's row contiguous: the pair loops gather every
-    #: column of ``aux`` for each neighbour, so one cache line serves all four (Fortran
+    #: column of ``aux`` for each neighbour, so one or two cache lines serve all five (Fortran
     #: receives the transpose, an F-ordered (4, capacity) view, without a copy)
     ROW_MAJOR = frozenset({"aux"})
 
