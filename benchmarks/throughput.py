@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import resource
 import subprocess
 import sys
@@ -126,7 +127,9 @@ def main() -> None:
         # a fresh process per particle count: its peak memory is that run's alone
         cmd = [sys.executable, __file__, "--one", "--particles", str(target), "--threads", *map(str, a.threads),
                "--steps", str(a.steps), "--warmup", str(a.warmup), "--integrator", a.integrator]
-        out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
+        # OpenBLAS's own thread pool would compete with the OpenMP threads timed here
+        env = {**os.environ, "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS", "1")}
+        out = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env).stdout
         for line in out.splitlines():
             if line.startswith("{"):
                 print(line, flush=True)

@@ -11,6 +11,15 @@ A run started with ``checkpoint_every=SECONDS`` can be continued after a crash o
 with ``weirsph.resume("runs/tank")``.
 """
 
+import os as _os
+
+# weirsph's heavy work runs in its own OpenMP threads (set_threads); numpy's OpenBLAS thread
+# pool, which weirsph does not use for anything heavy, otherwise starts a thread per core
+# that competes for the same cores (2 % of the samples of a two-thread run on two cores).
+# Takes effect when weirsph is imported before numpy (the command line always is); an
+# explicit OPENBLAS_NUM_THREADS wins.
+_os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 from .analysis import Frame, Result
 from .checkpoint import CheckpointError
 from .compile import compile_scene
