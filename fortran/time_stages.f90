@@ -96,22 +96,64 @@ contains
     !$omp end parallel do
   end subroutine copy_rows
 
-  !> acc = acc + w k for non-wall particles.
-  subroutine accumulate(cap, n, kind, k, w, acc)
+  !> Start of an RK4 step: y0 = y and acc = k1 on every row, then the first stage
+  !> y = y0 + h k1 on the particles that are not walls.
+  subroutine rk4_begin(cap, n, kind, y, k, h, y0, acc)
     integer(ik), intent(in) :: cap, n
     integer(ik), intent(in) :: kind(*)
-    real(dp), intent(in) :: k(cap, *), w
-    real(dp), intent(inout) :: acc(cap, *)
+    real(dp), intent(inout) :: y(cap, *)
+    real(dp), intent(in) :: k(cap, *), h
+    real(dp), intent(inout) :: y0(cap, *), acc(cap, *)
     integer(ik) :: i, c
-    !$omp parallel do schedule(static) default(none) shared(n, kind, k, w, acc) private(i, c)
+    !$omp parallel do schedule(static) default(none) shared(n, kind, y, k, h, y0, acc) private(i, c)
+    do i = 1, n
+      do c = 1, nstate
+        y0(i, c) = y(i, c)
+        acc(i, c) = k(i, c)
+      end do
+      if (is_wall(kind(i))) cycle
+      do c = 1, nstate
+        y(i, c) = y0(i, c) + h*k(i, c)
+      end do
+    end do
+    !$omp end parallel do
+  end subroutine rk4_begin
+
+  !> acc = acc + w k and the next stage y = y0 + h k, for the particles that are not walls.
+  subroutine rk4_stage(cap, n, kind, y0, k, w, h, acc, y)
+    integer(ik), intent(in) :: cap, n
+    integer(ik), intent(in) :: kind(*)
+    real(dp), intent(in) :: y0(cap, *), k(cap, *), w, h
+    real(dp), intent(inout) :: acc(cap, *), y(cap, *)
+    integer(ik) :: i, c
+    !$omp parallel do schedule(static) default(none) shared(n, kind, y0, k, w, h, acc, y) private(i, c)
     do i = 1, n
       if (is_wall(kind(i))) cycle
       do c = 1, nstate
         acc(i, c) = acc(i, c) + w*k(i, c)
+        y(i, c) = y0(i, c) + h*k(i, c)
       end do
     end do
     !$omp end parallel do
-  end subroutine accumulate
+  end subroutine rk4_stage
+
+  !> Last stage: acc = acc + k4, y = y0 + h acc (h = dt/6), for the particles that are not walls.
+  subroutine rk4_finish(cap, n, kind, y0, k, h, acc, y)
+    integer(ik), intent(in) :: cap, n
+    integer(ik), intent(in) :: kind(*)
+    real(dp), intent(in) :: y0(cap, *), k(cap, *), h
+    real(dp), intent(inout) :: acc(cap, *), y(cap, *)
+    integer(ik) :: i, c
+    !$omp parallel do schedule(static) default(none) shared(n, kind, y0, k, h, acc, y) private(i, c)
+    do i = 1, n
+      if (is_wall(kind(i))) cycle
+      do c = 1, nstate
+        acc(i, c) = acc(i, c) + k(i, c)
+        y(i, c) = y0(i, c) + h*acc(i, c)
+      end do
+    end do
+    !$omp end parallel do
+  end subroutine rk4_finish
 
   !> One RK4 step. On status /= 0 the state is left at the start of the step's failing
   !> stage and bad names the particle (index) that caused it.
@@ -142,25 +184,18 @@ contains
       status = step_not_finite
       return
     end if
-    call copy_rows(cap, n, state, y0)
-    call copy_rows(cap, n, rates, acc)
-
-    call stage_update(cap, n, kind, y0, rates, 0.5_dp*dt, state)
+    ! the stage loops are fused where they touch the same rows (fewer thread barriers),
+    ! each doing the same arithmetic as the separate loops would
+    call rk4_begin(cap, n, kind, state, rates, 0.5_dp*dt, y0, acc)
     call force_sweep(cap, n, state, m, kind, face, aux, rates, prm, grid, cell_of, cell_start, order, status)
     if (status /= 0) go to 900
-    call accumulate(cap, n, kind, rates, 2.0_dp, acc)
-
-    call stage_update(cap, n, kind, y0, rates, 0.5_dp*dt, state)
+    call rk4_stage(cap, n, kind, y0, rates, 2.0_dp, 0.5_dp*dt, acc, state)
     call force_sweep(cap, n, state, m, kind, face, aux, rates, prm, grid, cell_of, cell_start, order, status)
     if (status /= 0) go to 900
-    call accumulate(cap, n, kind, rates, 2.0_dp, acc)
-
-    call stage_update(cap, n, kind, y0, rates, dt, state)
+    call rk4_stage(cap, n, kind, y0, rates, 2.0_dp, dt, acc, state)
     call force_sweep(cap, n, state, m, kind, face, aux, rates, prm, grid, cell_of, cell_start, order, status)
     if (status /= 0) go to 900
-    call accumulate(cap, n, kind, rates, 1.0_dp, acc)
-
-    call stage_update(cap, n, kind, y0, acc, dt/6.0_dp, state)
+    call rk4_finish(cap, n, kind, y0, rates, dt/6.0_dp, acc, state)
     return
 
 900 bad = status
