@@ -9,7 +9,7 @@ the pieces a step is made of, each through its own wrapper:
   step           ``Simulation.step``: the Fortran step + the Python around it (status and
                  thin-plate checks, the scene's effects)
 
-and prints each share of the step:
+and prints each part (ms) and its share of their sum:
   neighbour search = sweeps x cell list
   EOS, wall pressure and pair sums = sweeps x (force sweep - cell list)
   stage updates, copies, dt = Fortran step - sweeps x force sweep
@@ -26,6 +26,7 @@ import argparse
 import json
 import math
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -130,14 +131,14 @@ def perf_split(target: int, steps: int, integrator: str, threads: int) -> dict |
                              capture_output=True, text=True).stdout
     shares: dict[str, float] = {}
     for line in rep.splitlines():
-        parts = line.split()
-        if not parts or not parts[0].endswith("%"):
+        # "    49.79%  [.] __weirsph_pair_sums_MOD_fluid_rates._omp_fn.0   ..."
+        hit = re.match(r"\s*([\d.]+)%\s+\[.\]\s+(\S+)", line)
+        if not hit:
             continue
-        pct = float(parts[0].rstrip("%"))
-        sym = parts[-1]
+        pct, sym = float(hit.group(1)), hit.group(2)
         group = next((g for g, key in PERF_GROUPS if key in sym), None)
         if group is None:
-            group = "exp (libm)" if "exp" in sym and "MOD" not in sym else "other (Python, numpy, kernel)"
+            group = "exp (libm)" if "exp" in sym and "MOD" not in sym else "other (Python, numpy, OpenMP runtime, kernel)"
         shares[group] = shares.get(group, 0.0) + pct
     return dict(sorted(shares.items(), key=lambda kv: -kv[1]))
 
@@ -161,15 +162,17 @@ def main() -> None:
     for target in a.particles:
         r = timings(target, a.rounds, a.integrator, a.threads)
         if a.perf:
-            r["perf_percent"] = perf_split(target, max(20, 2 * a.rounds), a.integrator, a.threads)
+            # enough steps that start-up (imports, scene compiler: about a second) is a small part
+            r["perf_percent"] = perf_split(target, max(10, round(4e6 / target)), a.integrator, a.threads)
         print(json.dumps(r), flush=True)
         step = r["step_s"]
         print(f"\n{r['particles']:,} particles, {a.threads} thread(s), {a.integrator}: "
               f"median step {step * 1e3:.1f} ms ({r['particles'] / step:.3g} particle-steps/s)")
         print("| part of the step | ms | share |")
         print("|---|---|---|")
+        total = sum(r["parts_s"].values())
         for k, v in r["parts_s"].items():
-            print(f"| {k} | {v * 1e3:.2f} | {100 * v / step:.1f} % |")
+            print(f"| {k} | {v * 1e3:.2f} | {100 * v / total:.1f} % |")
         if r.get("perf_percent"):
             print("\nperf samples of the step loop (start-up included):")
             print("| routine group | samples |")

@@ -71,14 +71,16 @@ contains
     real(dp), intent(in) :: y0(cap, *), k(cap, *), h
     real(dp), intent(inout) :: y(cap, *)
     integer(ik) :: i, c
-    !$omp parallel do schedule(static) default(none) shared(n, kind, y0, k, h, y) private(i, c)
-    do i = 1, n
-      if (is_wall(kind(i))) cycle
-      do c = 1, nstate
+    !$omp parallel default(none) shared(n, kind, y0, k, h, y) private(i, c)
+    do c = 1, nstate
+      !$omp do schedule(static)
+      do i = 1, n
+        if (is_wall(kind(i))) cycle
         y(i, c) = y0(i, c) + h*k(i, c)
       end do
+      !$omp end do nowait
     end do
-    !$omp end parallel do
+    !$omp end parallel
   end subroutine stage_update
 
   !> y = x on the first n rows (every column), split over the threads like the other loops.
@@ -87,13 +89,15 @@ contains
     real(dp), intent(in) :: x(cap, *)
     real(dp), intent(inout) :: y(cap, *)
     integer(ik) :: i, c
-    !$omp parallel do schedule(static) default(none) shared(n, x, y) private(i, c)
-    do i = 1, n
-      do c = 1, nstate
+    !$omp parallel default(none) shared(n, x, y) private(i, c)
+    do c = 1, nstate
+      !$omp do schedule(static)
+      do i = 1, n
         y(i, c) = x(i, c)
       end do
+      !$omp end do nowait
     end do
-    !$omp end parallel do
+    !$omp end parallel
   end subroutine copy_rows
 
   !> Start of an RK4 step: y0 = y and acc = k1 on every row, then the first stage
@@ -105,18 +109,19 @@ contains
     real(dp), intent(in) :: k(cap, *), h
     real(dp), intent(inout) :: y0(cap, *), acc(cap, *)
     integer(ik) :: i, c
-    !$omp parallel do schedule(static) default(none) shared(n, kind, y, k, h, y0, acc) private(i, c)
-    do i = 1, n
-      do c = 1, nstate
+    ! column by column (five streams at a time, not twenty); a static schedule gives each
+    ! thread the same rows in every column, so no barrier is needed between columns
+    !$omp parallel default(none) shared(n, kind, y, k, h, y0, acc) private(i, c)
+    do c = 1, nstate
+      !$omp do schedule(static)
+      do i = 1, n
         y0(i, c) = y(i, c)
         acc(i, c) = k(i, c)
+        if (.not. is_wall(kind(i))) y(i, c) = y(i, c) + h*k(i, c)
       end do
-      if (is_wall(kind(i))) cycle
-      do c = 1, nstate
-        y(i, c) = y0(i, c) + h*k(i, c)
-      end do
+      !$omp end do nowait
     end do
-    !$omp end parallel do
+    !$omp end parallel
   end subroutine rk4_begin
 
   !> acc = acc + w k and the next stage y = y0 + h k, for the particles that are not walls.
@@ -126,15 +131,17 @@ contains
     real(dp), intent(in) :: y0(cap, *), k(cap, *), w, h
     real(dp), intent(inout) :: acc(cap, *), y(cap, *)
     integer(ik) :: i, c
-    !$omp parallel do schedule(static) default(none) shared(n, kind, y0, k, w, h, acc, y) private(i, c)
-    do i = 1, n
-      if (is_wall(kind(i))) cycle
-      do c = 1, nstate
+    !$omp parallel default(none) shared(n, kind, y0, k, w, h, acc, y) private(i, c)
+    do c = 1, nstate
+      !$omp do schedule(static)
+      do i = 1, n
+        if (is_wall(kind(i))) cycle
         acc(i, c) = acc(i, c) + w*k(i, c)
         y(i, c) = y0(i, c) + h*k(i, c)
       end do
+      !$omp end do nowait
     end do
-    !$omp end parallel do
+    !$omp end parallel
   end subroutine rk4_stage
 
   !> Last stage: acc = acc + k4, y = y0 + h acc (h = dt/6), for the particles that are not walls.
@@ -144,15 +151,17 @@ contains
     real(dp), intent(in) :: y0(cap, *), k(cap, *), h
     real(dp), intent(inout) :: acc(cap, *), y(cap, *)
     integer(ik) :: i, c
-    !$omp parallel do schedule(static) default(none) shared(n, kind, y0, k, h, acc, y) private(i, c)
-    do i = 1, n
-      if (is_wall(kind(i))) cycle
-      do c = 1, nstate
+    !$omp parallel default(none) shared(n, kind, y0, k, h, acc, y) private(i, c)
+    do c = 1, nstate
+      !$omp do schedule(static)
+      do i = 1, n
+        if (is_wall(kind(i))) cycle
         acc(i, c) = acc(i, c) + k(i, c)
         y(i, c) = y0(i, c) + h*acc(i, c)
       end do
+      !$omp end do nowait
     end do
-    !$omp end parallel do
+    !$omp end parallel
   end subroutine rk4_finish
 
   !> One RK4 step. On status /= 0 the state is left at the start of the step's failing
