@@ -48,10 +48,12 @@ def main() -> None:
     ap.add_argument("--resolution", type=float, default=100)
     ap.add_argument("--steps", type=int, default=400)
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--effects", nargs="+", choices=sorted(CASES), default=list(CASES))
     a = ap.parse_args()
     weirsph.set_threads(a.threads)
     rows = []
-    for effect, (name, on, off) in CASES.items():
+    for effect in a.effects:
+        name, on, off = CASES[effect]
         t_on, t_off = paired_steps(weirsph.load_scene(name, resolution=a.resolution, **on),
                                    weirsph.load_scene(name, resolution=a.resolution, **off), a.steps)
         ratio = t_on / t_off
