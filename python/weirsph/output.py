@@ -49,6 +49,7 @@ class RunWriter:
         self.run_id = uuid.uuid4().hex
         self.n_series = 0  #: rows of every /series dataset
         self.file = h5py.File(self.path, "w")
+        _metadata_to_disk_on_flush_only(self.file)
         f = self.file
         f.attrs["format"] = FORMAT
         f.attrs["version"] = VERSION
@@ -91,6 +92,7 @@ class RunWriter:
             self.file = h5py.File(self.path, "a", locking=True)
         except OSError as e:
             raise RunFileError(f"{self.path}: cannot be opened for appending; is its run still going? ({e})") from None
+        _metadata_to_disk_on_flush_only(self.file)
         f = self.file
         frames = f["frames"]
         for name in sorted(frames):
@@ -191,6 +193,21 @@ class RunWriter:
         tmp = self.xdmf_path.with_suffix(".xdmf.tmp")
         tmp.write_text(text)
         os.replace(tmp, self.xdmf_path)
+
+
+def _metadata_to_disk_on_flush_only(f: h5py.File) -> None:
+    """Keep HDF5's metadata in memory until the next flush: the library may otherwise evict
+    (write) an updated B-tree node or object header between flushes, while the superblock on
+    disk still describes the file as of the last flush, and a process killed then leaves a
+    file whose metadata points past its end ("addr overflow"). With evictions off, the file
+    on disk changes its metadata only inside a flush (after every frame and series block).
+    The cache then holds the metadata of every object written (a few kB a frame)."""
+    cfg = f.id.get_mdc_config()
+    cfg.evictions_enabled = False
+    cfg.incr_mode = 0  # H5C_incr__off, as HDF5 requires without evictions
+    cfg.flash_incr_mode = 0  # H5C_flash_incr__off
+    cfg.decr_mode = 0  # H5C_decr__off
+    f.id.set_mdc_config(cfg)
 
 
 def _write_scene(f: h5py.File, compiled) -> None:
