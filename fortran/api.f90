@@ -69,7 +69,7 @@ end subroutine omp_threads
 subroutine neighbour_pairs(n, x, z, support, xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, &
                            max_pairs, pair_i, pair_j, npairs, status)
   use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
-  use weirsph_cell_list, only: build_cell_list, row_range
+  use weirsph_cell_list, only: build_cell_list, neighbours_of
   use weirsph_kernel, only: kappa, support_radius2
   implicit none
   integer(c_int32_t), intent(in) :: n, ncx, ncz, ncell1, max_pairs
@@ -77,7 +77,7 @@ subroutine neighbour_pairs(n, x, z, support, xmin, zmin, cell_size, ncx, ncz, nc
   integer(c_int32_t), intent(inout) :: cell_of(n), cell_start(ncell1), order(n)
   integer(c_int32_t), intent(inout) :: pair_i(max_pairs), pair_j(max_pairs)
   integer(c_int32_t), intent(out) :: npairs, status
-  integer(c_int32_t) :: i, j, k, kfirst, klast, cx, cz, dcz
+  integer(c_int32_t) :: i, nfound, stored
   real(c_double) :: r2max
   npairs = 0
   if (ncell1 < ncx*ncz + 1) then
@@ -88,21 +88,10 @@ subroutine neighbour_pairs(n, x, z, support, xmin, zmin, cell_size, ncx, ncz, nc
   if (status /= 0) return
   r2max = support_radius2(support/kappa)
   do i = 1, n
-    cx = mod(cell_of(i) - 1, ncx)
-    cz = (cell_of(i) - 1)/ncx
-    do dcz = -1, 1
-      call row_range(cx, cz + dcz, ncx, ncz, cell_start, kfirst, klast)
-      do k = kfirst, klast
-        j = order(k)
-        if (j == i) cycle
-        if ((x(i) - x(j))**2 + (z(i) - z(j))**2 >= r2max) cycle
-        npairs = npairs + 1
-        if (npairs <= max_pairs) then
-          pair_i(npairs) = i
-          pair_j(npairs) = j
-        end if
-      end do
-    end do
+    stored = min(npairs, max_pairs)
+    call neighbours_of(i, x, z, ncx, ncz, cell_of, cell_start, order, r2max, pair_j(stored + 1:max_pairs), nfound)
+    pair_i(stored + 1:min(stored + nfound, max_pairs)) = i
+    npairs = npairs + nfound
   end do
 end subroutine neighbour_pairs
 
@@ -129,14 +118,14 @@ end subroutine cell_list
 subroutine neighbour_counts(n, x, z, support, xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, &
                             counts, status)
   use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
-  use weirsph_cell_list, only: build_cell_list, row_range
+  use weirsph_cell_list, only: build_cell_list, neighbours_of
   use weirsph_kernel, only: kappa, support_radius2
   implicit none
   integer(c_int32_t), intent(in) :: n, ncx, ncz, ncell1
   real(c_double), intent(in) :: x(n), z(n), support, xmin, zmin, cell_size
   integer(c_int32_t), intent(inout) :: cell_of(n), cell_start(ncell1), order(n), counts(n)
   integer(c_int32_t), intent(out) :: status
-  integer(c_int32_t) :: i, j, k, kfirst, klast, cx, cz, dcz
+  integer(c_int32_t) :: i, none(0)
   real(c_double) :: r2max
   if (ncell1 < ncx*ncz + 1) then
     status = -1
@@ -146,20 +135,9 @@ subroutine neighbour_counts(n, x, z, support, xmin, zmin, cell_size, ncx, ncz, n
   if (status /= 0) return
   r2max = support_radius2(support/kappa)
   !$omp parallel do schedule(dynamic, 256) default(none) shared(n, x, z, ncx, ncz, cell_of, cell_start, order, counts, r2max) &
-  !$omp private(i, j, k, kfirst, klast, cx, cz, dcz)
+  !$omp private(i, none)
   do i = 1, n
-    counts(i) = 0
-    cx = mod(cell_of(i) - 1, ncx)
-    cz = (cell_of(i) - 1)/ncx
-    do dcz = -1, 1
-      call row_range(cx, cz + dcz, ncx, ncz, cell_start, kfirst, klast)
-      do k = kfirst, klast
-        j = order(k)
-        if (j == i) cycle
-        if ((x(i) - x(j))**2 + (z(i) - z(j))**2 >= r2max) cycle
-        counts(i) = counts(i) + 1
-      end do
-    end do
+    call neighbours_of(i, x, z, ncx, ncz, cell_of, cell_start, order, r2max, none, counts(i))
   end do
   !$omp end parallel do
 end subroutine neighbour_counts

@@ -9,7 +9,7 @@ module weirsph_cell_list
   use weirsph_kinds, only: dp, ik
   implicit none
   private
-  public :: build_cell_list, row_range
+  public :: build_cell_list, row_range, neighbours_of
 
 contains
 
@@ -89,4 +89,29 @@ contains
     kfirst = cell_start(row + max(cx - 1, 0_ik) + 1)
     klast = cell_start(row + min(cx + 1, ncx - 1_ik) + 2) - 1
   end subroutine row_range
+
+  !> The particles j /= i in the three rows of cells around particle i with squared
+  !> distance below r2max: nfound of them, the first size(found) stored in found (in the
+  !> order of the cell list). A zero-size found only counts them.
+  pure subroutine neighbours_of(i, x, z, ncx, ncz, cell_of, cell_start, order, r2max, found, nfound)
+    integer(ik), intent(in) :: i, ncx, ncz
+    real(dp), intent(in) :: x(*), z(*), r2max
+    integer(ik), intent(in) :: cell_of(*), cell_start(*), order(*)
+    integer(ik), intent(inout) :: found(:)
+    integer(ik), intent(out) :: nfound
+    integer(ik) :: j, k, kfirst, klast, cx, cz, dcz
+    nfound = 0
+    cx = mod(cell_of(i) - 1, ncx)
+    cz = (cell_of(i) - 1)/ncx
+    do dcz = -1, 1
+      call row_range(cx, cz + dcz, ncx, ncz, cell_start, kfirst, klast)
+      do k = kfirst, klast
+        j = order(k)
+        if (j == i) cycle
+        if ((x(i) - x(j))**2 + (z(i) - z(j))**2 >= r2max) cycle
+        nfound = nfound + 1
+        if (nfound <= size(found)) found(nfound) = j
+      end do
+    end do
+  end subroutine neighbours_of
 end module weirsph_cell_list

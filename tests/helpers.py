@@ -6,6 +6,7 @@ import math
 import os
 import subprocess
 import sys
+import textwrap
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -195,3 +196,31 @@ def start_cli(*args) -> subprocess.Popen:
     """Start ``weirsph ARGS`` in the background (stdout and stderr captured)."""
     return subprocess.Popen(weirsph_cmd() + [str(a) for a in args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, env=ENV)
+
+
+#: a scene meant to fail: water thrown upwards at 4 m/s in a tank without a lid leaves the
+#: domain (an instability)
+FOUNTAIN = textwrap.dedent("""
+    # water thrown upwards at 4 m/s in a tank without a lid leaves the domain
+    name = "fountain"
+    depth = 0.5
+    resolution = 10
+    t_end = 1.0
+    output_interval = 0.02
+    [domain]
+    x = [-0.2, 1.2]
+    z = [-0.2, 0.7]
+    [[fluid]]
+    x = [0.0, 1.0]
+    z = [0.0, 0.5]
+    velocity = [0.0, 4.0]
+    [[wall]]
+    x = [-0.2, 1.2]
+    z = [-0.2, 0.0]
+    [[wall]]
+    x = [-0.2, 0.0]
+    z = [-0.2, 0.7]
+    [[wall]]
+    x = [1.0, 1.2]
+    z = [-0.2, 0.7]
+""")

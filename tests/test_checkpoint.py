@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 import weirsph
-from helpers import ENV, run_cli, start_cli
+from helpers import ENV, FOUNTAIN, run_cli, start_cli
 from weirsph import checkpoint
 from weirsph.compile import compile_scene
 from weirsph.particles import FLUID, WALL, ParticleStore
@@ -422,32 +422,6 @@ def test_effect_states_round_trip_and_continue_bitwise(tmp_path):
 
 
 # ---------------------------------------------------------------------------- instability
-FOUNTAIN = textwrap.dedent("""
-    # water thrown upwards at 4 m/s in a tank without a lid leaves the domain
-    name = "fountain"
-    depth = 0.5
-    resolution = 10
-    t_end = 1.0
-    output_interval = 0.02
-    [domain]
-    x = [-0.2, 1.2]
-    z = [-0.2, 0.7]
-    [[fluid]]
-    x = [0.0, 1.0]
-    z = [0.0, 0.5]
-    velocity = [0.0, 4.0]
-    [[wall]]
-    x = [-0.2, 1.2]
-    z = [-0.2, 0.0]
-    [[wall]]
-    x = [-0.2, 0.0]
-    z = [-0.2, 0.7]
-    [[wall]]
-    x = [1.0, 1.2]
-    z = [-0.2, 0.7]
-""")
-
-
 def test_an_unstable_run_keeps_its_frames_and_its_last_good_state(tmp_path):
     scene = tmp_path / "fountain.toml"
     scene.write_text(FOUNTAIN)

@@ -15,7 +15,7 @@ import pytest
 from matplotlib.image import imread
 
 import weirsph
-from helpers import ENV, PNG_MAGIC, run_cli
+from helpers import ENV, FOUNTAIN, PNG_MAGIC, run_cli
 from weirsph import cli, plots
 
 SUMMARY = re.compile(
@@ -94,31 +94,8 @@ def test_run_progress_bar_only_when_asked(tmp_path):
 
 
 def test_unstable_run_exits_3(tmp_path):
-    # water thrown upwards at 4 m/s in a tank without a lid leaves the domain: an instability
     scene = tmp_path / "fountain.toml"
-    scene.write_text(textwrap.dedent("""
-        name = "fountain"
-        depth = 0.5
-        resolution = 10
-        t_end = 1.0
-        output_interval = 0.02
-        [domain]
-        x = [-0.2, 1.2]
-        z = [-0.2, 0.7]
-        [[fluid]]
-        x = [0.0, 1.0]
-        z = [0.0, 0.5]
-        velocity = [0.0, 4.0]
-        [[wall]]
-        x = [-0.2, 1.2]
-        z = [-0.2, 0.0]
-        [[wall]]
-        x = [-0.2, 0.0]
-        z = [-0.2, 0.7]
-        [[wall]]
-        x = [1.0, 1.2]
-        z = [-0.2, 0.7]
-    """))
+    scene.write_text(FOUNTAIN)
     proc = run_cli("run", scene, "--out", tmp_path / "f", "--threads", "1", "--no-progress")
     assert proc.returncode == 3, proc.stdout + proc.stderr
     err = proc.stderr.strip().splitlines()

@@ -63,34 +63,23 @@ class _Parser(argparse.ArgumentParser):
         raise _UsageError(f"{message} (see '{self.prog} --help')")
 
 
-def _positive_int(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}") from None
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {n}")
-    return n
+def _argument(convert, accept, expected: str):
+    """An argparse type: ``convert`` the text, refuse it unless ``accept`` (finite numbers only),
+    with the message "expected <expected>, got ..."."""
+    def parse(text: str):
+        try:
+            v = convert(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}") from None
+        if not (accept(v) and v != float("inf")):
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
+        return v
+    return parse
 
 
-def _seconds(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number of seconds >= 0, got {text!r}") from None
-    if not (v >= 0 and v != float("inf")):
-        raise argparse.ArgumentTypeError(f"expected a number of seconds >= 0, got {text!r}")
-    return v
-
-
-def _end_time(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an end time in seconds > 0, got {text!r}") from None
-    if not (v > 0 and v != float("inf")):
-        raise argparse.ArgumentTypeError(f"expected an end time in seconds > 0, got {text!r}")
-    return v
+_positive_int = _argument(int, lambda n: n >= 1, "a whole number >= 1")
+_seconds = _argument(float, lambda v: v >= 0, "a number of seconds >= 0")
+_end_time = _argument(float, lambda v: v > 0, "an end time in seconds > 0")
 
 
 def _gif_path(text: str) -> str:
