@@ -49,7 +49,7 @@ and weirsph with ``set_threads(1)``.
 
 Figures: particle-sweeps/s = all particles (fluid and wall) x sweeps / s; neighbours =
 per fluid particle, all particles (fluid and wall, not itself) strictly inside the
-support (3 dx for weirsph, 3.6 dx for PySPH), from weirsph's ``_core.neighbour_pairs``
+support (3 dx for weirsph, 3.6 dx for PySPH), from weirsph's ``core.neighbour_pairs``
 and PySPH's own NNPS (``get_nearest_particles``) on the final state; pair interactions/s
 = that sum over fluid particles x sweeps / s (as throughput.py).  Wall particles' pairs
 with the fluid (each code's wall-pressure extrapolation) are reported in the JSON as
@@ -286,7 +286,7 @@ def resolution_for(target: int) -> int:
 def weirsph_neighbours(sim) -> tuple[int, int]:
     """(fluid-to-any, wall-to-fluid) ordered pairs strictly inside the support (3 dx)."""
     import numpy as np
-    from weirsph import _core
+    from weirsph import core
     from weirsph.particles import FLUID
 
     s, g = sim.store, sim.c.grid
@@ -297,8 +297,8 @@ def weirsph_neighbours(sim) -> tuple[int, int]:
     cell_of = np.zeros(n, dtype=np.int32)
     order = np.zeros(n, dtype=np.int32)
     cell_start = np.zeros(g.ncell + 1, dtype=np.int32)
-    npairs, status = _core.neighbour_pairs(np.ascontiguousarray(s.x), np.ascontiguousarray(s.z), 3.0 * sim.c.dx,
-                                           *g.args(), cell_of, cell_start, order, pi, pj)
+    npairs, status = core.neighbour_pairs(np.ascontiguousarray(s.x), np.ascontiguousarray(s.z), core.KAPPA * sim.c.dx,
+                                          g, cell_of, cell_start, order, pi, pj)
     if status != 0 or npairs > max_pairs:
         raise RuntimeError(f"neighbour_pairs: status {status}, {npairs} pairs for {max_pairs} slots")
     fluid = s.kinds == FLUID

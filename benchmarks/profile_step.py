@@ -3,9 +3,9 @@
 Times, round by round (so a busy machine slows all of a round's pieces alike), the pieces a
 step is made of:
 
-  cell list      ``_core.cell_list``: binning and counting sort (the neighbour search)
+  cell list      ``core.cell_list``: binning and counting sort (the neighbour search)
   force sweep    ``Simulation.sweep``: cell list + EOS + dummy-wall and inflow pressure + pair sums
-  step           ``Simulation.step``: the Fortran step (``_core.rk4_step`` or
+  step           ``Simulation.step``: the Fortran step (``core.step``: ``rk4_step`` or
                  ``symplectic_step``, timed inside it) + the Python around it (status and
                  thin-plate checks, each of the scene's effects, timed on its own)
 
@@ -42,10 +42,9 @@ import numpy as np
 
 #: Fortran symbols (substrings) -> the part of the step they belong to, for --perf
 PERF_GROUPS = [
-    ("pair sums (fluid_rates)", "pair_sums_MOD_fluid_rates"),
-    ("dummy-wall and inflow pressure", "walls_MOD"),
-    ("dummy-wall and inflow pressure", "extrapolation_MOD"),
-    ("inflow pressure (its loop over the store)", "open_boundaries_MOD"),
+    ("pair sums (fluid_rates)", "sweep_MOD_fluid_rates"),
+    ("pair sums (fluid_rates)", "pair_terms_MOD"),
+    ("dummy-wall and inflow pressure", "boundary_pressure_MOD"),
     ("EOS", "sweep_MOD_fluid_eos"),
     ("EOS", "eos_MOD"),
     ("cell list", "cell_list_MOD"),
@@ -75,7 +74,7 @@ def build(target: int, integrator: str, scene: str = "hydrostatic_tank", resolut
 def timings(target: int, rounds: int, integrator: str, threads: int, scene: str = "hydrostatic_tank",
             resolution: float | None = None, t_start: float = 0.0) -> dict:
     import weirsph
-    from weirsph import _core
+    from weirsph import core
 
     weirsph.set_threads(threads)
     sim = build(target, integrator, scene, resolution, t_start)
@@ -83,7 +82,7 @@ def timings(target: int, rounds: int, integrator: str, threads: int, scene: str 
     sweeps = sim.integrator.sweeps
     cell_start = np.zeros(g.ncell + 1, dtype=np.int32)
     t = {"cell list": [], "force sweep": [], "step": [], "Fortran step": []}
-    routine = sim._step_routine
+    routine = core.step
 
     def timed_routine(*args):  # the Fortran call inside Simulation.step, timed on its own
         t0 = time.perf_counter()
@@ -91,7 +90,7 @@ def timings(target: int, rounds: int, integrator: str, threads: int, scene: str 
         t["Fortran step"].append(time.perf_counter() - t0)
         return out
 
-    sim._step_routine = timed_routine
+    core.step = timed_routine  # Simulation.step calls core.step; restored below
     # each Python effect's after_step (buffers, gates, probes, ...), timed inside Simulation.step
     effect_times: dict[str, list[float]] = {e.name: [] for e in sim.effects}
     for e in sim.effects:
@@ -107,7 +106,7 @@ def timings(target: int, rounds: int, integrator: str, threads: int, scene: str 
         cell_of, order = np.zeros(n, dtype=np.int32), np.zeros(n, dtype=np.int32)
         x, z = s.state[:n, 0], s.state[:n, 1]  # contiguous columns of the F-ordered state
         t0 = time.perf_counter()
-        _core.cell_list(x, z, *g.args(), cell_of, cell_start, order)
+        core.cell_list(x, z, g, cell_of, cell_start, order)
         t1 = time.perf_counter()
         sim.sweep()
         t2 = time.perf_counter()
@@ -116,7 +115,7 @@ def timings(target: int, rounds: int, integrator: str, threads: int, scene: str 
         t["cell list"].append(t1 - t0)
         t["force sweep"].append(t2 - t1)
         t["step"].append(t3 - t2)
-    sim._step_routine = routine
+    core.step = routine
     a = {k: np.array(v) for k, v in t.items()}
     # each part from the same round's pieces (taken back to back), then the median over rounds:
     # on a machine whose speed drifts, differences of separate medians can even come out negative
@@ -146,7 +145,7 @@ def perf_split(target: int, steps: int, integrator: str, threads: int, extra: li
                              capture_output=True, text=True).stdout
     shares: dict[str, float] = {}
     for line in rep.splitlines():
-        # "    49.79%  [.] __weirsph_pair_sums_MOD_fluid_rates._omp_fn.0   ..."
+        # "    49.79%  [.] __weirsph_sweep_MOD_fluid_rates._omp_fn.0   ..."
         hit = re.match(r"\s*([\d.]+)%\s+\[.\]\s+(\S+)", line)
         if not hit:
             continue

@@ -40,7 +40,7 @@ EVOLVING = ("state", "rates", "aux", "y0", "acc")
 
 def pair_count(sim) -> int:
     """Ordered fluid-neighbour pairs inside the support (what one sweep evaluates)."""
-    from weirsph import _core
+    from weirsph import core
     from weirsph.particles import FLUID
 
     s, g = sim.store, sim.c.grid
@@ -49,8 +49,8 @@ def pair_count(sim) -> int:
     cell_of = np.zeros(n, dtype=np.int32)
     order = np.zeros(n, dtype=np.int32)
     cell_start = np.zeros(g.ncell + 1, dtype=np.int32)
-    status = _core.neighbour_counts(np.ascontiguousarray(s.x), np.ascontiguousarray(s.z), 3.0 * sim.c.dx,
-                                    *g.args(), cell_of, cell_start, order, counts)
+    status = core.neighbour_counts(np.ascontiguousarray(s.x), np.ascontiguousarray(s.z), core.KAPPA * sim.c.dx,
+                                   g, cell_of, cell_start, order, counts)
     if status != 0:
         raise RuntimeError(f"neighbour_counts: status {status}")
     return int(counts[s.kinds == FLUID].sum(dtype=np.int64))

@@ -4,6 +4,10 @@
 !> numpy float64 and int32. Arrays are intent(inout) or intent(in): nothing is allocated per
 !> call. Arrays of shape (cap, k) are Fortran-ordered blocks; only the first n rows are used.
 !> Grid arguments (xmin, zmin, cell_size, ncx, ncz) describe the cell list (cell_list.f90).
+!> The physics of a sweep or step is one parameter record (record, nrec = n_par entries) and
+!> one flag word (flags), their indices and bits named in parameters.f90 and exported by
+!> core_sizes and core_names; python/weirsph/core.py builds both by name. The thin-plate
+!> geometry is its own argument (thin_plates.f90), as gates change it during a run.
 
 !> Kernel values W and gradient factors F (grad_i W = F x_ij) at squared distances r2.
 subroutine kernel_values(n, r2, d, w, f)
@@ -69,7 +73,7 @@ end subroutine omp_threads
 subroutine neighbour_pairs(n, x, z, support, xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, &
                            max_pairs, pair_i, pair_j, npairs, status)
   use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
-  use weirsph_cell_list, only: build_cell_list, neighbours_of
+  use weirsph_cell_list, only: cell_grid, make_grid, build_cell_list, neighbours_of
   use weirsph_kernel, only: kappa, support_radius2
   implicit none
   integer(c_int32_t), intent(in) :: n, ncx, ncz, ncell1, max_pairs
@@ -79,17 +83,16 @@ subroutine neighbour_pairs(n, x, z, support, xmin, zmin, cell_size, ncx, ncz, nc
   integer(c_int32_t), intent(out) :: npairs, status
   integer(c_int32_t) :: i, nfound, stored
   real(c_double) :: r2max
+  type(cell_grid) :: grid
   npairs = 0
-  if (ncell1 < ncx*ncz + 1) then
-    status = -1
-    return
-  end if
-  call build_cell_list(n, x, z, xmin, zmin, cell_size, ncx, ncz, cell_of, cell_start, order, status)
+  call make_grid(ncell1, xmin, zmin, cell_size, ncx, ncz, grid, status)
+  if (status /= 0) return
+  call build_cell_list(n, x, z, grid, cell_of, cell_start, order, status)
   if (status /= 0) return
   r2max = support_radius2(support/kappa)
   do i = 1, n
     stored = min(npairs, max_pairs)
-    call neighbours_of(i, x, z, ncx, ncz, cell_of, cell_start, order, r2max, pair_j(stored + 1:max_pairs), nfound)
+    call neighbours_of(i, x, z, grid, cell_of, cell_start, order, r2max, pair_j(stored + 1:max_pairs), nfound)
     pair_i(stored + 1:min(stored + nfound, max_pairs)) = i
     npairs = npairs + nfound
   end do
@@ -99,17 +102,16 @@ end subroutine neighbour_pairs
 !> search's share of a step, for benchmarks/profile_step.py. status as force_sweep.
 subroutine cell_list(n, x, z, xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, status)
   use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
-  use weirsph_cell_list, only: build_cell_list
+  use weirsph_cell_list, only: cell_grid, make_grid, build_cell_list
   implicit none
   integer(c_int32_t), intent(in) :: n, ncx, ncz, ncell1
   real(c_double), intent(in) :: x(n), z(n), xmin, zmin, cell_size
   integer(c_int32_t), intent(inout) :: cell_of(n), cell_start(ncell1), order(n)
   integer(c_int32_t), intent(out) :: status
-  if (ncell1 < ncx*ncz + 1) then
-    status = -1
-    return
-  end if
-  call build_cell_list(n, x, z, xmin, zmin, cell_size, ncx, ncz, cell_of, cell_start, order, status)
+  type(cell_grid) :: grid
+  call make_grid(ncell1, xmin, zmin, cell_size, ncx, ncz, grid, status)
+  if (status /= 0) return
+  call build_cell_list(n, x, z, grid, cell_of, cell_start, order, status)
 end subroutine cell_list
 
 !> counts(i) = the number of particles j /= i with squared distance below support**2
@@ -118,7 +120,7 @@ end subroutine cell_list
 subroutine neighbour_counts(n, x, z, support, xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, &
                             counts, status)
   use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
-  use weirsph_cell_list, only: build_cell_list, neighbours_of
+  use weirsph_cell_list, only: cell_grid, make_grid, build_cell_list, neighbours_of
   use weirsph_kernel, only: kappa, support_radius2
   implicit none
   integer(c_int32_t), intent(in) :: n, ncx, ncz, ncell1
@@ -127,116 +129,107 @@ subroutine neighbour_counts(n, x, z, support, xmin, zmin, cell_size, ncx, ncz, n
   integer(c_int32_t), intent(out) :: status
   integer(c_int32_t) :: i, none(0)
   real(c_double) :: r2max
-  if (ncell1 < ncx*ncz + 1) then
-    status = -1
-    return
-  end if
-  call build_cell_list(n, x, z, xmin, zmin, cell_size, ncx, ncz, cell_of, cell_start, order, status)
+  type(cell_grid) :: grid
+  call make_grid(ncell1, xmin, zmin, cell_size, ncx, ncz, grid, status)
+  if (status /= 0) return
+  call build_cell_list(n, x, z, grid, cell_of, cell_start, order, status)
   if (status /= 0) return
   r2max = support_radius2(support/kappa)
-  !$omp parallel do schedule(dynamic, 256) default(none) shared(n, x, z, ncx, ncz, cell_of, cell_start, order, counts, r2max) &
+  !$omp parallel do schedule(dynamic, 256) default(none) shared(n, x, z, grid, cell_of, cell_start, order, counts, r2max) &
   !$omp private(i, none)
   do i = 1, n
-    call neighbours_of(i, x, z, ncx, ncz, cell_of, cell_start, order, r2max, none, counts(i))
+    call neighbours_of(i, x, z, grid, cell_of, cell_start, order, r2max, none, counts(i))
   end do
   !$omp end parallel do
 end subroutine neighbour_counts
 
-!> One force sweep (sweep.f90): EOS, wall pressure, and all rates. face and plates describe
-!> the thin plates (thin_plates.f90; n_plates = 0: none, face all 0). status: 0 ok,
-!> -1 cell_start too small, > 0 index of a particle outside the grid.
-subroutine force_sweep(cap, n, state, m, kind, face, aux, rates, &
-                       dx, rho0, c0, gx, gz, repulsion_d, correction, wall_repulsion, inflow, n_plates, plates, &
+!> One force sweep (sweep.f90): EOS, boundary pressures, and all rates. status: 0 ok,
+!> -1 bad arguments (sweep.f90: prepare_call), > 0 index of a particle outside the grid.
+subroutine force_sweep(cap, n, state, m, kind, face, aux, rates, nrec, record, flags, n_plates, ncols, plates, &
                        xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, status)
   use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
-  use weirsph_sph_types, only: sph_params, cell_grid, max_thin_plates
-  use weirsph_sweep, only: sweep => force_sweep
+  use weirsph_parameters, only: physics
+  use weirsph_thin_plates, only: plate_set
+  use weirsph_cell_list, only: cell_grid
+  use weirsph_sweep, only: prepare_call, sweep => force_sweep
   implicit none
-  integer(c_int32_t), intent(in) :: cap, n, ncx, ncz, ncell1, wall_repulsion, inflow, n_plates
+  integer(c_int32_t), intent(in) :: cap, n, nrec, flags, n_plates, ncols, ncx, ncz, ncell1
   real(c_double), intent(inout) :: state(cap, 5), aux(5, cap), rates(cap, 5)
-  real(c_double), intent(in) :: m(cap)
+  real(c_double), intent(in) :: m(cap), record(nrec), plates(4, ncols), xmin, zmin, cell_size
   integer(c_int32_t), intent(in) :: kind(cap), face(cap)
-  real(c_double), intent(in) :: plates(4, 16)  ! 16 = max_thin_plates (sph_types.f90)
-  real(c_double), intent(in) :: dx, rho0, c0, gx, gz, repulsion_d, correction, xmin, zmin, cell_size
   integer(c_int32_t), intent(inout) :: cell_of(cap), cell_start(ncell1), order(cap)
   integer(c_int32_t), intent(out) :: status
-  type(sph_params) :: prm
+  type(physics) :: prm
+  type(plate_set) :: plate_geom
   type(cell_grid) :: grid
-  if (ncell1 < ncx*ncz + 1 .or. n > cap .or. n_plates < 0 .or. n_plates > max_thin_plates) then
-    status = -1
-    return
-  end if
-  prm = sph_params(dx, rho0, c0, gx, gz, repulsion_d, correction, wall_repulsion /= 0, inflow /= 0, n_plates, plates)
-  grid = cell_grid(xmin, zmin, cell_size, ncx, ncz)
-  call sweep(cap, n, state, m, kind, face, aux, rates, prm, grid, cell_of, cell_start, order, status)
+  call prepare_call(cap, n, nrec, record, flags, n_plates, ncols, plates, ncell1, xmin, zmin, cell_size, ncx, ncz, &
+                    prm, plate_geom, grid, status)
+  if (status /= 0) return
+  call sweep(cap, n, state, m, kind, face, aux, rates, prm, plate_geom, grid, cell_of, cell_start, order, status)
 end subroutine force_sweep
 
 !> One RK4 step (time_stages.f90). Returns dt taken, status (0 ok, 1 a particle left the
-!> grid, 2 a non-finite rate, -1 bad workspace) and the offending particle (1-based).
-subroutine rk4_step(cap, n, state, m, kind, face, aux, rates, y0, acc, &
-                    dx, rho0, c0, gx, gz, repulsion_d, correction, wall_repulsion, inflow, n_plates, plates, &
+!> grid, 2 a non-finite rate, -1 bad arguments as force_sweep) and the offending particle
+!> (1-based).
+subroutine rk4_step(cap, n, state, m, kind, face, aux, rates, y0, acc, nrec, record, flags, n_plates, ncols, plates, &
                     xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, &
                     courant, dt_max, dt, status, bad)
   use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
-  use weirsph_sph_types, only: sph_params, cell_grid, max_thin_plates
+  use weirsph_parameters, only: physics
+  use weirsph_thin_plates, only: plate_set
+  use weirsph_cell_list, only: cell_grid
+  use weirsph_sweep, only: prepare_call
   use weirsph_time_stages, only: step => rk4_step
   implicit none
-  integer(c_int32_t), intent(in) :: cap, n, ncx, ncz, ncell1, wall_repulsion, inflow, n_plates
+  integer(c_int32_t), intent(in) :: cap, n, nrec, flags, n_plates, ncols, ncx, ncz, ncell1
   real(c_double), intent(inout) :: state(cap, 5), aux(5, cap), rates(cap, 5), y0(cap, 5), acc(cap, 5)
-  real(c_double), intent(in) :: m(cap)
+  real(c_double), intent(in) :: m(cap), record(nrec), plates(4, ncols), xmin, zmin, cell_size
   integer(c_int32_t), intent(in) :: kind(cap), face(cap)
-  real(c_double), intent(in) :: plates(4, 16)  ! 16 = max_thin_plates (sph_types.f90)
-  real(c_double), intent(in) :: dx, rho0, c0, gx, gz, repulsion_d, correction, xmin, zmin, cell_size
   integer(c_int32_t), intent(inout) :: cell_of(cap), cell_start(ncell1), order(cap)
   real(c_double), intent(in) :: courant, dt_max
   real(c_double), intent(out) :: dt
   integer(c_int32_t), intent(out) :: status, bad
-  type(sph_params) :: prm
+  type(physics) :: prm
+  type(plate_set) :: plate_geom
   type(cell_grid) :: grid
   dt = 0.0_c_double
   bad = 0
-  if (ncell1 < ncx*ncz + 1 .or. n > cap .or. n_plates < 0 .or. n_plates > max_thin_plates) then
-    status = -1
-    return
-  end if
-  prm = sph_params(dx, rho0, c0, gx, gz, repulsion_d, correction, wall_repulsion /= 0, inflow /= 0, n_plates, plates)
-  grid = cell_grid(xmin, zmin, cell_size, ncx, ncz)
-  call step(cap, n, state, m, kind, face, aux, rates, y0, acc, prm, grid, cell_of, cell_start, order, &
+  call prepare_call(cap, n, nrec, record, flags, n_plates, ncols, plates, ncell1, xmin, zmin, cell_size, ncx, ncz, &
+                    prm, plate_geom, grid, status)
+  if (status /= 0) return
+  call step(cap, n, state, m, kind, face, aux, rates, y0, acc, prm, plate_geom, grid, cell_of, cell_start, order, &
             courant, dt_max, dt, status, bad)
 end subroutine rk4_step
 
 !> One step of the second-order symplectic scheme (time_stages.f90), two force sweeps.
-!> Returns dt taken, status (0 ok, 1 a particle left the grid, 2 a non-finite rate, -1 bad
-!> workspace) and the offending particle (1-based), as rk4_step; y0 is its work array.
-subroutine symplectic_step(cap, n, state, m, kind, face, aux, rates, y0, &
-                           dx, rho0, c0, gx, gz, repulsion_d, correction, wall_repulsion, inflow, n_plates, plates, &
+!> Returns dt taken, status and the offending particle as rk4_step; y0 is its work array.
+subroutine symplectic_step(cap, n, state, m, kind, face, aux, rates, y0, nrec, record, flags, n_plates, ncols, plates, &
                            xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, &
                            courant, dt_max, dt, status, bad)
   use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
-  use weirsph_sph_types, only: sph_params, cell_grid, max_thin_plates
+  use weirsph_parameters, only: physics
+  use weirsph_thin_plates, only: plate_set
+  use weirsph_cell_list, only: cell_grid
+  use weirsph_sweep, only: prepare_call
   use weirsph_time_stages, only: step => symplectic_step
   implicit none
-  integer(c_int32_t), intent(in) :: cap, n, ncx, ncz, ncell1, wall_repulsion, inflow, n_plates
+  integer(c_int32_t), intent(in) :: cap, n, nrec, flags, n_plates, ncols, ncx, ncz, ncell1
   real(c_double), intent(inout) :: state(cap, 5), aux(5, cap), rates(cap, 5), y0(cap, 5)
-  real(c_double), intent(in) :: m(cap)
+  real(c_double), intent(in) :: m(cap), record(nrec), plates(4, ncols), xmin, zmin, cell_size
   integer(c_int32_t), intent(in) :: kind(cap), face(cap)
-  real(c_double), intent(in) :: plates(4, 16)  ! 16 = max_thin_plates (sph_types.f90)
-  real(c_double), intent(in) :: dx, rho0, c0, gx, gz, repulsion_d, correction, xmin, zmin, cell_size
   integer(c_int32_t), intent(inout) :: cell_of(cap), cell_start(ncell1), order(cap)
   real(c_double), intent(in) :: courant, dt_max
   real(c_double), intent(out) :: dt
   integer(c_int32_t), intent(out) :: status, bad
-  type(sph_params) :: prm
+  type(physics) :: prm
+  type(plate_set) :: plate_geom
   type(cell_grid) :: grid
   dt = 0.0_c_double
   bad = 0
-  if (ncell1 < ncx*ncz + 1 .or. n > cap .or. n_plates < 0 .or. n_plates > max_thin_plates) then
-    status = -1
-    return
-  end if
-  prm = sph_params(dx, rho0, c0, gx, gz, repulsion_d, correction, wall_repulsion /= 0, inflow /= 0, n_plates, plates)
-  grid = cell_grid(xmin, zmin, cell_size, ncx, ncz)
-  call step(cap, n, state, m, kind, face, aux, rates, y0, prm, grid, cell_of, cell_start, order, &
+  call prepare_call(cap, n, nrec, record, flags, n_plates, ncols, plates, ncell1, xmin, zmin, cell_size, ncx, ncz, &
+                    prm, plate_geom, grid, status)
+  if (status /= 0) return
+  call step(cap, n, state, m, kind, face, aux, rates, y0, prm, plate_geom, grid, cell_of, cell_start, order, &
             courant, dt_max, dt, status, bad)
 end subroutine symplectic_step
 
@@ -248,3 +241,58 @@ subroutine particle_kind_codes(codes)
   integer(c_int32_t), intent(inout) :: codes(5)
   codes = [kind_fluid, kind_wall, kind_wall_first, kind_inflow, kind_outflow]
 end subroutine particle_kind_codes
+
+!> The sizes of the layout (parameters.f90) and the kernel's support radius kappa (in units
+!> of d, kernel.f90): sizes = n_par (record entries), n_flags (flag bits), nstate (state
+!> columns), naux (aux fields), max_thin_plates, name_len (width of one name in core_names).
+subroutine core_sizes(sizes, kappa)
+  use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
+  use weirsph_parameters, only: n_par, n_flags, nstate, naux, max_thin_plates, name_len
+  use weirsph_kernel, only: kernel_kappa => kappa
+  implicit none
+  integer(c_int32_t), intent(inout) :: sizes(6)
+  real(c_double), intent(out) :: kappa
+  sizes = [n_par, n_flags, nstate, naux, max_thin_plates, name_len]
+  kappa = kernel_kappa
+end subroutine core_sizes
+
+!> The names of the layout (parameters.f90), name_len characters each, one after the
+!> other: the n_par record entries by index, the n_flags flag bits by bit, the nstate
+!> state columns, the naux aux fields; owners(k) = the flag bit of the term that reads
+!> record entry k (-1: every sweep does). npar must be n_par (core_sizes); else names
+!> stays blank.
+subroutine core_names(npar, owners, names)
+  use, intrinsic :: iso_c_binding, only: c_int32_t
+  use weirsph_parameters, only: n_par, n_flags, nstate, naux, name_len, &
+                                record_layout, flag_layout, state_layout, aux_layout
+  implicit none
+  integer(c_int32_t), intent(in) :: npar
+  integer(c_int32_t), intent(inout) :: owners(npar)
+  character(len=4096), intent(out) :: names
+  character(len=name_len) :: rec(n_par), flg(n_flags), st(nstate), ax(naux)
+  integer :: own(n_par), k, at
+  names = ""
+  if (npar /= n_par .or. (n_par + n_flags + nstate + naux)*name_len > len(names)) return
+  call record_layout(rec, own)
+  call flag_layout(flg)
+  call state_layout(st)
+  call aux_layout(ax)
+  owners = own
+  at = 0
+  do k = 1, n_par
+    names(at + 1:at + name_len) = rec(k)
+    at = at + name_len
+  end do
+  do k = 1, n_flags
+    names(at + 1:at + name_len) = flg(k)
+    at = at + name_len
+  end do
+  do k = 1, nstate
+    names(at + 1:at + name_len) = st(k)
+    at = at + name_len
+  end do
+  do k = 1, naux
+    names(at + 1:at + name_len) = ax(k)
+    at = at + name_len
+  end do
+end subroutine core_names

@@ -5,29 +5,63 @@
 !> particles of cell c, in ascending index, so the result does not depend on threads.
 !> Cells are numbered row by row, c = cz*ncx + cx + 1, so the three cells cx-1..cx+1 of
 !> one row are contiguous in `order` and a particle's candidates are three index ranges.
+!>
+!> The neighbour walk, the one pattern every pair loop of the core follows (the fluid rates
+!> and the boundary pressures of sweep.f90, neighbours_of below):
+!>
+!>     call candidate_ranges(cell_of(i), grid, cell_start, kfirst, klast)
+!>     do r = 1, 3
+!>       do k = kfirst(r), klast(r)
+!>         j = order(k)
+!>         ... (the caller's distance test and pair terms)
+!>
+!> so the rows are visited in the same order (below, own, above) and the pairs in the
+!> order of the cell list everywhere.
 module weirsph_cell_list
   use weirsph_kinds, only: dp, ik
   implicit none
   private
-  public :: build_cell_list, row_range, neighbours_of
+  public :: cell_grid, make_grid, build_cell_list, candidate_ranges, neighbours_of
+
+  !> Uniform cell grid covering the domain.
+  type :: cell_grid
+    real(dp) :: xmin = 0.0_dp, zmin = 0.0_dp, size = 0.0_dp
+    integer(ik) :: ncx = 0, ncz = 0
+  end type cell_grid
 
 contains
+
+  !> The grid of a call from Python: status = -1 if cell_start (ncell1 entries) is too
+  !> short for it (fewer than ncx ncz + 1 entries), else 0.
+  pure subroutine make_grid(ncell1, xmin, zmin, cell_size, ncx, ncz, grid, status)
+    integer(ik), intent(in) :: ncell1, ncx, ncz
+    real(dp), intent(in) :: xmin, zmin, cell_size
+    type(cell_grid), intent(out) :: grid
+    integer(ik), intent(out) :: status
+    grid = cell_grid(xmin, zmin, cell_size, ncx, ncz)
+    status = 0
+    if (ncell1 < ncx*ncz + 1) status = -1
+  end subroutine make_grid
 
   !> Bin n particles into the grid and sort them by cell.
   !>
   !> status = 0 on success; otherwise the index of the first particle outside the grid
   !> (it left the domain: an instability or a leak through a wall).
-  subroutine build_cell_list(n, x, z, xmin, zmin, cell_size, ncx, ncz, cell_of, cell_start, order, status)
-    integer(ik), intent(in) :: n, ncx, ncz
+  subroutine build_cell_list(n, x, z, grid, cell_of, cell_start, order, status)
+    integer(ik), intent(in) :: n
     real(dp), intent(in) :: x(*), z(*)
-    real(dp), intent(in) :: xmin, zmin, cell_size
+    type(cell_grid), intent(in) :: grid
     integer(ik), intent(out) :: cell_of(*), cell_start(*), order(*)
     integer(ik), intent(out) :: status
-    integer(ik) :: i, c, cx, cz, ncell, first_out
-    real(dp) :: inv_h, sx, sz
+    integer(ik) :: i, c, cx, cz, ncell, first_out, ncx, ncz
+    real(dp) :: inv_h, sx, sz, xmin, zmin
 
+    ncx = grid%ncx
+    ncz = grid%ncz
+    xmin = grid%xmin
+    zmin = grid%zmin
     ncell = ncx*ncz
-    inv_h = 1.0_dp/cell_size
+    inv_h = 1.0_dp/grid%size
     ! binning is independent per particle; the first particle outside the grid is a min
     ! reduction, so status does not depend on the thread count
     first_out = n + 1
@@ -90,22 +124,37 @@ contains
     klast = cell_start(row + min(cx + 1, ncx - 1_ik) + 2) - 1
   end subroutine row_range
 
-  !> The particles j /= i in the three rows of cells around particle i with squared
-  !> distance below r2max: nfound of them, the first size(found) stored in found (in the
-  !> order of the cell list). A zero-size found only counts them.
-  pure subroutine neighbours_of(i, x, z, ncx, ncz, cell_of, cell_start, order, r2max, found, nfound)
-    integer(ik), intent(in) :: i, ncx, ncz
+  !> The candidates of a particle in cell `cell`: the up-to-nine cells around it as three
+  !> index ranges kfirst(r):klast(r) of `order`, r = 1, 2, 3 the rows below, at and above
+  !> (an empty range for a row outside the grid).
+  pure subroutine candidate_ranges(cell, grid, cell_start, kfirst, klast)
+    integer(ik), intent(in) :: cell
+    type(cell_grid), intent(in) :: grid
+    integer(ik), intent(in) :: cell_start(*)
+    integer(ik), intent(out) :: kfirst(3), klast(3)
+    integer(ik) :: cx, cz, r
+    cx = mod(cell - 1, grid%ncx)
+    cz = (cell - 1)/grid%ncx
+    do r = 1, 3
+      call row_range(cx, cz + r - 2, grid%ncx, grid%ncz, cell_start, kfirst(r), klast(r))
+    end do
+  end subroutine candidate_ranges
+
+  !> The particles j /= i around particle i (the neighbour walk) with squared distance
+  !> below r2max: nfound of them, the first size(found) stored in found (in the order of
+  !> the cell list). A zero-size found only counts them.
+  pure subroutine neighbours_of(i, x, z, grid, cell_of, cell_start, order, r2max, found, nfound)
+    integer(ik), intent(in) :: i
     real(dp), intent(in) :: x(*), z(*), r2max
+    type(cell_grid), intent(in) :: grid
     integer(ik), intent(in) :: cell_of(*), cell_start(*), order(*)
     integer(ik), intent(inout) :: found(:)
     integer(ik), intent(out) :: nfound
-    integer(ik) :: j, k, kfirst, klast, cx, cz, dcz
+    integer(ik) :: j, k, r, kfirst(3), klast(3)
     nfound = 0
-    cx = mod(cell_of(i) - 1, ncx)
-    cz = (cell_of(i) - 1)/ncx
-    do dcz = -1, 1
-      call row_range(cx, cz + dcz, ncx, ncz, cell_start, kfirst, klast)
-      do k = kfirst, klast
+    call candidate_ranges(cell_of(i), grid, cell_start, kfirst, klast)
+    do r = 1, 3
+      do k = kfirst(r), klast(r)
         j = order(k)
         if (j == i) cycle
         if ((x(i) - x(j))**2 + (z(i) - z(j))**2 >= r2max) cycle

@@ -1,66 +1,205 @@
 !> One force sweep: every right-hand side for every particle from the current state.
 !>
-!>   1. cell list (neighbour search)
-!>   2. fluid and buffer pressure from the Tait EOS (METHOD §1)
-!>   3. dummy-wall pressure extrapolated from the fluid (METHOD §4)
-!>   4. inflow-buffer pressure extrapolated from the fluid (METHOD §5), if the scene has one
-!>   5. fluid pair sums (METHOD §3)
+!>   1. cell list (neighbour search, cell_list.f90)
+!>   2. aux fields of the fluid and the buffers from the Tait EOS (METHOD §1): fluid_eos
+!>   3. pressure of the dummy walls (METHOD §4) and of the inflow buffer (METHOD §5), by
+!>      extrapolation from the fluid of step 2: boundary_pressure.f90
+!>   4. fluid rates (METHOD §3-4): fluid_rates, one neighbour walk over the pair terms of
+!>      pair_terms.f90
+!>
+!> prepare_call is the check and set-up that every api.f90 routine taking the store does
+!> before it calls in here.
 module weirsph_sweep
   use weirsph_kinds, only: dp, ik
-  use weirsph_sph_types, only: sph_params, cell_grid, ix, iz, irho, ip, ic, ivol, ihrc2, iphi, naux
-  use weirsph_particle_kinds, only: is_wall
-  use weirsph_eos, only: tait_pressure, tait_sound_speed
-  use weirsph_cell_list, only: build_cell_list
-  use weirsph_walls, only: wall_pressure
-  use weirsph_pair_sums, only: fluid_rates
-  use weirsph_open_boundaries, only: inflow_pressure
+  use weirsph_parameters, only: physics, flag_on, flag_hydrostatic_correction, flag_wall_repulsion, n_par, &
+                                par_dx, par_rho0, par_c0, par_gx, par_gz, par_repulsion_d, max_thin_plates, &
+                                ix, iz, iu, iw, irho, ip, ic, ivol, ihrc2, iphi, naux
+  use weirsph_particle_kinds, only: is_wall, kind_fluid, kind_wall_first, kind_inflow, kind_outflow
+  use weirsph_kernel, only: support_radius2, kernel_norm, gauss_exp
+  use weirsph_eos, only: tait_pressure, set_aux
+  use weirsph_cell_list, only: cell_grid, make_grid, build_cell_list, candidate_ranges
+  use weirsph_thin_plates, only: plate_set, plate_near, pair_visible
+  use weirsph_boundary_pressure, only: boundary_pressure
+  use weirsph_pair_terms, only: continuity_pair, pressure_pair, wall_repulsion_pair
   implicit none
   private
-  public :: force_sweep, fluid_eos
+  public :: prepare_call, force_sweep, fluid_eos
 
 contains
 
-  !> Pressure, sound speed, volume, rho/(2 c^2) and phi = g . x of every non-wall particle.
+  !> Check the arguments of a call from Python and gather them: status = -1 if cell_start
+  !> (ncell1 entries) is too short for the grid, n > cap, the record does not have n_par
+  !> entries (nrec), the plate geometry not max_thin_plates columns (ncols) or the plate
+  !> count is outside 0 .. max_thin_plates; else status = 0.
+  subroutine prepare_call(cap, n, nrec, record, flags, n_plates, ncols, plate_geometry, &
+                          ncell1, xmin, zmin, cell_size, ncx, ncz, prm, plates, grid, status)
+    integer(ik), intent(in) :: cap, n, nrec, flags, n_plates, ncols, ncell1, ncx, ncz
+    real(dp), intent(in) :: record(nrec), plate_geometry(4, ncols), xmin, zmin, cell_size
+    type(physics), intent(out) :: prm
+    type(plate_set), intent(out) :: plates
+    type(cell_grid), intent(out) :: grid
+    integer(ik), intent(out) :: status
+    call make_grid(ncell1, xmin, zmin, cell_size, ncx, ncz, grid, status)
+    if (n > cap .or. nrec /= n_par .or. ncols /= max_thin_plates .or. n_plates < 0 .or. n_plates > max_thin_plates) &
+      status = -1
+    if (status /= 0) return
+    prm = physics(record, flags)
+    plates = plate_set(n_plates, plate_geometry)
+  end subroutine prepare_call
+
+  !> Aux fields of every particle that is not a wall, from its density (Tait EOS).
   subroutine fluid_eos(cap, n, state, m, kind, aux, prm)
     integer(ik), intent(in) :: cap, n
     real(dp), intent(in) :: state(cap, *), m(*)
     integer(ik), intent(in) :: kind(*)
     real(dp), intent(inout) :: aux(naux, *)
-    type(sph_params), intent(in) :: prm
+    type(physics), intent(in) :: prm
     integer(ik) :: i
-    real(dp) :: rho, c
-    !$omp parallel do schedule(static) default(none) shared(n, state, m, kind, aux, prm) private(i, rho, c)
+    real(dp) :: rho
+    !$omp parallel do schedule(static) default(none) shared(n, state, m, kind, aux, prm) private(i, rho)
     do i = 1, n
       if (is_wall(kind(i))) cycle
       rho = state(i, irho)
-      c = tait_sound_speed(rho, prm%rho0, prm%c0)
-      aux(ip, i) = tait_pressure(rho, prm%rho0, prm%c0)
-      aux(ic, i) = c
-      aux(ivol, i) = m(i)/rho
-      aux(ihrc2, i) = 0.5_dp*rho/(c*c)
-      aux(iphi, i) = prm%gx*state(i, ix) + prm%gz*state(i, iz)
+      call set_aux(aux(:, i), prm, tait_pressure(rho, prm%v(par_rho0), prm%v(par_c0)), rho, m(i)/rho, &
+                   state(i, ix), state(i, iz))
     end do
     !$omp end parallel do
   end subroutine fluid_eos
 
   !> Evaluate all rates. status = 0, or the index of a particle outside the grid.
-  subroutine force_sweep(cap, n, state, m, kind, face, aux, rates, prm, grid, cell_of, cell_start, order, status)
+  subroutine force_sweep(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, status)
     integer(ik), intent(in) :: cap, n
     real(dp), intent(inout) :: state(cap, *)
     real(dp), intent(in) :: m(*)
     integer(ik), intent(in) :: kind(*), face(*)
     real(dp), intent(inout) :: aux(naux, *), rates(cap, *)
-    type(sph_params), intent(in) :: prm
+    type(physics), intent(in) :: prm
+    type(plate_set), intent(in) :: plates
     type(cell_grid), intent(in) :: grid
     integer(ik), intent(out) :: cell_of(*), cell_start(*), order(*)
     integer(ik), intent(out) :: status
 
-    call build_cell_list(n, state(:, ix), state(:, iz), grid%xmin, grid%zmin, grid%size, grid%ncx, grid%ncz, &
-                         cell_of, cell_start, order, status)
+    call build_cell_list(n, state(:, ix), state(:, iz), grid, cell_of, cell_start, order, status)
     if (status /= 0) return
     call fluid_eos(cap, n, state, m, kind, aux, prm)
-    call wall_pressure(cap, n, state, kind, face, aux, prm, grid, cell_of, cell_start, order)
-    if (prm%inflow) call inflow_pressure(cap, n, state, m, kind, face, aux, prm, grid, cell_of, cell_start, order)
-    call fluid_rates(cap, n, state, m, kind, face, aux, rates, prm, grid, cell_of, cell_start, order)
+    call boundary_pressure(cap, n, state, m, kind, face, aux, prm, plates, grid, cell_of, cell_start, order)
+    call fluid_rates(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order)
   end subroutine force_sweep
+
+  !> Right-hand sides of the fluid particles (the terms: pair_terms.f90): one gather loop
+  !> per particle i that writes only to particle i (results do not depend on the thread
+  !> count, nor on how the particles are dealt out: dynamically, in chunks of 256, since
+  !> walls and buffers cost next to nothing here and fluid particles near a wall or the
+  !> surface fewer pairs). Buffers move with their own (prescribed or frozen) velocity;
+  !> walls stay put.
+  subroutine fluid_rates(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order)
+    integer(ik), intent(in) :: cap, n
+    real(dp), intent(in) :: state(cap, *), m(*), aux(naux, *)
+    integer(ik), intent(in) :: kind(*), face(*)
+    real(dp), intent(inout) :: rates(cap, *)
+    type(physics), intent(in) :: prm
+    type(plate_set), intent(in) :: plates
+    type(cell_grid), intent(in) :: grid
+    integer(ik), intent(in) :: cell_of(*), cell_start(*), order(*)
+
+    integer(ik) :: i, j, k, r, kfirst(3), klast(3)
+    real(dp) :: xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, voli, phii
+    real(dp) :: xij, zij, r2, rij, f, volj, rhoj, div, diff
+    real(dp) :: sdiv, sdiff, sfx, sfz, srx, srz, fm, frep
+    real(dp) :: dx, fac, inv_d2, r2max, r02, gx, gz, repulsion_d
+    logical :: corrected, repulsion, near
+
+    dx = prm%v(par_dx)
+    fac = -2.0_dp*kernel_norm(dx)/(dx*dx)
+    inv_d2 = 1.0_dp/(dx*dx)
+    r2max = support_radius2(dx)
+    r02 = dx*dx
+    gx = prm%v(par_gx)
+    gz = prm%v(par_gz)
+    repulsion_d = prm%v(par_repulsion_d)
+    ! loop-invariant switches: the compiler unswitches them, so a scene without a term does
+    ! not pay for it
+    corrected = flag_on(prm, flag_hydrostatic_correction)
+    repulsion = flag_on(prm, flag_wall_repulsion)
+
+    !$omp parallel do schedule(dynamic, 256) default(none) &
+    !$omp shared(n, state, m, kind, face, aux, rates, plates, grid, cell_of, cell_start, order) &
+    !$omp shared(fac, inv_d2, r2max, r02, gx, gz, repulsion_d, corrected, repulsion) &
+    !$omp private(i, j, k, r, kfirst, klast, xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, voli, phii) &
+    !$omp private(xij, zij, r2, rij, f, volj, rhoj, div, diff, sdiv, sdiff, sfx, sfz, srx, srz, fm, frep, near)
+    do i = 1, n
+      if (kind(i) /= kind_fluid) then
+        if (kind(i) == kind_inflow .or. kind(i) == kind_outflow) then
+          rates(i, ix) = state(i, iu)
+          rates(i, iz) = state(i, iw)
+        else
+          rates(i, ix) = 0.0_dp
+          rates(i, iz) = 0.0_dp
+        end if
+        rates(i, iu) = 0.0_dp
+        rates(i, iw) = 0.0_dp
+        rates(i, irho) = 0.0_dp
+        cycle
+      end if
+      xi = state(i, ix)
+      zi = state(i, iz)
+      ui = state(i, iu)
+      wi = state(i, iw)
+      rhoi = state(i, irho)
+      pi = aux(ip, i)
+      ci = aux(ic, i)
+      voli = aux(ivol, i)
+      vi2 = voli*voli
+      ai = aux(ihrc2, i)
+      phii = aux(iphi, i)
+      ! only a particle near a thin plate can have a neighbour hidden behind it
+      near = plates%n_plates > 0
+      if (near) near = plate_near(plates, xi, zi)
+      sdiv = 0.0_dp
+      sdiff = 0.0_dp
+      sfx = 0.0_dp
+      sfz = 0.0_dp
+      srx = 0.0_dp
+      srz = 0.0_dp
+      call candidate_ranges(cell_of(i), grid, cell_start, kfirst, klast)
+      do r = 1, 3
+        do k = kfirst(r), klast(r)
+          j = order(k)
+          xij = xi - state(j, ix)
+          zij = zi - state(j, iz)
+          r2 = xij*xij + zij*zij
+          if (r2 >= r2max .or. j == i) cycle
+          if (near) then
+            if (.not. pair_visible(plates, xi, zi, state(j, ix), state(j, iz), face(j))) cycle
+          end if
+          f = fac*gauss_exp(r2*inv_d2)
+          rij = sqrt(r2)
+          volj = aux(ivol, j)
+          rhoj = state(j, irho)
+          call continuity_pair(ui, wi, state(j, iu), state(j, iw), xij, zij, f, rij, volj, rhoi, rhoj, ci, aux(ic, j), &
+                               ai, aux(ihrc2, j), phii, aux(iphi, j), corrected, div, diff)
+          sdiv = sdiv + div
+          sdiff = sdiff + diff
+          fm = pressure_pair(vi2, volj, pi, aux(ip, j), rhoi, rhoj, f)
+          sfx = sfx + fm*xij
+          sfz = sfz + fm*zij
+          if (kind(j) == kind_wall_first .and. r2 < r02) then
+            frep = wall_repulsion_pair(r2, r02)
+            srx = srx + frep*xij
+            srz = srz + frep*zij
+          end if
+        end do
+      end do
+      rates(i, ix) = ui
+      rates(i, iz) = wi
+      rates(i, irho) = rhoi*sdiv + sdiff
+      rates(i, iu) = -sfx/m(i) + gx
+      rates(i, iw) = -sfz/m(i) + gz
+      if (repulsion) then
+        rates(i, iu) = rates(i, iu) + repulsion_d*srx
+        rates(i, iw) = rates(i, iw) + repulsion_d*srz
+      end if
+    end do
+    !$omp end parallel do
+  end subroutine fluid_rates
 end module weirsph_sweep

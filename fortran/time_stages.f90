@@ -12,8 +12,10 @@
 !> their own velocity and keep u, w and rho as the first sweep of the step left them.
 module weirsph_time_stages
   use weirsph_kinds, only: dp, ik
-  use weirsph_sph_types, only: sph_params, cell_grid, nstate, ix, iz, iu, iw, irho, naux
+  use weirsph_parameters, only: physics, par_dx, par_c0, nstate, ix, iz, iu, iw, irho, naux
   use weirsph_particle_kinds, only: kind_fluid, is_wall
+  use weirsph_cell_list, only: cell_grid
+  use weirsph_thin_plates, only: plate_set
   use weirsph_sweep, only: force_sweep
   implicit none
   private
@@ -30,7 +32,7 @@ contains
     integer(ik), intent(in) :: cap, n
     real(dp), intent(in) :: state(cap, *), rates(cap, *)
     integer(ik), intent(in) :: kind(*)
-    type(sph_params), intent(in) :: prm
+    type(physics), intent(in) :: prm
     real(dp), intent(in) :: courant, dt_max
     real(dp), intent(out) :: dt
     integer(ik), intent(out) :: bad
@@ -60,8 +62,8 @@ contains
       dt = 0.0_dp
       return
     end if
-    dt = min(dt_max, courant*prm%dx/(prm%c0 + sqrt(u2max)))
-    if (a2max > 0.0_dp) dt = min(dt, 0.25_dp*sqrt(prm%dx/sqrt(a2max)))
+    dt = min(dt_max, courant*prm%v(par_dx)/(prm%v(par_c0) + sqrt(u2max)))
+    if (a2max > 0.0_dp) dt = min(dt, 0.25_dp*sqrt(prm%v(par_dx)/sqrt(a2max)))
   end subroutine stable_dt
 
   !> y = y0 + h k for every particle that is not a wall (walls are set by extrapolation).
@@ -164,16 +166,18 @@ contains
     !$omp end parallel
   end subroutine rk4_finish
 
-  !> One RK4 step. On status /= 0 the state is left at the start of the step's failing
-  !> stage and bad names the particle (index) that caused it.
-  subroutine rk4_step(cap, n, state, m, kind, face, aux, rates, y0, acc, prm, grid, cell_of, cell_start, order, &
-                      courant, dt_max, dt, status, bad)
+  !> The start of every step: a force sweep at the state of the step's start and the
+  !> stable dt from its rates. status = step_ok, or step_left_grid / step_not_finite with
+  !> bad the particle (index) that caused it (dt = 0 then).
+  subroutine step_prologue(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, &
+                           courant, dt_max, dt, status, bad)
     integer(ik), intent(in) :: cap, n
     real(dp), intent(inout) :: state(cap, *)
     real(dp), intent(in) :: m(*)
     integer(ik), intent(in) :: kind(*), face(*)
-    real(dp), intent(inout) :: aux(naux, *), rates(cap, *), y0(cap, *), acc(cap, *)
-    type(sph_params), intent(in) :: prm
+    real(dp), intent(inout) :: aux(naux, *), rates(cap, *)
+    type(physics), intent(in) :: prm
+    type(plate_set), intent(in) :: plates
     type(cell_grid), intent(in) :: grid
     integer(ik), intent(out) :: cell_of(*), cell_start(*), order(*)
     real(dp), intent(in) :: courant, dt_max
@@ -182,27 +186,47 @@ contains
 
     dt = 0.0_dp
     bad = 0
-    call force_sweep(cap, n, state, m, kind, face, aux, rates, prm, grid, cell_of, cell_start, order, status)
+    call force_sweep(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, status)
     if (status /= 0) then
       bad = status
       status = step_left_grid
       return
     end if
     call stable_dt(cap, n, state, kind, rates, prm, courant, dt_max, dt, bad)
-    if (bad /= 0) then
-      status = step_not_finite
-      return
-    end if
+    status = step_ok
+    if (bad /= 0) status = step_not_finite
+  end subroutine step_prologue
+
+  !> One RK4 step. On status /= 0 the state is left at the start of the step's failing
+  !> stage and bad names the particle (index) that caused it.
+  subroutine rk4_step(cap, n, state, m, kind, face, aux, rates, y0, acc, prm, plates, grid, cell_of, cell_start, order, &
+                      courant, dt_max, dt, status, bad)
+    integer(ik), intent(in) :: cap, n
+    real(dp), intent(inout) :: state(cap, *)
+    real(dp), intent(in) :: m(*)
+    integer(ik), intent(in) :: kind(*), face(*)
+    real(dp), intent(inout) :: aux(naux, *), rates(cap, *), y0(cap, *), acc(cap, *)
+    type(physics), intent(in) :: prm
+    type(plate_set), intent(in) :: plates
+    type(cell_grid), intent(in) :: grid
+    integer(ik), intent(out) :: cell_of(*), cell_start(*), order(*)
+    real(dp), intent(in) :: courant, dt_max
+    real(dp), intent(out) :: dt
+    integer(ik), intent(out) :: status, bad
+
+    call step_prologue(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, &
+                       courant, dt_max, dt, status, bad)
+    if (status /= step_ok) return
     ! the stage loops are fused where they touch the same rows (fewer thread barriers),
     ! each doing the same arithmetic as the separate loops would
     call rk4_begin(cap, n, kind, state, rates, 0.5_dp*dt, y0, acc)
-    call force_sweep(cap, n, state, m, kind, face, aux, rates, prm, grid, cell_of, cell_start, order, status)
+    call force_sweep(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, status)
     if (status /= 0) go to 900
     call rk4_stage(cap, n, kind, y0, rates, 2.0_dp, 0.5_dp*dt, acc, state)
-    call force_sweep(cap, n, state, m, kind, face, aux, rates, prm, grid, cell_of, cell_start, order, status)
+    call force_sweep(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, status)
     if (status /= 0) go to 900
     call rk4_stage(cap, n, kind, y0, rates, 2.0_dp, dt, acc, state)
-    call force_sweep(cap, n, state, m, kind, face, aux, rates, prm, grid, cell_of, cell_start, order, status)
+    call force_sweep(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, status)
     if (status /= 0) go to 900
     call rk4_finish(cap, n, kind, y0, rates, dt/6.0_dp, acc, state)
     return
@@ -254,37 +278,28 @@ contains
   !> self-contained (no rates carried between calls, which particle insertion and deletion
   !> between steps would invalidate). On status /= 0 the state is left at the start of the
   !> step's failing stage and bad names the particle (index) that caused it, as rk4_step.
-  subroutine symplectic_step(cap, n, state, m, kind, face, aux, rates, y0, prm, grid, cell_of, cell_start, order, &
-                             courant, dt_max, dt, status, bad)
+  subroutine symplectic_step(cap, n, state, m, kind, face, aux, rates, y0, prm, plates, grid, cell_of, cell_start, &
+                             order, courant, dt_max, dt, status, bad)
     integer(ik), intent(in) :: cap, n
     real(dp), intent(inout) :: state(cap, *)
     real(dp), intent(in) :: m(*)
     integer(ik), intent(in) :: kind(*), face(*)
     real(dp), intent(inout) :: aux(naux, *), rates(cap, *), y0(cap, *)
-    type(sph_params), intent(in) :: prm
+    type(physics), intent(in) :: prm
+    type(plate_set), intent(in) :: plates
     type(cell_grid), intent(in) :: grid
     integer(ik), intent(out) :: cell_of(*), cell_start(*), order(*)
     real(dp), intent(in) :: courant, dt_max
     real(dp), intent(out) :: dt
     integer(ik), intent(out) :: status, bad
 
-    dt = 0.0_dp
-    bad = 0
-    call force_sweep(cap, n, state, m, kind, face, aux, rates, prm, grid, cell_of, cell_start, order, status)
-    if (status /= 0) then
-      bad = status
-      status = step_left_grid
-      return
-    end if
-    call stable_dt(cap, n, state, kind, rates, prm, courant, dt_max, dt, bad)
-    if (bad /= 0) then
-      status = step_not_finite
-      return
-    end if
+    call step_prologue(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, &
+                       courant, dt_max, dt, status, bad)
+    if (status /= step_ok) return
     call copy_rows(cap, n, state, y0)
 
     call stage_update(cap, n, kind, y0, rates, 0.5_dp*dt, state)
-    call force_sweep(cap, n, state, m, kind, face, aux, rates, prm, grid, cell_of, cell_start, order, status)
+    call force_sweep(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, status)
     if (status /= 0) then
       bad = status
       status = step_left_grid

@@ -12,10 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
-from weirsph import _core
+from weirsph import core
 from weirsph.particles import FLUID, INFLOW, OUTFLOW, WALL, WALL_FIRST, ParticleStore
 
-KAPPA = 3.0
+KAPPA = core.KAPPA
 
 
 @dataclass
@@ -48,6 +48,8 @@ def grid_around(x, z, cell_size, pad=None):
 
 @dataclass
 class Physics:
+    """Named physics of a test sweep; :meth:`record` gives the core's record and flag word."""
+
     dx: float = 0.02
     rho0: float = 1000.0
     c0: float = 20.0
@@ -57,15 +59,22 @@ class Physics:
     correction: float = 1.0
     wall_repulsion: int = 1
     inflow: int = 0
-    #: thin plates: (4, 16) Fortran-order array of mid-plane x, bottom z, top z, reach [m]
-    plates: np.ndarray = field(default_factory=lambda: np.zeros((4, 16), order="F"))
+    #: thin plates: (4, MAX_THIN_PLATES) Fortran-order array of mid-plane x, bottom z, top z, reach [m]
+    plates: np.ndarray = field(default_factory=lambda: core.no_plates()[1])
     n_plates: int = 0
 
-    def args(self):
-        return (
-            self.dx, self.rho0, self.c0, self.gx, self.gz, self.repulsion_d, self.correction,
-            self.wall_repulsion, self.inflow, self.n_plates, self.plates,
-        )
+    def record(self) -> core.Physics:
+        """The record and flag word, built by the function the solver uses."""
+        flags = {
+            "hydrostatic_correction": self.correction != 0.0,
+            "wall_repulsion": bool(self.wall_repulsion),
+            "inflow_buffer": bool(self.inflow),
+        }
+        return core.physics(vars(self), [name for name, on in flags.items() if on])
+
+    def plate_args(self) -> tuple:
+        """The core's thin-plate argument: (count, geometry)."""
+        return self.n_plates, self.plates
 
     def ref_kwargs(self):
         return dict(
@@ -92,15 +101,12 @@ def copy_store(store: ParticleStore) -> ParticleStore:
 
 
 def sweep(store: ParticleStore, phys: Physics, grid: Grid | None = None):
-    """Call _core.force_sweep on the store's own arrays; returns (status, cell_start)."""
+    """Call core.force_sweep on the store's own arrays; returns (status, cell_start)."""
     if grid is None:
         grid = grid_around(store.x, store.z, KAPPA * phys.dx)
     cell_start = np.zeros(grid.ncell + 1, dtype=np.int32)
-    status = _core.force_sweep(
-        store.n, store.state, store.m, store.kind, store.face, store.aux.T, store.rates,
-        *phys.args(), *grid.args(), store.cell_of, cell_start, store.order,
-    )
-    return int(status), cell_start
+    status = core.force_sweep(store, phys.record(), grid, cell_start, phys.plate_args())
+    return status, cell_start
 
 
 def random_scene(rng: np.random.Generator, phys: Physics, nx=14, nz=10, jitter=0.25, buffers=True):
@@ -168,7 +174,7 @@ def hydrostatic_block(phys: Physics, nx: int, nz: int, balanced: bool):
     else:
         p = rho0 * g * depth
         rho = np.empty_like(p)
-        _core.eos_density(p, rho0, c0, rho)
+        core.eos_density(p, rho0, c0, rho)
     store = ParticleStore(64)
     store.add(x, z, 0.0, 0.0, rho, rho * dx * dx, FLUID)
     return store

@@ -1,4 +1,4 @@
-"""The cell-linked list (fortran/cell_list.f90) through ``_core.neighbour_pairs``: it must find
+"""The cell-linked list (fortran/cell_list.f90) through ``core.neighbour_pairs``: it must find
 exactly the pairs closer than the support that a brute-force search finds."""
 
 import math
@@ -8,7 +8,7 @@ import pytest
 
 import reference as ref
 from helpers import Grid, grid_around
-from weirsph import _core
+from weirsph import core
 
 
 def cell_pairs(x, z, support, grid, max_pairs=None):
@@ -23,7 +23,7 @@ def cell_pairs(x, z, support, grid, max_pairs=None):
         max_pairs = max(n * n, 1)
     pi = np.zeros(max_pairs, dtype=np.int32)
     pj = np.zeros(max_pairs, dtype=np.int32)
-    npairs, status = _core.neighbour_pairs(x, z, support, *grid.args(), cell_of, cell_start, order, pi, pj)
+    npairs, status = core.neighbour_pairs(x, z, support, grid, cell_of, cell_start, order, pi, pj)
     k = min(npairs, max_pairs)
     pairs = set(zip((pi[:k] - 1).tolist(), (pj[:k] - 1).tolist()))
     return pairs, int(npairs), int(status), cell_of, cell_start, order
@@ -163,7 +163,7 @@ def test_cell_start_too_small():
     order = np.zeros(2, dtype=np.int32)
     pi = np.zeros(4, dtype=np.int32)
     pj = np.zeros(4, dtype=np.int32)
-    npairs, status = _core.neighbour_pairs(x, z, 0.1, *grid.args(), cell_of, cell_start, order, pi, pj)
+    npairs, status = core.neighbour_pairs(x, z, 0.1, grid, cell_of, cell_start, order, pi, pj)
     assert status == -1 and npairs == 0
 
 
@@ -213,22 +213,22 @@ def test_neighbour_counts_match_brute_force(layout):
     i, _ = ref.brute_pairs(x, z, support)
     expected = np.bincount(i, minlength=x.size)
     assert expected.sum() > 100 and expected.max() > expected.min()
-    before = _core.omp_threads(0)
+    before = core.threads(0)
     try:
         for threads in (1, 2):
-            _core.omp_threads(threads)
+            core.threads(threads)
             counts = np.zeros(x.size, dtype=np.int32)
             cell_of, order = np.zeros(x.size, dtype=np.int32), np.zeros(x.size, dtype=np.int32)
             cell_start = np.zeros(grid.ncell + 1, dtype=np.int32)
-            status = _core.neighbour_counts(x, z, support, *grid.args(), cell_of, cell_start, order, counts)
+            status = core.neighbour_counts(x, z, support, grid, cell_of, cell_start, order, counts)
             assert status == 0
             assert np.array_equal(counts, expected)
     finally:
-        _core.omp_threads(before)
+        core.threads(before)
 
 
 def test_cell_list_alone_is_the_sweeps_list():
-    """_core.cell_list (the profile's neighbour-search timing) builds the same list as the
+    """core.cell_list (the profile's neighbour-search timing) builds the same list as the
     search behind neighbour_pairs, sorted by cell; a particle outside the grid is named."""
     rng = np.random.default_rng(12)
     x, z = uniform_set(rng, 300, 1.0)
@@ -236,8 +236,8 @@ def test_cell_list_alone_is_the_sweeps_list():
     _, _, status, cell_of, cell_start, order = cell_pairs(x, z, 0.06, grid)
     assert status == 0
     c_of, c_start, c_order = (np.zeros_like(a) for a in (cell_of, cell_start, order))
-    assert _core.cell_list(x, z, *grid.args(), c_of, c_start, c_order) == 0
+    assert core.cell_list(x, z, grid, c_of, c_start, c_order) == 0
     assert np.array_equal(c_of, cell_of) and np.array_equal(c_start, cell_start) and np.array_equal(c_order, order)
     check_list_invariants(x, z, grid, c_of, c_start, c_order)
     x[17] = np.nan
-    assert _core.cell_list(x, z, *grid.args(), c_of, c_start, c_order) == 18
+    assert core.cell_list(x, z, grid, c_of, c_start, c_order) == 18

@@ -1,10 +1,10 @@
-"""The Tait equation of state of METHOD §1 (gamma = 7), through ``_core.eos_pressure`` / ``eos_density``."""
+"""The Tait equation of state of METHOD §1 (gamma = 7), through ``core.eos_pressure`` / ``eos_density``."""
 
 import numpy as np
 import pytest
 
 import reference as ref
-from weirsph import _core
+from weirsph import core
 
 CASES = [(1000.0, 20.0), (1000.0, 62.6), (998.2, 1.5)]
 
@@ -13,14 +13,14 @@ def pressure(rho, rho0, c0):
     rho = np.ascontiguousarray(rho, dtype=np.float64)
     p = np.zeros_like(rho)
     c = np.zeros_like(rho)
-    _core.eos_pressure(rho, rho0, c0, p, c)
+    core.eos_pressure(rho, rho0, c0, p, c)
     return p, c
 
 
 def density(p, rho0, c0):
     p = np.ascontiguousarray(p, dtype=np.float64)
     rho = np.zeros_like(p)
-    _core.eos_density(p, rho0, c0, rho)
+    core.eos_density(p, rho0, c0, rho)
     return rho
 
 

@@ -16,7 +16,7 @@ import pytest
 
 import weirsph
 from helpers import KAPPA, Physics, copy_store, grid_around, random_scene
-from weirsph import SceneError, _core
+from weirsph import SceneError, core
 from weirsph.particles import FLUID, INFLOW, OUTFLOW, WALL, WALL_FIRST, ParticleStore
 from weirsph.scene import INTEGRATORS
 
@@ -26,18 +26,14 @@ G = 9.81
 @pytest.fixture
 def threads():
     """Restore the OpenMP thread count after a test that changes it."""
-    before = _core.omp_threads(0)
+    before = core.threads(0)
     yield
-    _core.omp_threads(before)
+    core.threads(before)
 
 
 def step(name: str, s: ParticleStore, phys: Physics, grid, cell_start, courant: float, dt_max: float):
     """One step of integrator ``name`` on a store's own arrays; returns (dt, status, bad)."""
-    work = [getattr(s, w) for w in INTEGRATORS[name].work]
-    return getattr(_core, INTEGRATORS[name].routine)(
-        s.n, s.state, s.m, s.kind, s.face, s.aux.T, s.rates, *work, *phys.args(), *grid.args(),
-        s.cell_of, cell_start, s.order, courant, dt_max,
-    )
+    return core.step(INTEGRATORS[name].routine, s, phys.record(), grid, cell_start, courant, dt_max, phys.plate_args())
 
 
 # --------------------------------------------------------------------------- order of accuracy
@@ -186,7 +182,7 @@ def test_symplectic_threads_bitwise_identical(threads):
     grid = grid_around(base.x, base.z, KAPPA * phys.dx, pad=3 * phys.dx)
     results = []
     for k in (1, 2, 1):
-        assert _core.omp_threads(k) == k
+        assert core.threads(k) == k
         s = copy_store(base)
         cell_start = np.zeros(grid.ncell + 1, dtype=np.int32)
         dts = []

@@ -1,4 +1,4 @@
-"""The truncated Gaussian kernel of METHOD §2, through ``_core.kernel_values``."""
+"""The truncated Gaussian kernel of METHOD §2, through ``core.kernel_values``."""
 
 import math
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import reference as ref
-from weirsph import _core
+from weirsph import core
 
 KAPPA = ref.KAPPA
 
@@ -15,7 +15,7 @@ def kernel(r2, d):
     r2 = np.ascontiguousarray(r2, dtype=np.float64)
     w = np.zeros_like(r2)
     f = np.zeros_like(r2)
-    _core.kernel_values(r2, d, w, f)
+    core.kernel_values(r2, d, w, f)
     return w, f
 
 
@@ -71,7 +71,7 @@ def test_gaussian_exp_within_one_and_a_half_ulp():
     s2 = np.concatenate([rng.uniform(0.0, 9.0, 200_000), nodes, nodes[:-1] + 1 / 128,
                          np.nextafter(nodes[:-1] + 1 / 128, 0.0), np.nextafter(nodes[1:], 0.0)])
     e = np.zeros_like(s2)
-    _core.gaussian_exp(s2, e)
+    core.gaussian_exp(s2, e)
     exact = np.exp(-s2.astype(np.longdouble))
     if np.finfo(np.longdouble).eps >= np.finfo(np.float64).eps:
         pytest.skip("no extended precision on this platform")

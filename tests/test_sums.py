@@ -1,4 +1,4 @@
-"""``_core.force_sweep`` (EOS, dummy-wall pressure and every fluid rate, METHOD §1-4) against
+"""``core.force_sweep`` (EOS, dummy-wall pressure and every fluid rate, METHOD §1-4) against
 the brute-force NumPy reference, and the conservation and hydrostatic properties it must have."""
 
 import math
@@ -8,7 +8,7 @@ import pytest
 
 import reference as ref
 from helpers import KAPPA, Physics, copy_store, grid_around, hydrostatic_block, random_scene, sweep
-from weirsph import _core
+from weirsph import core
 from weirsph.particles import FLUID, INFLOW, OUTFLOW, WALL, WALL_FIRST
 
 TOL = 1e-10
@@ -38,9 +38,9 @@ def assert_close_columns(actual, expected, names, rows=None):
 @pytest.fixture
 def threads():
     """Restore the OpenMP thread count after a test that changes it."""
-    before = _core.omp_threads(0)
+    before = core.threads(0)
     yield
-    _core.omp_threads(before)
+    core.threads(before)
 
 
 def scene_with_garbage_walls(seed, phys):
@@ -159,7 +159,7 @@ def test_threads_bitwise_identical(threads):
     base = random_scene(np.random.default_rng(12), phys, nx=24, nz=14)
     results = []
     for k in (1, 2, 1):
-        got = _core.omp_threads(k)
+        got = core.threads(k)
         assert got == k
         store = copy_store(base)
         status, cell_start = sweep(store, phys)

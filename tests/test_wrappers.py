@@ -14,7 +14,8 @@ import pytest
 import reference as ref
 import weirsph
 from helpers import KAPPA, Physics, grid_around, random_scene
-from weirsph import _core
+from weirsph import _core, compile, core, particles, probes
+from weirsph.scene import INTEGRATORS
 from weirsph.particles import FLUID, INFLOW, OUTFLOW, WALL, WALL_FIRST
 
 COPY_MESSAGES = ("copied an array", "created an array from object")
@@ -30,7 +31,7 @@ def routines():
 def test_all_routines_found():
     assert set(routines()) >= {
         "kernel_values", "gaussian_exp", "eos_pressure", "eos_density", "omp_threads", "neighbour_pairs", "neighbour_counts",
-        "force_sweep", "rk4_step", "particle_kind_codes",
+        "force_sweep", "rk4_step", "symplectic_step", "particle_kind_codes", "core_sizes", "core_names", "cell_list",
     }
 
 
@@ -50,11 +51,15 @@ def no_copy_messages(capfd):
     assert not any(msg in err for msg in COPY_MESSAGES), err
 
 
-def _args(store, phys, grid, cell_start):
-    return (
-        store.n, store.state, store.m, store.kind, store.face, store.aux.T, store.rates,
-        *phys.args(), *grid.args(), store.cell_of, cell_start, store.order,
-    )
+class StoreView:
+    """The store's arrays as core.force_sweep reads them, any of them replaceable."""
+
+    def __init__(self, store, **replace):
+        for name in ("state", "m", "kind", "face", "aux", "rates", "y0", "acc", "cell_of", "order"):
+            setattr(self, name, getattr(store, name))
+        self.n = store.n
+        for name, arr in replace.items():
+            setattr(self, name, arr)
 
 
 @pytest.fixture
@@ -70,32 +75,28 @@ def test_copy_reporting_is_compiled_in(capfd, scene):
     """The negative control: a float32 mass array must be reported as copied (else the
     no-copy tests below could never fail)."""
     store, phys, grid, cell_start = scene
-    args = list(_args(store, phys, grid, cell_start))
-    args[2] = store.m.astype(np.float32)  # m is intent(in): f2py copies it
+    view = StoreView(store, m=store.m.astype(np.float32))  # m is intent(in): f2py copies it
     capfd.readouterr()
-    assert _core.force_sweep(*args) == 0
+    assert core.force_sweep(view, phys.record(), grid, cell_start) == 0
     assert "copied an array" in capfd.readouterr().err
 
 
 def test_force_sweep_store_arrays_not_copied(capfd, scene):
     store, phys, grid, cell_start = scene
     capfd.readouterr()
-    status = _core.force_sweep(*_args(store, phys, grid, cell_start))
+    status = core.force_sweep(store, phys.record(), grid, cell_start, phys.plate_args())
     assert status == 0
     no_copy_messages(capfd)
     # and the results really landed in the store's own arrays
     assert np.any(store.rates[: store.n, 4] != 0.0) and np.any(store.aux[: store.n, 0] != 0.0)
 
 
-def test_rk4_step_store_arrays_not_copied(capfd, scene):
+@pytest.mark.parametrize("routine", sorted(core.STEP_WORK))
+def test_step_store_arrays_not_copied(capfd, scene, routine):
     store, phys, grid, cell_start = scene
     x0 = store.state[: store.n, 0].copy()
     capfd.readouterr()
-    s = store
-    dt, status, bad = _core.rk4_step(
-        s.n, s.state, s.m, s.kind, s.face, s.aux.T, s.rates, s.y0, s.acc, *phys.args(), *grid.args(),
-        s.cell_of, cell_start, s.order, 0.5, 1.0,
-    )
+    dt, status, bad = core.step(routine, store, phys.record(), grid, cell_start, 0.4, 1.0, phys.plate_args())
     assert status == 0 and bad == 0 and dt > 0
     no_copy_messages(capfd)
     assert np.any(store.state[: store.n, 0] != x0)  # the step moved the store's particles
@@ -118,19 +119,19 @@ def test_wrong_arrays_are_copied_or_refused(capfd, scene, bad):
     """A C-ordered or wrong-dtype array either raises (intent(inout): a copy would lose the
     results) or is reported as copied (intent(in)) - never silently accepted."""
     store, phys, grid, cell_start = scene
-    args = list(_args(store, phys, grid, cell_start))
-    position = {"state": 1, "m": 2, "kind": 3, "face": 4, "aux": 5, "rates": 6, "cell_start": 24}
-    name, how = bad.split("_", 1) if not bad.startswith("cell_start") else ("cell_start", bad[len("cell_start_"):])
-    arr = args[position[name]]
+    name = next(n for n in ("cell_start", "state", "rates", "aux", "kind", "face", "m") if bad.startswith(n + "_"))
+    how = bad[len(name) + 1 :]
+    arr = cell_start if name == "cell_start" else getattr(store, name)
     if how == "c_order":
-        arr = np.ascontiguousarray(arr)
-        assert arr.ndim == 2 and not arr.flags.f_contiguous
+        # aux goes to Fortran as its transpose: a C-ordered transpose is an F-ordered aux
+        arr = np.asfortranarray(arr) if name == "aux" else np.ascontiguousarray(arr)
+        assert arr.ndim == 2 and (arr.T if name == "aux" else arr).flags.f_contiguous is False
     else:
         arr = arr.astype({"float32": np.float32, "int64": np.int64}[how])
-    args[position[name]] = arr
+    view = StoreView(store, **({} if name == "cell_start" else {name: arr}))
     capfd.readouterr()
     try:
-        _core.force_sweep(*args)
+        core.force_sweep(view, phys.record(), grid, arr if name == "cell_start" else cell_start)
     except (ValueError, TypeError) as exc:  # f2py refuses an intent(inout) copy
         assert "intent(inout)" in str(exc) or "failed" in str(exc)
         return
@@ -138,8 +139,101 @@ def test_wrong_arrays_are_copied_or_refused(capfd, scene, bad):
 
 
 def test_particle_kind_codes():
-    codes = np.zeros(5, dtype=np.int32)
-    _core.particle_kind_codes(codes)
+    codes = np.array(core.particle_kind_codes())
     assert codes.tolist() == [FLUID, WALL, WALL_FIRST, INFLOW, OUTFLOW]
     assert codes.tolist() == [ref.FLUID, ref.WALL, ref.WALL_FIRST, ref.INFLOW, ref.OUTFLOW]
     assert len(set(codes.tolist())) == 5
+
+
+# --------------------------------------------------------------------------- the layout
+def test_layout_names():
+    """core's view of fortran/parameters.f90: every record entry, flag bit, state column and
+    aux field has a name, the names are unique, and the record holds the physics the sweep
+    reads (so a gap or a clash of indices shows here)."""
+    for names in (core.RECORD, core.FLAGS, core.STATE, core.AUX):
+        assert names and all(names) and len(set(names)) == len(names)
+        assert all(re.fullmatch(r"[a-z][a-z0-9_]*", n) for n in names)
+    assert {"dx", "rho0", "c0", "gx", "gz", "repulsion_d"} <= set(core.RECORD)
+    assert {"hydrostatic_correction", "wall_repulsion", "inflow_buffer"} <= set(core.FLAGS)
+    assert set(core.OWNER) == set(core.RECORD)
+    assert set(core.OWNER.values()) - {None} <= set(core.FLAGS)
+    assert core.OWNER["dx"] is None and core.OWNER["repulsion_d"] == "wall_repulsion"
+
+
+def test_store_layout_agrees():
+    """The store's column names (particles.py) are the core's (parameters.f90)."""
+    assert core.STATE == particles.STATE_FIELDS
+    assert core.AUX == particles.AUX_FIELDS
+    for cols in ("state", "rates", "y0", "acc"):
+        assert particles.ParticleStore.ARRAYS[cols][0] == len(core.STATE)
+    assert particles.ParticleStore.ARRAYS["aux"][0] == len(core.AUX)
+
+
+def test_constants_agree():
+    """kappa and the thin-plate limit, mirrored by other modules, are the core's."""
+    assert core.KAPPA == 3.0
+    assert compile.KAPPA == core.KAPPA and probes.KAPPA == core.KAPPA and KAPPA == core.KAPPA
+    assert ref.KAPPA == core.KAPPA  # the reference restates it on purpose; it must agree
+    assert compile.MAX_THIN_PLATES == core.MAX_THIN_PLATES
+    assert core.no_plates()[1].shape == (4, core.MAX_THIN_PLATES)
+
+
+def test_step_work_agrees():
+    """The work arrays core.step passes are those each integrator declares (scene.py)."""
+    assert {i.routine: i.work for i in INTEGRATORS.values()} == core.STEP_WORK
+
+
+def test_physics_by_name():
+    """core.physics puts each named value at its index and sets each named flag's bit."""
+    values = {name: 1.5 + k for k, name in enumerate(core.RECORD)}
+    phys = core.physics({**values, "not_a_parameter": 7.0}, core.FLAGS)
+    assert phys.record.dtype == np.float64 and phys.record.shape == (len(core.RECORD),)
+    assert all(phys[name] == v for name, v in values.items())
+    assert phys.flags == 2 ** len(core.FLAGS) - 1
+    assert all(phys.on(f) for f in core.FLAGS)
+    one = core.physics(values, ["wall_repulsion"])
+    assert one.flags == 1 << core.FLAGS.index("wall_repulsion") and not one.on("inflow_buffer")
+    with pytest.raises(ValueError, match="not a flag"):
+        core.physics(values, ["no_such_term"])
+    with pytest.raises(KeyError, match="dx"):
+        core.physics({k: v for k, v in values.items() if k != "dx"})
+    # an entry of a term that is off may be left out (it is then 0); of a term that is on, not
+    partial = {k: v for k, v in values.items() if k != "repulsion_d"}
+    assert core.physics(partial)["repulsion_d"] == 0.0
+    with pytest.raises(KeyError, match="repulsion_d"):
+        core.physics(partial, ["wall_repulsion"])
+
+
+def test_record_entries_reach_the_sweep(scene):
+    """A record entry reaches the sweep at the index the sweep reads: raising gx (gz) by
+    1 m/s^2 raises du/dt (dw/dt) of every fluid particle out of the walls' and buffers'
+    reach by 1 and changes nothing else there (no correction: phi does not enter drho/dt)."""
+    store, phys, grid, cell_start = scene
+    n = store.n
+    fluid = store.kind[:n] == FLUID
+    others = ~fluid
+    d2 = (store.x[:, None] - store.x[others][None, :]) ** 2 + (store.z[:, None] - store.z[others][None, :]) ** 2
+    inner = fluid & (d2.min(axis=1) > (KAPPA * phys.dx * 1.5) ** 2)
+    assert inner.sum() >= 10
+    values = vars(phys)
+    assert core.force_sweep(store, core.physics(values), grid, cell_start) == 0
+    before = store.rates[:n].copy()
+    for name, col in (("gx", 2), ("gz", 3)):
+        shifted = core.physics({**values, name: values[name] + 1.0})
+        assert core.force_sweep(store, shifted, grid, cell_start) == 0
+        diff = store.rates[:n] - before
+        np.testing.assert_allclose(diff[inner, col], 1.0, rtol=0, atol=1e-9)
+        rest = [c for c in range(5) if c != col]
+        assert np.all(diff[inner][:, rest] == 0.0)
+
+
+def test_bad_record_refused(scene):
+    """A record of the wrong length or a plate geometry of the wrong width is refused
+    (status -1), not read past its end."""
+    store, phys, grid, cell_start = scene
+    good = phys.record()
+    short = core.Physics(good.record[:-1].copy(), good.flags)
+    assert core.force_sweep(store, short, grid, cell_start) == -1
+    assert core.force_sweep(store, good, grid, cell_start, (0, np.zeros((4, core.MAX_THIN_PLATES - 1), order="F"))) == -1
+    assert core.force_sweep(store, good, grid, cell_start, (core.MAX_THIN_PLATES + 1, core.no_plates()[1])) == -1
+    assert core.force_sweep(store, good, grid, cell_start) == 0

@@ -17,10 +17,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from matplotlib.path import Path as MPath
 
+from .core import KAPPA, MAX_THIN_PLATES
 from .particles import FLUID, WALL, WALL_FIRST, ParticleStore
 from .scene import INTEGRATORS, Scene, SceneError, max_depth, plate_rect, required_c0
-
-KAPPA = 3.0  # kernel support radius in units of d (fortran/kernel.f90)
 
 
 @dataclass
@@ -125,9 +124,6 @@ def lattice(scene: Scene):
 def snap(v: float, dx: float) -> float:
     """The lattice line nearest to v [m]."""
     return round(v / dx) * dx
-
-
-MAX_THIN_PLATES = 16  #: fortran/sph_types.f90 max_thin_plates
 
 
 def thin_plates(scene: Scene, t: float = 0.0) -> list[dict]:

@@ -26,12 +26,11 @@ import math
 
 import numpy as np
 
+from .core import KAPPA
 from .particles import FLUID, INFLOW, OUTFLOW
 
 #: particle kinds that are water for the probes (fluid and the two buffers, METHOD §5)
 FLUID_KINDS = (FLUID, INFLOW, OUTFLOW)
-#: kernel support radius in units of d (METHOD §2)
-KAPPA = 3.0
 
 
 def _fluid(kind, fluid_kinds) -> np.ndarray:

@@ -1,6 +1,6 @@
 """The time loop: integrator steps in Fortran, effects and output in Python.
 
-One call of ``_core.rk4_step`` (four force sweeps) or ``_core.symplectic_step`` (two), as
+One call of ``core.step`` (``rk4_step``: four force sweeps, ``symplectic_step``: two), as
 the scene's ``integrator`` says, advances every particle by one step; Python only samples
 the series, writes frames and runs the scene's Python-side effects between steps.  All
 arrays are allocated before the loop.
@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import _core, checkpoint
+from . import checkpoint, core
 from .compile import Compiled, compile_scene
 from .output import RunFileError, RunWriter
 from .boundaries import build_effects
@@ -49,7 +49,7 @@ class RunInterrupted(KeyboardInterrupt):
 
 def set_threads(threads: int | None) -> int:
     """Set the OpenMP thread count of the Fortran core (None: leave as is); returns it."""
-    return int(_core.omp_threads(int(threads or 0)))
+    return core.threads(threads)
 
 
 class Simulation:
@@ -62,19 +62,9 @@ class Simulation:
         self.sweeps = 0  #: force sweeps taken by steps (the extra sweeps before frames not counted)
         sc = compiled.scene
         self.integrator = INTEGRATORS[sc["integrator"]]
-        self._step_routine = getattr(_core, self.integrator.routine)
         self.courant = float(sc["courant"])
-        self.flags = (
-            compiled.dx,
-            compiled.rho0,
-            compiled.c0,
-            compiled.gravity[0],
-            compiled.gravity[1],
-            compiled.repulsion_d,
-            1.0 if sc.effects["hydrostatic_correction"] else 0.0,
-            1 if "wall_repulsion" in compiled.effects else 0,
-            1 if "inflow_buffer" in compiled.effects else 0,
-        )
+        # the record's entries by name from the resolved parameters; a flag per effect that runs
+        self.physics = core.physics(compiled.parameters(), [e for e in compiled.effects if e in core.FLAGS])
         self.last_dt = 0.0
         self.refresh_walls()
         self.datum = float(sc["datum_z"])
@@ -163,19 +153,13 @@ class Simulation:
     def sweep(self) -> None:
         """One force sweep on the current state (rates in store.rates, p in store.aux)."""
         s, g = self.store, self.c.grid
-        status = _core.force_sweep(
-            s.n, s.state, s.m, s.kind, s.face, s.aux.T, s.rates, *self.flags, *self.c.plates, *g.args(),
-            s.cell_of, self.c.cell_start, s.order,
-        )
+        status = core.force_sweep(s, self.physics, g, self.c.cell_start, self.c.plates)
         self._check_status(-1 if status < 0 else min(status, 1), status)
 
     def step(self, dt_max: float) -> float:
         s, g = self.store, self.c.grid
-        work = [getattr(s, name) for name in self.integrator.work]  # read each step: capacity may grow
-        dt, status, bad = self._step_routine(
-            s.n, s.state, s.m, s.kind, s.face, s.aux.T, s.rates, *work, *self.flags, *self.c.plates, *g.args(),
-            s.cell_of, self.c.cell_start, s.order, self.courant, dt_max,
-        )
+        dt, status, bad = core.step(self.integrator.routine, s, self.physics, g, self.c.cell_start, self.courant, dt_max,
+                                    self.c.plates)
         self._check_status(status, bad)
         if self.c.plates[0]:
             self._check_thin_plates()

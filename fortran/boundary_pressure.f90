@@ -1,0 +1,137 @@
+!> Boundary particles take their pressure from the fluid: the dummy walls (METHOD §4) and
+!> the inflow buffer (METHOD §5), by one hydrostatic extrapolation
+!>
+!>   p_b = sum_f (p_f + rho_f g . (x_b - x_f)) w_bf / sum_f w_bf
+!>
+!> with w_bf = W_bf for walls (Adami, Hu & Adams 2012) and w_bf = W_bf V_f for the inflow
+!> buffer (Federico et al. 2012). For g = (0, -g) the hydrostatic term is rho_f g (z_f - z_b).
+!> Sources f are the fluid particles and the buffers that carry fluid values (outflow),
+!> never a wall or an inflow particle, so a boundary particle reads no row that another
+!> boundary particle writes.
+!>
+!> Then p_b is clipped at zero (no suction), rho_b = rho(p_b) from the inverse Tait EOS and
+!> the aux fields follow (eos.f90: set_aux). The two kinds differ in three points only:
+!>
+!>   dummy wall     weights W_bf; V_b = dx^2; velocity zero (walls at rest); a dummy with no
+!>                  source in reach has p = 0, rho = rho0
+!>   inflow buffer  weights W_bf V_f; V_b = m_b/rho_b; velocity prescribed (untouched); a
+!>                  buffer particle with no source in reach keeps the state Python gave it
+!>                  (hydrostatic in the imposed depth) and the aux fields of the EOS
+!>
+!> Outflow particles are frozen: nothing here.
+module weirsph_boundary_pressure
+  use weirsph_kinds, only: dp, ik
+  use weirsph_parameters, only: physics, flag_on, flag_inflow_buffer, par_dx, par_rho0, par_c0, par_gx, par_gz, &
+                                ix, iz, iu, iw, irho, ip, ivol, naux
+  use weirsph_particle_kinds, only: is_wall, is_fluid_source, kind_inflow
+  use weirsph_kernel, only: support_radius2, kernel_norm, kernel_tail, gauss_exp
+  use weirsph_eos, only: tait_density, set_aux
+  use weirsph_cell_list, only: cell_grid, candidate_ranges
+  use weirsph_thin_plates, only: plate_set, plate_near, pair_visible
+  implicit none
+  private
+  public :: boundary_pressure
+
+contains
+
+  !> Pressure, density and aux fields of every dummy wall and (flag inflow_buffer) every
+  !> inflow particle, from the fluid's pressure in aux (fluid_eos first).
+  subroutine boundary_pressure(cap, n, state, m, kind, face, aux, prm, plates, grid, cell_of, cell_start, order)
+    integer(ik), intent(in) :: cap, n
+    real(dp), intent(inout) :: state(cap, *)
+    real(dp), intent(in) :: m(*)
+    integer(ik), intent(in) :: kind(*), face(*)
+    real(dp), intent(inout) :: aux(naux, *)
+    type(physics), intent(in) :: prm
+    type(plate_set), intent(in) :: plates
+    type(cell_grid), intent(in) :: grid
+    integer(ik), intent(in) :: cell_of(*), cell_start(*), order(*)
+    integer(ik) :: i
+    real(dp) :: pb, rhob, vol
+    logical :: found, inflow, buffer
+
+    inflow = flag_on(prm, flag_inflow_buffer)
+    ! each iteration writes only its own row and reads only source rows: no race; dynamic
+    ! chunks, as the dummies sit together at the end of the store or between the fluid
+    !$omp parallel do schedule(dynamic, 256) default(none) &
+    !$omp shared(cap, n, state, m, kind, face, aux, prm, plates, grid, cell_of, cell_start, order, inflow) &
+    !$omp private(i, pb, rhob, vol, found, buffer)
+    do i = 1, n
+      if (is_wall(kind(i))) then
+        buffer = .false.
+      else if (inflow .and. kind(i) == kind_inflow) then
+        buffer = .true.
+      else
+        cycle
+      end if
+      call hydrostatic_extrapolation(i, cap, state, kind, face, aux, prm, plates, grid, cell_of, cell_start, order, &
+                                     buffer, pb, found)
+      if (buffer .and. .not. found) cycle
+      pb = max(0.0_dp, pb)
+      rhob = tait_density(pb, prm%v(par_rho0), prm%v(par_c0))
+      state(i, irho) = rhob
+      if (buffer) then
+        vol = m(i)/rhob
+      else
+        state(i, iu) = 0.0_dp
+        state(i, iw) = 0.0_dp
+        vol = prm%v(par_dx)*prm%v(par_dx)
+      end if
+      call set_aux(aux(:, i), prm, pb, rhob, vol, state(i, ix), state(i, iz))
+    end do
+    !$omp end parallel do
+  end subroutine boundary_pressure
+
+  !> Extrapolated pressure p of particle b (weights times V_f if by_volume); found =
+  !> .false. (p = 0) if no source is in reach. The neighbour walk of cell_list.f90.
+  pure subroutine hydrostatic_extrapolation(b, cap, state, kind, face, aux, prm, plates, grid, cell_of, cell_start, &
+                                            order, by_volume, p, found)
+    integer(ik), intent(in) :: b, cap
+    real(dp), intent(in) :: state(cap, *), aux(naux, *)
+    integer(ik), intent(in) :: kind(*), face(*), cell_of(*), cell_start(*), order(*)
+    type(physics), intent(in) :: prm
+    type(plate_set), intent(in) :: plates
+    type(cell_grid), intent(in) :: grid
+    logical, intent(in) :: by_volume
+    real(dp), intent(out) :: p
+    logical, intent(out) :: found
+    integer(ik) :: j, k, r, kfirst(3), klast(3)
+    real(dp) :: xb, zb, xbj, zbj, r2, w, sw, swp, phi, inv_d2, r2max, dx, gx, gz
+    logical :: near
+
+    dx = prm%v(par_dx)
+    gx = prm%v(par_gx)
+    gz = prm%v(par_gz)
+    phi = kernel_norm(dx)
+    inv_d2 = 1.0_dp/(dx*dx)
+    r2max = support_radius2(dx)
+    xb = state(b, ix)
+    zb = state(b, iz)
+    ! only a boundary particle near a thin plate can have a source hidden behind it
+    near = plates%n_plates > 0
+    if (near) near = plate_near(plates, xb, zb)
+    sw = 0.0_dp
+    swp = 0.0_dp
+    call candidate_ranges(cell_of(b), grid, cell_start, kfirst, klast)
+    do r = 1, 3
+      do k = kfirst(r), klast(r)
+        j = order(k)
+        if (.not. is_fluid_source(kind(j))) cycle
+        xbj = xb - state(j, ix)
+        zbj = zb - state(j, iz)
+        r2 = xbj*xbj + zbj*zbj
+        if (r2 >= r2max) cycle
+        if (near) then
+          if (.not. pair_visible(plates, state(j, ix), state(j, iz), xb, zb, face(b))) cycle
+        end if
+        w = phi*(gauss_exp(r2*inv_d2) - kernel_tail)
+        if (by_volume) w = w*aux(ivol, j)
+        sw = sw + w
+        swp = swp + (aux(ip, j) + state(j, irho)*(gx*xbj + gz*zbj))*w
+      end do
+    end do
+    found = sw > 0.0_dp
+    p = 0.0_dp
+    if (found) p = swp/sw
+  end subroutine hydrostatic_extrapolation
+end module weirsph_boundary_pressure

@@ -1,0 +1,108 @@
+!> What passes between Python and the core, named once: the parameter record's indices, the
+!> flag word's bits, the store's column layout and the thin-plate limit. api.f90 exports all
+!> of it (core_layout), python/weirsph/core.py builds its calls from that export by name, and
+!> tests/test_wrappers.py checks that Python's view agrees.
+!>
+!> The record is a real(c_double) array of n_par entries, the flag word an integer whose bit
+!> b (btest(flags, b)) switches a term on. A new scalar parameter is one par_ index here
+!> and its line in record_layout; a new term's switch is one flag_ bit and its line in
+!> flag_layout. Python then finds it by name; nothing else passes it along.
+!>
+!> Field layout of the arrays Python owns:
+!>   state(:, 1:5) = x, z, u, w, rho      rates(:, 1:5) = dx/dt, dz/dt, du/dt, dw/dt, drho/dt
+!>     (shape (cap, 5), a column per field: the stage updates stream whole columns)
+!>   aux(1:5, :)   = p, c, V = m/rho, rho/(2 c^2), phi = g . x
+!>     (shape (5, cap), a particle's values side by side: the pair loops gather them all
+!>     for every neighbour j, from one or two cache lines instead of five). The last two
+!>     make the hydrostatic correction Pi_ij = (rho_i/(2c_i^2) + rho_j/(2c_j^2)) (phi_j - phi_i)
+!>     (METHOD §3; -g . x_ij = phi_j - phi_i) an add, a subtract and a multiply per pair.
+module weirsph_parameters
+  use weirsph_kinds, only: dp, ik
+  implicit none
+  private
+  public :: physics, flag_on, record_layout, flag_layout, state_layout, aux_layout
+
+  !> the parameter record: index of each entry (METHOD §1-4)
+  integer, parameter, public :: par_dx = 1           !< initial spacing = smoothing length d [m]
+  integer, parameter, public :: par_rho0 = 2         !< reference density [kg/m^3]
+  integer, parameter, public :: par_c0 = 3           !< reference sound speed [m/s]
+  integer, parameter, public :: par_gx = 4           !< gravity, x [m/s^2]
+  integer, parameter, public :: par_gz = 5           !< gravity, z [m/s^2]
+  integer, parameter, public :: par_repulsion_d = 6  !< wall repulsion strength D [m^2/s^2]
+  integer, parameter, public :: n_par = 6
+
+  !> the flag word: bit of each switch
+  integer, parameter, public :: flag_hydrostatic_correction = 0  !< Pi_ij in the diffusion (METHOD §3); off: Ferrari's original
+  integer, parameter, public :: flag_wall_repulsion = 1          !< first-layer repulsion (METHOD §4)
+  integer, parameter, public :: flag_inflow_buffer = 2           !< inflow buffer particles present (METHOD §5)
+  integer, parameter, public :: n_flags = 3
+  integer, parameter, public :: no_flag = -1  !< owner of a record entry that every sweep reads
+
+  !> store columns (state, rates) and aux fields
+  integer, parameter, public :: ix = 1, iz = 2, iu = 3, iw = 4, irho = 5, nstate = 5
+  integer, parameter, public :: ip = 1, ic = 2, ivol = 3, ihrc2 = 4, iphi = 5, naux = 5
+  !> thin plates one call takes at most (thin_plates.f90)
+  integer, parameter, public :: max_thin_plates = 16
+  !> length of one exported name
+  integer, parameter, public :: name_len = 32
+
+  !> The record and the flag word as one value, as the internal modules take them.
+  type :: physics
+    real(dp) :: v(n_par) = 0.0_dp
+    integer(ik) :: flags = 0_ik
+  end type physics
+
+contains
+
+  !> Whether switch bit is on.
+  pure elemental logical function flag_on(prm, bit)
+    type(physics), intent(in) :: prm
+    integer, intent(in) :: bit
+    flag_on = btest(prm%flags, bit)
+  end function flag_on
+
+  !> Name of each record entry, by index, and the flag bit of the term that reads it
+  !> (no_flag: every sweep does); Python may leave an entry out when its term is off.
+  pure subroutine record_layout(names, owner)
+    character(len=name_len), intent(out) :: names(n_par)
+    integer, intent(out) :: owner(n_par)
+    names = ""
+    owner = no_flag
+    names(par_dx) = "dx"
+    names(par_rho0) = "rho0"
+    names(par_c0) = "c0"
+    names(par_gx) = "gx"
+    names(par_gz) = "gz"
+    names(par_repulsion_d) = "repulsion_d"
+    owner(par_repulsion_d) = flag_wall_repulsion
+  end subroutine record_layout
+
+  !> Name of each flag bit, by bit + 1.
+  pure subroutine flag_layout(names)
+    character(len=name_len), intent(out) :: names(n_flags)
+    names = ""
+    names(flag_hydrostatic_correction + 1) = "hydrostatic_correction"
+    names(flag_wall_repulsion + 1) = "wall_repulsion"
+    names(flag_inflow_buffer + 1) = "inflow_buffer"
+  end subroutine flag_layout
+
+  !> Name of each state (and rates) column.
+  pure subroutine state_layout(names)
+    character(len=name_len), intent(out) :: names(nstate)
+    names(ix) = "x"
+    names(iz) = "z"
+    names(iu) = "u"
+    names(iw) = "w"
+    names(irho) = "rho"
+  end subroutine state_layout
+
+  !> Name of each aux field.
+  pure subroutine aux_layout(names)
+    character(len=name_len), intent(out) :: names(naux)
+    names(ip) = "p"
+    names(ic) = "c"
+    names(ivol) = "vol"
+    names(ihrc2) = "half_rho_c2"
+    names(iphi) = "phi"
+  end subroutine aux_layout
+end module weirsph_parameters

@@ -1,0 +1,192 @@
+"""The Fortran core (``weirsph._core``) as Python sees it: the only module that imports it.
+
+The physics of a sweep or a step passes as one parameter record (a float64 array) and one
+flag word (an int whose bits switch terms on).  Their layout is defined once, in
+``fortran/parameters.f90``, and read from the core when this module is imported:
+
+``RECORD``
+    the record's entry names, by index (``dx``, ``rho0``, ``c0``, ``gx``, ``gz``, ...)
+``FLAGS``
+    the flag word's bit names, by bit (``hydrostatic_correction``, ``wall_repulsion``, ...)
+``OWNER``
+    record entry -> the flag of the one term that reads it (None: every sweep reads it)
+``STATE``, ``AUX``
+    the column names of the store's ``state`` (and ``rates``) and ``aux`` blocks
+``KAPPA``, ``MAX_THIN_PLATES``
+    the kernel's support radius in units of d, and the thin plates one call takes
+
+:func:`physics` builds the record and the flag word from named values; everything that
+calls a sweep or a step (the solver, the tests, the benchmarks) builds them there.  A new
+scalar parameter is its index and name in ``parameters.f90``, its use in the Fortran, and
+its value among the named values given to :func:`physics`; nothing here changes.
+
+The other functions are thin wrappers of the core's routines: they take a
+:class:`~weirsph.particles.ParticleStore` (or anything with its arrays), a grid (anything
+with ``args() -> (xmin, zmin, cell_size, ncx, ncz)``) and caller-owned output arrays, and
+pass the arrays on as they are, so f2py never copies one (``tests/test_wrappers.py``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _core
+
+__all__ = [
+    "RECORD", "FLAGS", "OWNER", "STATE", "AUX", "KAPPA", "MAX_THIN_PLATES", "Physics", "physics", "no_plates",
+    "force_sweep", "step", "kernel_values", "gaussian_exp", "eos_pressure", "eos_density", "neighbour_pairs",
+    "neighbour_counts", "cell_list", "threads", "particle_kind_codes",
+]
+
+
+def _layout():
+    sizes = np.zeros(6, dtype=np.int32)
+    kappa = float(_core.core_sizes(sizes))
+    n_par, n_flags, nstate, naux, max_plates, width = (int(v) for v in sizes)
+    owners = np.zeros(n_par, dtype=np.int32)
+    text = _core.core_names(owners)
+    text = text.decode("ascii") if isinstance(text, bytes) else str(text)
+    text = text.ljust((n_par + n_flags + nstate + naux) * width)
+    names = [text[k * width : (k + 1) * width].strip() for k in range(n_par + n_flags + nstate + naux)]
+    record = tuple(names[:n_par])
+    flags = tuple(names[n_par : n_par + n_flags])
+    state = tuple(names[n_par + n_flags : n_par + n_flags + nstate])
+    aux = tuple(names[n_par + n_flags + nstate :])
+    owner = {name: (flags[b] if b >= 0 else None) for name, b in zip(record, owners.tolist())}
+    return record, flags, owner, state, aux, kappa, max_plates
+
+
+RECORD, FLAGS, OWNER, STATE, AUX, KAPPA, MAX_THIN_PLATES = _layout()
+
+
+@dataclass(frozen=True)
+class Physics:
+    """The parameter record and the flag word of one run (build with :func:`physics`)."""
+
+    record: np.ndarray  #: float64, RECORD's entries by index
+    flags: int          #: bit FLAGS.index(name) set for each term that is on
+
+    def __getitem__(self, name: str) -> float:
+        return float(self.record[RECORD.index(name)])
+
+    def on(self, flag: str) -> bool:
+        return bool(self.flags >> FLAGS.index(flag) & 1)
+
+
+def physics(values: Mapping[str, float], flags: Iterable[str] = ()) -> Physics:
+    """The record and flag word from named values.
+
+    ``values`` maps record entry names to numbers; it may hold other keys too (the resolved
+    parameters of a run, say), which are ignored.  ``flags`` names the terms that are on
+    (each a name of FLAGS; another name is an error).  Every record entry needs a value,
+    except one whose term (OWNER) is off: it is then 0.
+    """
+    on = set(flags)
+    unknown = sorted(on - set(FLAGS))
+    if unknown:
+        raise ValueError(f"not a flag of the core: {', '.join(unknown)} (flags: {', '.join(FLAGS)})")
+    record = np.zeros(len(RECORD), dtype=np.float64)
+    for k, name in enumerate(RECORD):
+        if name in values:
+            record[k] = float(values[name])
+        elif OWNER[name] is None or OWNER[name] in on:
+            raise KeyError(f"parameter record: no value for {name!r}")
+    return Physics(record, sum(1 << FLAGS.index(name) for name in on))
+
+
+def no_plates() -> tuple[int, np.ndarray]:
+    """The thin-plate argument of a scene without thin plates: (0, zero geometry)."""
+    return 0, np.zeros((4, MAX_THIN_PLATES), order="F")
+
+
+_NO_PLATES = no_plates()
+
+
+def _plates(plates) -> tuple[int, np.ndarray]:
+    if plates is None:
+        return _NO_PLATES
+    count, geometry = plates
+    return (int(count), _NO_PLATES[1] if geometry is None else geometry)
+
+
+def force_sweep(store, phys: Physics, grid, cell_start: np.ndarray, plates=None) -> int:
+    """One force sweep on the store's own arrays (rates, aux and the boundary particles'
+    state updated in place).  ``plates``: (count, (4, MAX_THIN_PLATES) geometry), or None.
+    Returns the status: 0, -1 (bad arguments) or the index (1-based) of a particle outside
+    the grid."""
+    s = store
+    count, geometry = _plates(plates)
+    return int(_core.force_sweep(
+        s.n, s.state, s.m, s.kind, s.face, s.aux.T, s.rates, phys.record, phys.flags, count, geometry,
+        *grid.args(), s.cell_of, cell_start, s.order,
+    ))
+
+
+#: the store's work arrays each step routine takes after the rates, in order
+STEP_WORK = {"rk4_step": ("y0", "acc"), "symplectic_step": ("y0",)}
+
+
+def step(routine: str, store, phys: Physics, grid, cell_start: np.ndarray, courant: float, dt_max: float,
+         plates=None) -> tuple[float, int, int]:
+    """One step of the step routine ``routine`` (``"rk4_step"`` or ``"symplectic_step"``)
+    on the store's own arrays; returns (dt, status, bad) (``fortran/api.f90``)."""
+    s = store
+    count, geometry = _plates(plates)
+    work = [getattr(s, name) for name in STEP_WORK[routine]]  # read each call: capacity may grow
+    dt, status, bad = getattr(_core, routine)(
+        s.n, s.state, s.m, s.kind, s.face, s.aux.T, s.rates, *work, phys.record, phys.flags, count, geometry,
+        *grid.args(), s.cell_of, cell_start, s.order, courant, dt_max,
+    )
+    return float(dt), int(status), int(bad)
+
+
+def kernel_values(r2: np.ndarray, d: float, w: np.ndarray, f: np.ndarray) -> None:
+    """Kernel values W and gradient factors F (grad_i W = F x_ij) at squared distances r2, into w and f."""
+    _core.kernel_values(r2, d, w, f)
+
+
+def gaussian_exp(s2: np.ndarray, e: np.ndarray) -> None:
+    """exp(-s2) as every pair sum evaluates it (``fortran/kernel.f90``: gauss_exp), into e."""
+    _core.gaussian_exp(s2, e)
+
+
+def eos_pressure(rho: np.ndarray, rho0: float, c0: float, p: np.ndarray, c: np.ndarray) -> None:
+    """Tait pressure p and sound speed c from density rho, into p and c."""
+    _core.eos_pressure(rho, rho0, c0, p, c)
+
+
+def eos_density(p: np.ndarray, rho0: float, c0: float, rho: np.ndarray) -> None:
+    """Density from Tait pressure p, into rho."""
+    _core.eos_density(p, rho0, c0, rho)
+
+
+def neighbour_pairs(x, z, support: float, grid, cell_of, cell_start, order, pair_i, pair_j) -> tuple[int, int]:
+    """Every ordered pair (i, j) closer than support, into pair_i and pair_j (1-based);
+    returns (npairs, status); npairs may exceed the arrays (then call again, larger)."""
+    npairs, status = _core.neighbour_pairs(x, z, support, *grid.args(), cell_of, cell_start, order, pair_i, pair_j)
+    return int(npairs), int(status)
+
+
+def neighbour_counts(x, z, support: float, grid, cell_of, cell_start, order, counts) -> int:
+    """The number of neighbours closer than support of every particle, into counts; returns the status."""
+    return int(_core.neighbour_counts(x, z, support, *grid.args(), cell_of, cell_start, order, counts))
+
+
+def cell_list(x, z, grid, cell_of, cell_start, order) -> int:
+    """The cell list alone, as every force sweep builds it; returns the status."""
+    return int(_core.cell_list(x, z, *grid.args(), cell_of, cell_start, order))
+
+
+def threads(requested: int | None = None) -> int:
+    """Set the OpenMP thread count of the core (None or 0: leave it); returns the count in use."""
+    return int(_core.omp_threads(int(requested or 0)))
+
+
+def particle_kind_codes() -> list[int]:
+    """The particle kind codes of ``fortran/particle_kinds.f90``: fluid, wall, wall_first, inflow, outflow."""
+    codes = np.zeros(5, dtype=np.int32)
+    _core.particle_kind_codes(codes)
+    return codes.tolist()
