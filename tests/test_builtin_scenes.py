@@ -59,4 +59,4 @@ def test_effects_not_asked_for_are_not_run():
     c = weirsph.compile_scene(scene)
     assert c.effects == ["wall_pressure"]
     sim = weirsph.Simulation(c)
-    assert sim.flags[6] == 0.0 and sim.flags[7] == 0
+    assert sim.physics.flags == 0  # neither the correction nor the repulsion switched on in the core
