@@ -92,6 +92,10 @@ contains
   !> walls and buffers cost next to nothing here and fluid particles near a wall or the
   !> surface fewer pairs). Buffers move with their own (prescribed or frozen) velocity;
   !> walls stay put.
+  !>
+  !> A term's lines here are its use: its switch (flag_on) and record entries read before
+  !> the loop, its pair function summed in the walk behind the switch, its sum added to the
+  !> rates after the walk (and its locals in the OpenMP lists).
   subroutine fluid_rates(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order)
     integer(ik), intent(in) :: cap, n
     real(dp), intent(in) :: state(cap, *), m(*), aux(naux, *)
