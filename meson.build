@@ -78,14 +78,24 @@ py.install_sources(
   'python/weirsph/cli.py',
   'python/weirsph/progress.py',
   'python/weirsph/analysis.py',
-  'python/weirsph/boundaries.py',
-  'python/weirsph/monitors.py',
   'python/weirsph/hydraulics.py',
   'python/weirsph/probes.py',
   'python/weirsph/sweep.py',
   'python/weirsph/study.py',
   'python/weirsph/rating.py',
   subdir: 'weirsph',
+)
+py.install_sources(
+  'python/weirsph/effects/__init__.py',
+  'python/weirsph/effects/base.py',
+  'python/weirsph/effects/terms.py',
+  'python/weirsph/effects/inflow.py',
+  'python/weirsph/effects/outflow.py',
+  'python/weirsph/effects/sinks.py',
+  'python/weirsph/effects/gates.py',
+  'python/weirsph/effects/probes.py',
+  'python/weirsph/effects/steady_stop.py',
+  subdir: 'weirsph/effects',
 )
 py.install_sources(
   'python/weirsph/scenes/hydrostatic_tank.toml',

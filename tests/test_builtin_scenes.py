@@ -51,12 +51,12 @@ def test_walls_have_four_layers_and_a_first_layer():
     assert sorted(np.unique(np.round(s.z[bed] / dx, 6))) == [-3.5, -2.5, -1.5, -0.5]
     first = (s.kinds == WALL_FIRST) & (s.x > 0.2) & (s.x < 0.8) & (s.z < 0)
     assert np.allclose(s.z[first], -0.5 * dx)
-    assert c.effects == ["wall_pressure", "hydrostatic_correction", "wall_repulsion"]
+    assert c.effects == ("wall_pressure", "hydrostatic_correction", "wall_repulsion")
 
 
 def test_effects_not_asked_for_are_not_run():
     scene = weirsph.load_scene("hydrostatic_tank", hydrostatic_correction=False, wall_repulsion=False)
     c = weirsph.compile_scene(scene)
-    assert c.effects == ["wall_pressure"]
+    assert c.effects == ("wall_pressure",)
     sim = weirsph.Simulation(c)
     assert sim.flags[6] == 0.0 and sim.flags[7] == 0

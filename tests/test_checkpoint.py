@@ -383,26 +383,26 @@ def _effects_scene():
 
 def _advance(sim, steps: int) -> list:
     """Step as the run loop does, sampling and observing after every step; the samples."""
-    steady = sim.steady()
     rows = []
     for _ in range(steps):
         sim.step(min(1.0, sim.next_event() - sim.t))
         rows.append(sim.sample(sim.last_dt))
-        steady.observe(sim.t, rows[-1])
+        sim.observe(rows[-1])
     return [{k: _bits(v) for k, v in row.items()} for row in rows]
 
 
 def test_effect_states_round_trip_and_continue_bitwise(tmp_path):
     scene = _effects_scene()
     a = Simulation(compile_scene(scene))
-    assert {e.name for e in a.effects} == {"gates", "inflow_buffer", "outflow_buffer", "sinks", "probes", "steady_stop"}
+    assert {e.name for e in a.effects if e.checkpointed} == {
+        "gates", "inflow_buffer", "outflow_buffer", "sinks", "probes", "steady_stop"}
     a.sweep()
     inflow = next(e for e in a.effects if e.name == "inflow_buffer")
     H0 = inflow.H
     _advance(a, 20)
     gates = next(e for e in a.effects if e.name == "gates")
     assert gates.times == [0.012]  # gate a is gone, gate b to come
-    assert a.deleted > 0 and len(a.steady().hist) >= 3  # the sink has removed particles
+    assert a.deleted > 0 and len(next(e for e in a.effects if e.name == "steady_stop").hist) >= 3  # the sink has removed particles
     assert inflow.H != H0  # the measured depth has relaxed towards the level
     ckpt = checkpoint.capture(a, run_id="r", n_frames=1, n_series=21, next_series=0.0, last_frame_time=0.0,
                               wall_seconds=0.0, checkpoint_every=None)

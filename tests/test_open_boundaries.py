@@ -1,5 +1,7 @@
-"""Open boundaries (METHOD §5-7): inflow and outflow buffers, sinks, gates, bookkeeping,
-and the coarse weir and draining-tank cases against the imposed q and the Gamma solution."""
+"""Open boundaries together (METHOD §5-7): a channel between an inflow and an outflow
+buffer, the bookkeeping, the scene checks of open boundaries, and the coarse weir and
+draining-tank cases against the imposed q and the Gamma solution.  Each effect on its own:
+tests/test_effects_*.py."""
 
 import math
 
@@ -7,10 +9,7 @@ import numpy as np
 import pytest
 
 import weirsph
-from weirsph.compile import compile_scene
 from weirsph.hydraulics import draining_tank_head
-from weirsph.particles import FLUID, INFLOW, WALL, WALL_FIRST
-from weirsph.solver import Simulation
 
 
 def _bookkeeping_exact(series):
@@ -54,48 +53,6 @@ def test_outflow_sends_no_wave_upstream(channel):
 def test_bookkeeping_is_exact(channel):
     _bookkeeping_exact(channel.series)
     assert channel.series["n_deleted"][-1] > 100
-
-
-def test_hydrograph_adds_and_removes_rows():
-    """A depth table that rises then falls adds buffer rows and removes them again."""
-    scene = weirsph.load_scene(
-        "open_channel", resolution=10,
-        **{"inflow.depth": [[0.0, 0.2], [0.1, 0.26], [0.2, 0.2]]},
-    )
-    sim = Simulation(compile_scene(scene))
-    counts = []
-    while sim.t < 0.3:
-        sim.step(0.3 - sim.t)
-        counts.append(sim.store.count(INFLOW))
-    assert counts[0] == 40 and max(counts) == 4 * 13 and counts[-1] == 40
-    sim.check_bookkeeping()
-
-
-def test_measured_depth_follows_the_level():
-    """With depth = "measured", H starts at the level measured inside the domain."""
-    scene = weirsph.load_scene("open_channel", resolution=10, **{"inflow.depth": "measured",
-                               "inflow.velocity": None, "inflow.discharge": 0.1})
-    sim = Simulation(compile_scene(scene))
-    inflow = sim.effects[0]
-    assert abs(inflow.H - 0.2) < 1e-12
-    assert abs(inflow.velocity(0.0) - 0.5) < 1e-12
-
-
-def test_gate_removal_rebuilds_the_walls():
-    """A plate removed at t > 0 disappears and the remaining wall gets a new first layer."""
-    scene = weirsph.load_scene("hydrostatic_tank", resolution=10, **{
-        "plate": [{"x": 1.0 - 0.2, "z": [0.5, 0.9], "remove_at": 0.01, "name": "gate"}],
-    })
-    sim = Simulation(compile_scene(scene))
-    walls0 = sim.store.count(WALL) + sim.store.count(WALL_FIRST)
-    while sim.t < 0.02:
-        sim.step(sim.next_event() - sim.t if sim.next_event() > sim.t else 0.02 - sim.t)
-    walls1 = sim.store.count(WALL) + sim.store.count(WALL_FIRST)
-    assert walls1 < walls0
-    x, z = sim.store.x, sim.store.z
-    gone = (sim.store.kinds != FLUID) & (x > 0.8) & (x < 1.0) & (z > 0.5)
-    assert not gone.any()
-    assert sim.store.count(FLUID) == 200
 
 
 def test_outflow_threshold_inside_fluid_is_refused():
@@ -148,18 +105,6 @@ def test_coarse_draining_tank_follows_gamma(tmp_path):
     # the head keeps falling towards zero
     assert h[-50:].mean() < 0.35 * 0.1
     _bookkeeping_exact(r.series)
-
-
-def test_inflow_imposes_q_exactly_when_depth_is_off_lattice():
-    """H = 0.21 m at dx = 0.02 m is 10.5 rows: the buffer carries 10 rows (0.2 m), so the
-    velocity must be q/(10 dx) for the injected flux to be q."""
-    scene = weirsph.load_scene("open_channel", resolution=10, **{
-        "inflow.velocity": None, "inflow.discharge": 0.1, "inflow.depth": 0.21})
-    sim = Simulation(compile_scene(scene))
-    inflow = sim.effects[0]
-    rows = inflow.n_rows(0.21)
-    assert rows == 10
-    assert abs(inflow.velocity(0.0) * rows * scene.dx - 0.1) < 1e-12
 
 
 def test_rehbock_start_sets_the_inflow_depth():

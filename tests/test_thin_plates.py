@@ -117,7 +117,7 @@ def test_divided_tank_stays_at_rest(layers):
     0.1 m/s^2 with them (the residual beside a thick wall)."""
     c = compile_scene(divided_tank(layers))
     sim = Simulation(c)
-    s = c.store
+    s = sim.store
     xm = c.plates[1][0, 0]
     fl = s.kinds == FLUID
     left0, right0 = np.count_nonzero(fl & (s.x < xm)), np.count_nonzero(fl & (s.x > xm))
@@ -127,10 +127,10 @@ def test_divided_tank_stays_at_rest(layers):
         sim.sweep()
         return np.hypot(s.rates[: s.n, 2], s.rates[: s.n, 3])[near].max()
 
-    plates = c.plates
-    c.plates = (0, plates[1])
+    plates = sim.plates
+    sim.plates = (0, plates[1])
     blind = residual()
-    c.plates = plates
+    sim.plates = plates
     assert residual() < 0.1 and blind > 40.0
     vmax = 0.0
     while sim.t < 1.0:
@@ -162,7 +162,7 @@ def test_particle_through_a_thin_plate_is_caught():
     scene = divided_tank(1).with_values(wall_repulsion=False)
     c = compile_scene(scene)
     sim = Simulation(c)
-    s = c.store
+    s = sim.store
     xm = c.plates[1][0, 0]
     fl = np.flatnonzero(s.kinds == FLUID)
     i = fl[np.argmin(np.abs(s.x[fl] - (xm - DX)) + np.abs(s.z[fl] - 0.15))]

@@ -12,7 +12,9 @@ never stopped (bitwise, on the same thread count):
     /simulation       attrs: t, steps, sweeps, last_dt, n_present0; dataset wall_cores
     /store            attrs: n, capacity; one dataset per per-particle array of the store
                       (:attr:`ParticleStore.ARRAYS`), its n live rows
-    /effects/<name>   the effect's state_dict(): numbers as attrs, arrays as datasets
+    /effects/<name>   the state_dict() of each effect that has a checkpoint group
+                      (``Effect.checkpointed``; the pure Fortran terms have none): numbers
+                      as attrs, arrays as datasets
 
 A checkpoint is written to ``checkpoint.h5.tmp``, flushed and fsync'ed, then renamed over
 ``checkpoint.h5`` (and the directory fsync'ed), so ``checkpoint.h5`` is always a whole
@@ -121,7 +123,7 @@ def capture(sim, *, run_id: str, n_frames: int, n_series: int, next_series: floa
         n=n,
         capacity=store.capacity,
         arrays={name: getattr(store, name)[:n].copy() for name in ParticleStore.ARRAYS},
-        effects={e.name: _copy_state(e.state_dict()) for e in sim.effects},
+        effects={e.name: _copy_state(e.state_dict()) for e in sim.effects if e.checkpointed},
         loop={"n_frames": int(n_frames), "n_series": int(n_series), "next_series": float(next_series),
               "last_frame_time": float(last_frame_time)},
         wall_seconds=float(wall_seconds),
@@ -141,7 +143,8 @@ def restore(ckpt: Checkpoint, sim) -> None:
     The store is rebuilt at the checkpoint's capacity, so it grows exactly as it would have.
     Raises :class:`CheckpointError` if the checkpoint does not fit the simulation.
     """
-    names = [e.name for e in sim.effects]
+    stateful = [e for e in sim.effects if e.checkpointed]
+    names = [e.name for e in stateful]
     if sorted(names) != sorted(ckpt.effects):
         raise CheckpointError(
             f"{ckpt.path}: holds the effects {', '.join(sorted(ckpt.effects)) or 'none'} but its scene runs "
@@ -153,10 +156,10 @@ def restore(ckpt: Checkpoint, sim) -> None:
     for name in ParticleStore.ARRAYS:
         getattr(store, name)[: ckpt.n] = ckpt.arrays[name]
     store.n = ckpt.n
-    sim.c.store = store
+    sim.store = store
     try:
         sim.load_state_dict(ckpt.simulation)
-        for e in sim.effects:
+        for e in stateful:
             e.load_state_dict(_copy_state(ckpt.effects[e.name]))
         sim.check_bookkeeping()
     except (ValueError, RuntimeError, KeyError, TypeError) as e:

@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Mapping
 
 import numpy as np
 from matplotlib.path import Path as MPath
@@ -23,7 +25,7 @@ from .scene import INTEGRATORS, Scene, SceneError, max_depth, plate_rect, requir
 KAPPA = 3.0  # kernel support radius in units of d (fortran/kernel.f90)
 
 
-@dataclass
+@dataclass(frozen=True)
 class Grid:
     """Cell grid of the neighbour search (cells of side kappa d)."""
 
@@ -41,24 +43,29 @@ class Grid:
         return (self.xmin, self.zmin, self.cell_size, self.ncx, self.ncz)
 
 
-@dataclass
+@dataclass(frozen=True, eq=False)
 class Compiled:
-    """Everything the time loop needs, derived once from a scene."""
+    """A scene compiled once: its constants, its grid, its particles at t = 0 and the
+    effects that run.  Nothing here changes during a run: a
+    :class:`weirsph.solver.Simulation` starts from a copy of ``store`` and owns the
+    particles, the thin plates present and the wall cores from then on."""
 
     scene: Scene
     dx: float
     c0: float
     rho0: float
     gravity: tuple[float, float]
-    depth: float                 #: H of the 1 % rule and of t* = t sqrt(g/H) [m]
+    #: the larger of the scene's ``depth`` and its tallest fluid block [m]: the H of
+    #: t* = t sqrt(g/H), of c0 = "auto" and of the repulsion strength
+    reference_depth: float
     repulsion_d: float           #: D [m^2/s^2]
-    store: ParticleStore
+    store: ParticleStore         #: the particles at t = 0 (a simulation copies them)
     grid: Grid
-    cell_start: np.ndarray
-    #: (number, (4, 16) array) of thin plates: mid-plane x, bottom z, top z, reach [m]
+    #: (number, (4, 16) array) of the thin plates at t = 0: mid-plane x, bottom z, top z, reach [m]
     plates: tuple = (0, None)
-    effects: list[str] = field(default_factory=list)  #: effects that actually run
-    n_initial: dict = field(default_factory=dict)
+    #: names of the effects that run (:data:`weirsph.effects.REGISTRY`), in the order they run
+    effects: tuple[str, ...] = ()
+    n_initial: Mapping[str, int] = field(default_factory=lambda: MappingProxyType({}))
 
     @property
     def g(self) -> float:
@@ -76,7 +83,7 @@ class Compiled:
             "gamma": 7.0,
             "gx": self.gravity[0],
             "gz": self.gravity[1],
-            "depth": self.depth,
+            "depth": self.reference_depth,
             "resolution": float(s["resolution"]),
             "integrator": str(s["integrator"]),
             "sweeps_per_step": INTEGRATORS[s["integrator"]].sweeps,
@@ -288,6 +295,7 @@ def compile_scene(scene: Scene, capacity: int | None = None) -> Compiled:
     pad = h
     grid = Grid(x0 - pad, z0 - pad, h, int(math.ceil((x1 - x0 + 2 * pad) / h)), int(math.ceil((z1 - z0 + 2 * pad) / h)))
 
+    # the effects that run, in the order they run (their after_step hooks, their series)
     effects = []
     if store.count(WALL) + store.count(WALL_FIRST):
         effects.append("wall_pressure")
@@ -315,12 +323,11 @@ def compile_scene(scene: Scene, capacity: int | None = None) -> Compiled:
         c0=c0,
         rho0=rho0,
         gravity=(gx, gz),
-        depth=depth,
+        reference_depth=depth,
         repulsion_d=float(scene["repulsion_coefficient"]) * 2.0 * g * depth,
         store=store,
         grid=grid,
-        cell_start=np.zeros(grid.ncell + 1, dtype=np.int32),
         plates=plates,
-        effects=effects,
-        n_initial={"fluid": n_fluid, "wall": store.n - n_fluid},
+        effects=tuple(effects),
+        n_initial=MappingProxyType({"fluid": n_fluid, "wall": store.n - n_fluid}),
     )

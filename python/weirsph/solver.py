@@ -2,8 +2,14 @@
 
 One call of ``_core.rk4_step`` (four force sweeps) or ``_core.symplectic_step`` (two), as
 the scene's ``integrator`` says, advances every particle by one step; Python only samples
-the series, writes frames and runs the scene's Python-side effects between steps.  All
-arrays are allocated before the loop.
+the series, writes frames and runs the scene's effects (:mod:`weirsph.effects`) between
+steps.  All arrays are allocated before the loop.
+
+A :class:`Simulation` owns the run state: the particle store (a copy of the compiled
+scene's particles at t = 0), the thin plates present and the wall cores.  The compiled
+scene is never changed; effects act on the simulation only through its public attributes
+and methods, and the loop asks them everything through the :class:`weirsph.effects.Effect`
+protocol.
 """
 
 from __future__ import annotations
@@ -20,10 +26,10 @@ from pathlib import Path
 import numpy as np
 
 from . import _core, checkpoint
-from .compile import Compiled, compile_scene
+from .compile import Compiled, compile_scene, wall_dummies
 from .output import RunFileError, RunWriter
-from .boundaries import build_effects
-from .particles import FLUID, INFLOW, OUTFLOW
+from .effects import build_effects
+from .particles import FLUID, INFLOW, OUTFLOW, WALL, WALL_FIRST, ParticleStore
 from .progress import ProgressBar
 from .scene import INTEGRATORS, RESERVED_SERIES, Scene
 
@@ -53,10 +59,25 @@ def set_threads(threads: int | None) -> int:
 
 
 class Simulation:
-    """A compiled scene and its state, advanced step by step."""
+    """A compiled scene and its state, advanced step by step.
+
+    Attributes
+    ----------
+    c : Compiled
+        The compiled scene (never changed).
+    store : ParticleStore
+        The particles now (a checkpoint's restore replaces it).
+    plates : tuple
+        (number, (4, 16) array) of the thin plates present now (a gate may remove one).
+    effects : list of Effect
+        The scene's effects, in the order they run.
+    """
 
     def __init__(self, compiled: Compiled):
         self.c = compiled
+        self.store = _copy_store(compiled.store)
+        self.plates = compiled.plates
+        self.cell_start = np.zeros(compiled.grid.ncell + 1, dtype=np.int32)  # cell-list work array
         self.t = 0.0
         self.steps = 0
         self.sweeps = 0  #: force sweeps taken by steps (the extra sweeps before frames not counted)
@@ -79,10 +100,12 @@ class Simulation:
         self.refresh_walls()
         self.datum = float(sc["datum_z"])
         self.effects = build_effects(compiled)
+        for e in self.effects:
+            e.start(self)
         self.n_present0 = self.n_present()
         self.limits = dict(sc["stability"])
         # energy enters only through an inflow (outflow buffers and sinks only take it away)
-        self.closed = "inflow_buffer" not in compiled.effects
+        self.closed = not any(e.adds_energy for e in self.effects)
         self.energy0, self.energy_ref = self._energy_reference()
 
     #: scalars of the loop that change during a run (state_dict); the store and the effects are saved apart
@@ -115,15 +138,30 @@ class Simulation:
         self._wall_cores = [tuple(float(v) for v in row) for row in cores]
         if self.c.scene.removal_times():
             # the thin plates present at the checkpoint's time (a gate may have gone since t = 0)
-            from .compile import wall_dummies
-
-            self.c.plates = wall_dummies(self.c.scene, self.t)[5]
+            self.plates = wall_dummies(self.c.scene, self.t)[5]
 
     def refresh_walls(self) -> None:
         """Walls present now, for the containment check (a fluid particle past the first
         dummy layer has leaked)."""
         half = 0.5 * self.c.dx
         self._wall_cores = [(r.x0 + half, r.x1 - half, r.z0 + half, r.z1 - half) for r in self.c.scene.wall_rects(self.t)]
+
+    @property
+    def wall_cores(self) -> tuple:
+        """(x0, x1, z0, z1) of each wall present now, shrunk by dx/2: the region behind its
+        first dummy layer [m]."""
+        return tuple(self._wall_cores)
+
+    def rebuild_walls(self) -> None:
+        """Rebuild the dummy particles, the thin plates and the wall cores from the walls
+        present at the current time (a gate has just removed one)."""
+        c = self.c
+        s = self.store
+        s.delete(np.flatnonzero((s.kinds == WALL) | (s.kinds == WALL_FIRST)))
+        x, z, kind, face, _, plates = wall_dummies(c.scene, self.t)
+        s.add(x, z, 0.0, 0.0, c.rho0, c.rho0 * c.dx * c.dx, kind, face)
+        self.plates = plates
+        self.refresh_walls()
 
     def n_present(self) -> int:
         """Fluid and buffer particles: what open boundaries inject and delete."""
@@ -132,22 +170,37 @@ class Simulation:
 
     @property
     def injected(self) -> int:
-        return sum(e.injected for e in self.effects if hasattr(e, "injected"))
+        return sum(e.injected for e in self.effects)
 
     @property
     def deleted(self) -> int:
-        return sum(e.deleted for e in self.effects if hasattr(e, "deleted"))
+        return sum(e.deleted for e in self.effects)
+
+    @property
+    def terms(self) -> frozenset[str]:
+        """The Fortran terms the effects switch on (:data:`weirsph.effects.TERMS`)."""
+        return frozenset().union(*(e.terms for e in self.effects))
 
     @property
     def series_widths(self) -> dict:
-        return {k: v for e in self.effects for k, v in getattr(e, "series_widths", {}).items()}
+        return {k: v for e in self.effects for k, v in e.series_widths.items()}
 
     @property
     def series_constants(self) -> dict:
-        return {k: v for e in self.effects for k, v in getattr(e, "constants", {}).items()}
+        return {k: v for e in self.effects for k, v in e.constants.items()}
 
-    def steady(self):
-        return next((e for e in self.effects if e.name == "steady_stop"), None)
+    def observe(self, row: dict) -> None:
+        """Show a /series row that has passed every check to the effects."""
+        for e in self.effects:
+            e.observe(self, row)
+
+    def stop_requested(self) -> bool:
+        """Whether an effect asks the run to end now (the steady stop)."""
+        return any(e.stop_requested() for e in self.effects)
+
+    def run_attributes(self) -> dict:
+        """What the effects add to the run file's attributes when the run ends."""
+        return {k: v for e in self.effects for k, v in e.run_attributes().items()}
 
     @property
     def series_names(self) -> list[str]:
@@ -156,16 +209,12 @@ class Simulation:
             names += list(e.series_names)
         return names
 
-    @property
-    def store(self):
-        return self.c.store
-
     def sweep(self) -> None:
         """One force sweep on the current state (rates in store.rates, p in store.aux)."""
         s, g = self.store, self.c.grid
         status = _core.force_sweep(
-            s.n, s.state, s.m, s.kind, s.face, s.aux.T, s.rates, *self.flags, *self.c.plates, *g.args(),
-            s.cell_of, self.c.cell_start, s.order,
+            s.n, s.state, s.m, s.kind, s.face, s.aux.T, s.rates, *self.flags, *self.plates, *g.args(),
+            s.cell_of, self.cell_start, s.order,
         )
         self._check_status(-1 if status < 0 else min(status, 1), status)
 
@@ -173,11 +222,11 @@ class Simulation:
         s, g = self.store, self.c.grid
         work = [getattr(s, name) for name in self.integrator.work]  # read each step: capacity may grow
         dt, status, bad = self._step_routine(
-            s.n, s.state, s.m, s.kind, s.face, s.aux.T, s.rates, *work, *self.flags, *self.c.plates, *g.args(),
-            s.cell_of, self.c.cell_start, s.order, self.courant, dt_max,
+            s.n, s.state, s.m, s.kind, s.face, s.aux.T, s.rates, *work, *self.flags, *self.plates, *g.args(),
+            s.cell_of, self.cell_start, s.order, self.courant, dt_max,
         )
         self._check_status(status, bad)
-        if self.c.plates[0]:
+        if self.plates[0]:
             self._check_thin_plates()
         self.t += dt
         self.steps += 1
@@ -195,7 +244,7 @@ class Simulation:
         n = s.n
         x0, z0 = s.y0[:n, 0], s.y0[:n, 1]
         x1, z1 = s.state[:n, 0], s.state[:n, 1]
-        count, geometry = self.c.plates
+        count, geometry = self.plates
         for p in range(count):
             xm, zb, zt = geometry[:3, p]
             crossed = ((x0 - xm) * (x1 - xm) < 0) & (s.kinds == FLUID)
@@ -224,7 +273,7 @@ class Simulation:
 
     def next_event(self) -> float:
         """Earliest time an effect must be stepped to exactly (a gate opening)."""
-        return min((e.next_event() for e in self.effects if hasattr(e, "next_event")), default=math.inf)
+        return min((e.next_event() for e in self.effects), default=math.inf)
 
     def _check_status(self, status: int, bad: int) -> None:
         if status == 0:
@@ -341,6 +390,15 @@ class Simulation:
                 )
 
 
+def _copy_store(store: ParticleStore) -> ParticleStore:
+    """A store of the same capacity holding the same particles (every array, every row)."""
+    out = ParticleStore(store.capacity)
+    for name in ParticleStore.ARRAYS:
+        getattr(out, name)[...] = getattr(store, name)
+    out.n = store.n
+    return out
+
+
 @dataclass
 class RunSummary:
     particles: int
@@ -455,11 +513,6 @@ def resume(directory: str | os.PathLike, t_end: float | None = None, progress: b
         scene = scene.with_values(t_end=float(t_end))
     out_dt = float(scene["output_interval"])
     new_end = float(scene["t_end"])
-    stopped = float(ckpt.effects.get("steady_stop", {}).get("stopped_at", math.nan))
-    if ckpt.reason == "end" and not math.isnan(stopped):
-        raise RunFileError(
-            f"{ckpt.path}: the run stopped at steady state at t = {ckpt.t:.6g} s; nothing to resume"
-        )
     if ckpt.t >= new_end - 1e-9 * out_dt:
         what = f"t_end = {t_end:g} s" if t_end is not None else f"its t_end = {new_end:g} s"
         raise RunFileError(
@@ -472,6 +525,10 @@ def resume(directory: str | os.PathLike, t_end: float | None = None, progress: b
     try:
         sim = Simulation(compiled)
         checkpoint.restore(ckpt, sim)
+        if ckpt.reason == "end" and sim.stop_requested():
+            raise RunFileError(
+                f"{ckpt.path}: the run stopped at steady state at t = {ckpt.t:.6g} s; nothing to resume"
+            )
         checkpoint.check_run_file(directory, ckpt, sim.series_names, sim.series_widths)
         writer = RunWriter.append_to(directory, compiled, ckpt.run_id, ckpt.loop["n_frames"], ckpt.loop["n_series"])
     except BaseException:
@@ -526,7 +583,6 @@ class _Loop:
         t_end = float(sc["t_end"])
         out_dt = float(sc["output_interval"])
         ser_dt = float(sc["series_interval"])
-        steady = sim.steady()
         bar = ProgressBar(t_end, label=sc.name, enabled=progress)
 
         guard = _SignalGuard()
@@ -545,7 +601,7 @@ class _Loop:
                 for k, v in sim.sample(0.0).items():
                     rows[k].append(v)
                 with guard.writing():
-                    writer.write_frame(0.0, 0, compiled.store)
+                    writer.write_frame(0.0, 0, sim.store)
                 self.next_series = ser_dt
             n_frame = len(writer.frames)
             eps = 1e-9 * out_dt
@@ -564,7 +620,8 @@ class _Loop:
                     sim.check_containment()
                     sim.check_health(row)
                     sampled = True
-                    if steady is not None and steady.observe(sim.t, row):
+                    sim.observe(row)
+                    if sim.stop_requested():
                         stop_now = True
                         next_out = sim.t
                 if sim.t >= next_out - eps:
@@ -573,7 +630,7 @@ class _Loop:
                     with guard.writing():
                         writer.append_series(rows)
                         rows = {k: [] for k in sim.series_names}
-                        writer.write_frame(sim.t, sim.steps, compiled.store)
+                        writer.write_frame(sim.t, sim.steps, sim.store)
                     n_frame += 1
                 bar.update(sim.t, f"step {sim.steps}")
                 if self.on_progress is not None:
@@ -604,7 +661,7 @@ class _Loop:
         finally:
             wall = self.wall()
             bar.close()
-            summary = RunSummary(compiled.store.n, compiled.store.count(FLUID), sim.steps, wall, status, sim.sweeps)
+            summary = RunSummary(sim.store.n, sim.store.count(FLUID), sim.steps, wall, status, sim.sweeps)
             try:
                 with guard.writing(raise_pending=False):  # a second signal must not cut the close short
                     try:
@@ -616,9 +673,7 @@ class _Loop:
                         # CPU seconds of this process over the time loop (all its threads); a
                         # resumed run's earlier part is not known here: NaN
                         cpu = time.process_time() - cpu_start if fresh else float("nan")
-                        extra = {"steps": sim.steps, "sweeps": sim.sweeps, "cpu_seconds": cpu}
-                        if steady is not None:
-                            extra["steady_time"] = steady.stopped_at if steady.stopped_at is not None else float("nan")
+                        extra = {"steps": sim.steps, "sweeps": sim.sweeps, "cpu_seconds": cpu} | sim.run_attributes()
                         writer.close(status, summary.line(), extra, message=message)
             finally:
                 guard.restore()

@@ -1,5 +1,5 @@
-"""Probes and the steady-state stop: measurements a scene declares, sampled every
-series_interval into /series (METHOD §7; functions in :mod:`weirsph.probes`).
+"""Probes: measurements a scene declares, sampled every series_interval into /series
+(METHOD §7; the estimators are those of :mod:`weirsph.probes`).
 
   gauge      free-surface elevation at x (mean over `width` if given) -> /series/<name> [m]
   discharge  volume flux through the vertical section x (optionally only z in [z0, z1])
@@ -12,15 +12,14 @@ series_interval into /series (METHOD §7; functions in :mod:`weirsph.probes`).
 
 from __future__ import annotations
 
-import math
-from collections import deque
+from types import MappingProxyType
 
 import numpy as np
 
-from . import probes as P
-from .boundaries import Effect
-from .hydraulics import rehbock_head
-from .scene import table_value
+from .. import probes as P
+from ..hydraulics import rehbock_head
+from ..scene import table_value
+from .base import Effect
 
 
 class Probes(Effect):
@@ -29,17 +28,17 @@ class Probes(Effect):
     state_keys = ()
 
     def __init__(self, compiled):
-        self.c = compiled
+        super().__init__(compiled)
         sc = compiled.scene
         dx = compiled.dx
         self.specs = [dict(p) for p in sc["probe"]]  # private copies: the scene stays plain data
-        self.series_names = []
-        self.series_widths = {}
-        self.constants = {}
+        names = []
+        widths = {}
+        constants = {}
         weir = sc["weir"]
         for p in self.specs:
             if p["type"] in ("gauge", "discharge"):
-                self.series_names.append(p["name"])
+                names.append(p["name"])
             elif p["type"] == "nappe":
                 h0 = p["h0"]
                 if h0 is None:
@@ -52,23 +51,22 @@ class Probes(Effect):
                 nb = max(2, int(round((X1 - X0) * h0 / dx)))
                 p["_bins"] = np.linspace(X0, X1, nb)
                 for suffix in ("_upper", "_lower"):
-                    self.series_names.append(p["name"] + suffix)
-                    self.series_widths[p["name"] + suffix] = nb
-                self.constants[p["name"] + "_X"] = p["_bins"]
+                    names.append(p["name"] + suffix)
+                    widths[p["name"] + suffix] = nb
+                constants[p["name"] + "_X"] = p["_bins"]
             else:
                 z = np.linspace(p["z"][0], p["z"][1], int(p["points"]))
                 p["_z"] = z
-                self.series_names.append(p["name"])
-                self.series_widths[p["name"]] = z.size
-                self.constants[p["name"] + "_z"] = z
-        self.series_names = tuple(self.series_names)
+                names.append(p["name"])
+                widths[p["name"]] = z.size
+                constants[p["name"] + "_z"] = z
+        self.series_names = tuple(names)
+        self.series_widths = MappingProxyType(widths)
+        self.constants = MappingProxyType(constants)
         self.crest = (weir["x"], weir["bed"] + weir["height"]) if weir else None
 
-    def after_step(self, sim) -> None:
-        pass
-
     def sample(self, sim) -> dict:
-        s = self.c.store
+        s = sim.store
         dx = self.c.dx
         x, z, k = s.x, s.z, s.kinds
         vol = s.aux[: s.n, 2]
@@ -95,59 +93,3 @@ class Probes(Effect):
                 values = {"u": s.u, "w": s.w, "p": s.p}[p["quantity"]]
                 out[name] = P.vertical_profile(x, z, values, vol, k, p["x"], p["_z"], dx)
         return out
-
-
-class SteadyStop(Effect):
-    """Stop once the probed discharge and level have each changed by less than
-    ``tolerance`` (relative to their mean) over the last ``window`` seconds."""
-
-    name = "steady_stop"
-    state_keys = ("hist", "stopped_at")
-
-    def __init__(self, compiled, spec: dict):
-        self.spec = spec
-        self.hist: deque = deque()
-        self.stopped_at: float | None = None
-
-    def state_dict(self) -> dict:
-        """The window history (t, q, h) rows and the stop time (NaN: not stopped)."""
-        return {
-            "hist": np.array(self.hist, dtype=float).reshape(-1, 3),
-            "stopped_at": float("nan") if self.stopped_at is None else self.stopped_at,
-        }
-
-    def load_state_dict(self, state: dict) -> None:
-        self._check_keys(state)
-        hist = np.asarray(state["hist"], dtype=float)
-        if hist.ndim != 2 or hist.shape[1] != 3:
-            raise ValueError(f"effect 'steady_stop': history of shape {hist.shape}, expected (k, 3)")
-        self.hist = deque(tuple(float(v) for v in row) for row in hist)
-        t = float(state["stopped_at"])
-        self.stopped_at = None if math.isnan(t) else t
-
-    def after_step(self, sim) -> None:
-        pass
-
-    def observe(self, t: float, row: dict) -> bool:
-        q, h = row[self.spec["discharge"]], row[self.spec["level"]]
-        self.hist.append((t, q, h))
-        w = self.spec["window"]
-        while self.hist and self.hist[0][0] < t - w:
-            self.hist.popleft()
-        if t < self.spec["after"] + w or len(self.hist) < 5 or self.hist[0][0] > t - 0.95 * w:
-            return False
-        arr = np.array(self.hist)
-        tol = self.spec["tolerance"]
-        ok = True
-        for col in (1, 2):
-            v = arr[:, col]
-            if not np.all(np.isfinite(v)):
-                return False
-            # compare window means of the two halves: robust to particle noise
-            half = len(v) // 2
-            a, b = v[:half].mean(), v[half:].mean()
-            scale = max(abs(v.mean()), 1e-12)
-            ok &= abs(b - a) / scale < tol
-        if ok:
-            self.stopped_at = t
-        return bool(ok)

@@ -1,0 +1,41 @@
+"""Effects: the optional physics and bookkeeping a scene switches on, each behind the
+:class:`Effect` protocol (:mod:`weirsph.effects.base`), one module per effect.
+
+:data:`REGISTRY` maps an effect's name (as the compiled scene lists it, the run file's
+``effects`` parameter writes it and a checkpoint keys its state) to its class;
+:func:`build_effects` makes the effects a compiled scene asks for, in the order they run.
+"""
+
+from __future__ import annotations
+
+from types import MappingProxyType
+
+from .base import TERMS, Effect, Term, plain_number
+from .gates import Gates
+from .inflow import InflowBuffer
+from .outflow import OutflowBuffer
+from .probes import Probes
+from .sinks import Sinks
+from .steady_stop import SteadyStop
+from .terms import HydrostaticCorrection, ThinPlates, WallPressure, WallRepulsion
+
+#: effect name -> class
+REGISTRY = MappingProxyType({cls.name: cls for cls in (
+    WallPressure, Gates, InflowBuffer, OutflowBuffer, Sinks, Probes, SteadyStop,
+    ThinPlates, HydrostaticCorrection, WallRepulsion,
+)})
+
+
+def build_effects(compiled) -> list[Effect]:
+    """The effects ``compiled.effects`` names, built from the compiled scene, in its order
+    (the order they run)."""
+    unknown = [name for name in compiled.effects if name not in REGISTRY]
+    if unknown:
+        raise ValueError(f"unknown effects {', '.join(unknown)} (known: {', '.join(REGISTRY)})")
+    return [REGISTRY[name](compiled) for name in compiled.effects]
+
+
+__all__ = [
+    "REGISTRY", "TERMS", "Effect", "Gates", "HydrostaticCorrection", "InflowBuffer", "OutflowBuffer", "Probes",
+    "Sinks", "SteadyStop", "Term", "ThinPlates", "WallPressure", "WallRepulsion", "build_effects", "plain_number",
+]

@@ -1,0 +1,70 @@
+"""The inflow buffer (weirsph.effects.inflow, METHOD §5): its initial buffer, rows that
+follow a depth table, a measured depth, the imposed discharge."""
+
+import pytest
+
+import weirsph
+from weirsph.compile import compile_scene
+from weirsph.effects import InflowBuffer
+from weirsph.particles import INFLOW
+from weirsph.solver import Simulation
+
+
+def inflow_of(sim) -> InflowBuffer:
+    return next(e for e in sim.effects if isinstance(e, InflowBuffer))
+
+
+def test_initial_buffer_is_in_the_simulation_store_not_the_compiled_one():
+    """The buffer's 4 columns x 10 rows enter the simulation's store at its start; the
+    compiled scene's particles stay those of the scene alone."""
+    c = compile_scene(weirsph.load_scene("open_channel", resolution=10))
+    assert c.store.count(INFLOW) == 0
+    sim = Simulation(c)
+    assert sim.store.count(INFLOW) == 4 * 10 and c.store.count(INFLOW) == 0
+    inflow = inflow_of(sim)
+    assert inflow.terms == {"inflow_pressure"} and inflow.adds_energy and not sim.closed
+    assert (inflow.injected, inflow.deleted) == (0, 0)  # the initial buffer is not counted
+
+
+def test_hydrograph_adds_and_removes_rows():
+    """A depth table that rises then falls adds buffer rows and removes them again."""
+    scene = weirsph.load_scene(
+        "open_channel", resolution=10,
+        **{"inflow.depth": [[0.0, 0.2], [0.1, 0.26], [0.2, 0.2]]},
+    )
+    sim = Simulation(compile_scene(scene))
+    counts = []
+    while sim.t < 0.3:
+        sim.step(0.3 - sim.t)
+        counts.append(sim.store.count(INFLOW))
+    assert counts[0] == 40 and max(counts) == 4 * 13 and counts[-1] == 40
+    sim.check_bookkeeping()
+
+
+def test_measured_depth_follows_the_level():
+    """With depth = "measured", H starts at the level measured inside the domain."""
+    scene = weirsph.load_scene("open_channel", resolution=10, **{"inflow.depth": "measured",
+                               "inflow.velocity": None, "inflow.discharge": 0.1})
+    sim = Simulation(compile_scene(scene))
+    inflow = inflow_of(sim)
+    assert abs(inflow.H - 0.2) < 1e-12
+    assert abs(inflow.velocity(0.0) - 0.5) < 1e-12
+
+
+def test_measured_depth_without_water_at_the_section_is_refused():
+    scene = weirsph.load_scene("open_channel", resolution=10, **{"inflow.depth": "measured",
+                               "inflow.velocity": None, "inflow.discharge": 0.1, "inflow.level_x": 3.5})
+    with pytest.raises(weirsph.SceneError, match="no fluid at level_x = 3.5"):
+        Simulation(compile_scene(scene))
+
+
+def test_inflow_imposes_q_exactly_when_depth_is_off_lattice():
+    """H = 0.21 m at dx = 0.02 m is 10.5 rows: the buffer carries 10 rows (0.2 m), so the
+    velocity must be q/(10 dx) for the injected flux to be q."""
+    scene = weirsph.load_scene("open_channel", resolution=10, **{
+        "inflow.velocity": None, "inflow.discharge": 0.1, "inflow.depth": 0.21})
+    sim = Simulation(compile_scene(scene))
+    inflow = inflow_of(sim)
+    rows = inflow.n_rows(0.21)
+    assert rows == 10
+    assert abs(inflow.velocity(0.0) * rows * scene.dx - 0.1) < 1e-12
