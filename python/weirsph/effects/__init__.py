@@ -4,6 +4,12 @@
 :data:`REGISTRY` maps an effect's name (as the compiled scene lists it, the run file's
 ``effects`` parameter writes it and a checkpoint keys its state) to its class;
 :func:`build_effects` makes the effects a compiled scene asks for, in the order they run.
+
+Adding an effect: a module here with its class (a subclass of :class:`Effect`, or of
+:class:`Term` for a Fortran term without a Python hook, its term named in
+:data:`weirsph.effects.base.TERMS`), its line in :data:`REGISTRY`, and the condition under
+which ``compile_scene`` lists its name (the compiled scene, a lower layer, knows effects by
+name only).  The solver needs no change: it asks every effect the protocol's questions.
 """
 
 from __future__ import annotations
