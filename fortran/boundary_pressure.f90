@@ -21,7 +21,7 @@
 !> Outflow particles are frozen: nothing here.
 module weirsph_boundary_pressure
   use weirsph_kinds, only: dp, ik
-  use weirsph_parameters, only: physics, flag_on, flag_inflow_buffer, par_dx, par_rho0, par_c0, par_gx, par_gz, &
+  use weirsph_parameters, only: physics, flag_on, flag_inflow_pressure, par_dx, par_rho0, par_c0, par_gx, par_gz, &
                                 ix, iz, iu, iw, irho, ip, ivol, naux
   use weirsph_particle_kinds, only: is_wall, is_fluid_source, kind_inflow
   use weirsph_kernel, only: support_radius2, kernel_norm, kernel_tail, gauss_exp
@@ -34,7 +34,7 @@ module weirsph_boundary_pressure
 
 contains
 
-  !> Pressure, density and aux fields of every dummy wall and (flag inflow_buffer) every
+  !> Pressure, density and aux fields of every dummy wall and (flag inflow_pressure) every
   !> inflow particle, from the fluid's pressure in aux (fluid_eos first).
   subroutine boundary_pressure(cap, n, state, m, kind, face, aux, prm, plates, grid, cell_of, cell_start, order)
     integer(ik), intent(in) :: cap, n
@@ -50,7 +50,7 @@ contains
     real(dp) :: pb, rhob, vol
     logical :: found, inflow, buffer
 
-    inflow = flag_on(prm, flag_inflow_buffer)
+    inflow = flag_on(prm, flag_inflow_pressure)
     ! each iteration writes only its own row and reads only source rows: no race; dynamic
     ! chunks, as the dummies sit together at the end of the store or between the fluid
     !$omp parallel do schedule(dynamic, 256) default(none) &

@@ -34,7 +34,7 @@ module weirsph_parameters
   !> the flag word: bit of each switch
   integer, parameter, public :: flag_hydrostatic_correction = 0  !< Pi_ij in the diffusion (METHOD §3); off: Ferrari's original
   integer, parameter, public :: flag_wall_repulsion = 1          !< first-layer repulsion (METHOD §4)
-  integer, parameter, public :: flag_inflow_buffer = 2           !< inflow buffer particles present (METHOD §5)
+  integer, parameter, public :: flag_inflow_pressure = 2           !< inflow buffer particles present (METHOD §5)
   integer, parameter, public :: n_flags = 3
   integer, parameter, public :: no_flag = -1  !< owner of a record entry that every sweep reads
 
@@ -83,7 +83,7 @@ contains
     names = ""
     names(flag_hydrostatic_correction + 1) = "hydrostatic_correction"
     names(flag_wall_repulsion + 1) = "wall_repulsion"
-    names(flag_inflow_buffer + 1) = "inflow_buffer"
+    names(flag_inflow_pressure + 1) = "inflow_pressure"
   end subroutine flag_layout
 
   !> Name of each state (and rates) column.

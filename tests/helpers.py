@@ -68,7 +68,7 @@ class Physics:
         flags = {
             "hydrostatic_correction": self.correction != 0.0,
             "wall_repulsion": bool(self.wall_repulsion),
-            "inflow_buffer": bool(self.inflow),
+            "inflow_pressure": bool(self.inflow),
         }
         return core.physics(vars(self), [name for name, on in flags.items() if on])
 

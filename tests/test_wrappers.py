@@ -154,7 +154,7 @@ def test_layout_names():
         assert names and all(names) and len(set(names)) == len(names)
         assert all(re.fullmatch(r"[a-z][a-z0-9_]*", n) for n in names)
     assert {"dx", "rho0", "c0", "gx", "gz", "repulsion_d"} <= set(core.RECORD)
-    assert {"hydrostatic_correction", "wall_repulsion", "inflow_buffer"} <= set(core.FLAGS)
+    assert {"hydrostatic_correction", "wall_repulsion", "inflow_pressure"} <= set(core.FLAGS)
     assert set(core.OWNER) == set(core.RECORD)
     assert set(core.OWNER.values()) - {None} <= set(core.FLAGS)
     assert core.OWNER["dx"] is None and core.OWNER["repulsion_d"] == "wall_repulsion"
@@ -192,7 +192,7 @@ def test_physics_by_name():
     assert phys.flags == 2 ** len(core.FLAGS) - 1
     assert all(phys.on(f) for f in core.FLAGS)
     one = core.physics(values, ["wall_repulsion"])
-    assert one.flags == 1 << core.FLAGS.index("wall_repulsion") and not one.on("inflow_buffer")
+    assert one.flags == 1 << core.FLAGS.index("wall_repulsion") and not one.on("inflow_pressure")
     with pytest.raises(ValueError, match="not a flag"):
         core.physics(values, ["no_such_term"])
     with pytest.raises(KeyError, match="dx"):
