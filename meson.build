@@ -94,6 +94,7 @@ py.install_sources(
   'python/weirsph/effects/gates.py',
   'python/weirsph/effects/probes.py',
   'python/weirsph/effects/steady_stop.py',
+  'python/weirsph/effects/viscosity.py',
   subdir: 'weirsph/effects',
 )
 py.install_sources(

@@ -12,8 +12,11 @@
 !> Then p_b is clipped at zero (no suction), rho_b = rho(p_b) from the inverse Tait EOS and
 !> the aux fields follow (eos.f90: set_aux). The two kinds differ in three points only:
 !>
-!>   dummy wall     weights W_bf; V_b = dx^2; velocity zero (walls at rest); a dummy with no
-!>                  source in reach has p = 0, rho = rho0
+!>   dummy wall     weights W_bf; V_b = dx^2; velocity zero (walls at rest), or with the
+!>                  laminar viscosity the no-slip velocity u_b = -sum_f u_f W_bf / sum_f W_bf
+!>                  (Adami, Hu & Adams 2012, eq. 22 for a wall at rest: the fluid's velocity
+!>                  mirrored, so that it vanishes at the wall face); a dummy with no source in
+!>                  reach has p = 0, rho = rho0, u = 0
 !>   inflow buffer  weights W_bf V_f; V_b = m_b/rho_b; velocity prescribed (untouched); a
 !>                  buffer particle with no source in reach keeps the state Python gave it
 !>                  (hydrostatic in the imposed depth) and the aux fields of the EOS
@@ -21,7 +24,8 @@
 !> Outflow particles are frozen: nothing here.
 module weirsph_boundary_pressure
   use weirsph_kinds, only: dp, ik
-  use weirsph_parameters, only: physics, flag_on, flag_inflow_pressure, par_dx, par_rho0, par_c0, par_gx, par_gz, &
+  use weirsph_parameters, only: physics, flag_on, flag_inflow_pressure, flag_laminar_viscosity, &
+                                par_dx, par_rho0, par_c0, par_gx, par_gz, &
                                 ix, iz, iu, iw, irho, ip, ivol, naux
   use weirsph_particle_kinds, only: is_wall, is_fluid_source, kind_inflow
   use weirsph_kernel, only: support_radius2, kernel_norm, kernel_tail, gauss_exp
@@ -47,15 +51,16 @@ contains
     type(cell_grid), intent(in) :: grid
     integer(ik), intent(in) :: cell_of(*), cell_start(*), order(*)
     integer(ik) :: i
-    real(dp) :: pb, rhob, vol
-    logical :: found, inflow, buffer
+    real(dp) :: pb, rhob, vol, ub, wb
+    logical :: found, inflow, buffer, no_slip
 
     inflow = flag_on(prm, flag_inflow_pressure)
+    no_slip = flag_on(prm, flag_laminar_viscosity)
     ! each iteration writes only its own row and reads only source rows: no race; dynamic
     ! chunks, as the dummies sit together at the end of the store or between the fluid
     !$omp parallel do schedule(dynamic, 256) default(none) &
-    !$omp shared(cap, n, state, m, kind, face, aux, prm, plates, grid, cell_of, cell_start, order, inflow) &
-    !$omp private(i, pb, rhob, vol, found, buffer)
+    !$omp shared(cap, n, state, m, kind, face, aux, prm, plates, grid, cell_of, cell_start, order, inflow, no_slip) &
+    !$omp private(i, pb, rhob, vol, found, buffer, ub, wb)
     do i = 1, n
       if (is_wall(kind(i))) then
         buffer = .false.
@@ -65,7 +70,7 @@ contains
         cycle
       end if
       call hydrostatic_extrapolation(i, cap, state, kind, face, aux, prm, plates, grid, cell_of, cell_start, order, &
-                                     buffer, pb, found)
+                                     buffer, no_slip .and. .not. buffer, pb, ub, wb, found)
       if (buffer .and. .not. found) cycle
       pb = max(0.0_dp, pb)
       rhob = tait_density(pb, prm%v(par_rho0), prm%v(par_c0))
@@ -75,6 +80,10 @@ contains
       else
         state(i, iu) = 0.0_dp
         state(i, iw) = 0.0_dp
+        if (no_slip) then
+          state(i, iu) = -ub
+          state(i, iw) = -wb
+        end if
         vol = prm%v(par_dx)*prm%v(par_dx)
       end if
       call set_aux(aux(:, i), prm, pb, rhob, vol, state(i, ix), state(i, iz))
@@ -82,21 +91,22 @@ contains
     !$omp end parallel do
   end subroutine boundary_pressure
 
-  !> Extrapolated pressure p of particle b (weights times V_f if by_volume); found =
-  !> .false. (p = 0) if no source is in reach. The neighbour walk of cell_list.f90.
+  !> Extrapolated pressure p of particle b (weights times V_f if by_volume) and, if
+  !> velocity, the Shepard mean (u, w) of the sources' velocities (else zero); found =
+  !> .false. (p = u = w = 0) if no source is in reach. The neighbour walk of cell_list.f90.
   pure subroutine hydrostatic_extrapolation(b, cap, state, kind, face, aux, prm, plates, grid, cell_of, cell_start, &
-                                            order, by_volume, p, found)
+                                            order, by_volume, velocity, p, u, w, found)
     integer(ik), intent(in) :: b, cap
     real(dp), intent(in) :: state(cap, *), aux(naux, *)
     integer(ik), intent(in) :: kind(*), face(*), cell_of(*), cell_start(*), order(*)
     type(physics), intent(in) :: prm
     type(plate_set), intent(in) :: plates
     type(cell_grid), intent(in) :: grid
-    logical, intent(in) :: by_volume
-    real(dp), intent(out) :: p
+    logical, intent(in) :: by_volume, velocity
+    real(dp), intent(out) :: p, u, w
     logical, intent(out) :: found
     integer(ik) :: j, k, r, kfirst(3), klast(3)
-    real(dp) :: xb, zb, xbj, zbj, r2, w, sw, swp, phi, inv_d2, r2max, dx, gx, gz
+    real(dp) :: xb, zb, xbj, zbj, r2, wbj, sw, swp, swu, sww, phi, inv_d2, r2max, dx, gx, gz
     logical :: near
 
     dx = prm%v(par_dx)
@@ -112,6 +122,8 @@ contains
     if (near) near = plate_near(plates, xb, zb)
     sw = 0.0_dp
     swp = 0.0_dp
+    swu = 0.0_dp
+    sww = 0.0_dp
     call candidate_ranges(cell_of(b), grid, cell_start, kfirst, klast)
     do r = 1, 3
       do k = kfirst(r), klast(r)
@@ -124,14 +136,24 @@ contains
         if (near) then
           if (.not. pair_visible(plates, state(j, ix), state(j, iz), xb, zb, face(b))) cycle
         end if
-        w = phi*(gauss_exp(r2*inv_d2) - kernel_tail)
-        if (by_volume) w = w*aux(ivol, j)
-        sw = sw + w
-        swp = swp + (aux(ip, j) + state(j, irho)*(gx*xbj + gz*zbj))*w
+        wbj = phi*(gauss_exp(r2*inv_d2) - kernel_tail)
+        if (by_volume) wbj = wbj*aux(ivol, j)
+        sw = sw + wbj
+        swp = swp + (aux(ip, j) + state(j, irho)*(gx*xbj + gz*zbj))*wbj
+        if (velocity) then
+          swu = swu + state(j, iu)*wbj
+          sww = sww + state(j, iw)*wbj
+        end if
       end do
     end do
     found = sw > 0.0_dp
     p = 0.0_dp
-    if (found) p = swp/sw
+    u = 0.0_dp
+    w = 0.0_dp
+    if (found) then
+      p = swp/sw
+      u = swu/sw
+      w = sww/sw
+    end if
   end subroutine hydrostatic_extrapolation
 end module weirsph_boundary_pressure

@@ -12,7 +12,7 @@ module weirsph_pair_terms
   use weirsph_kinds, only: dp
   implicit none
   private
-  public :: continuity_pair, pressure_pair, wall_repulsion_pair
+  public :: continuity_pair, pressure_pair, wall_repulsion_pair, viscous_pair
 
 contains
 
@@ -66,4 +66,19 @@ contains
     q2 = r02/r2
     frep = (q2*q2 - q2)/r2
   end function wall_repulsion_pair
+
+  !> Laminar viscosity of Morris, Fox & Zhu (1997, J. Comput. Phys. 136, 214-226, eq. 8),
+  !> with mu = rho nu:
+  !>
+  !>   Du_i/Dt += sum_j m_j (mu_i + mu_j) (x_ij . grad_i W_ij) / (rho_i rho_j (r^2 + 0.01 d^2)) u_ij
+  !>            = (nu/rho_i) sum_j V_j (rho_i + rho_j) F r^2 / (r^2 + 0.01 d^2) u_ij
+  !>
+  !> (x_ij . grad_i W_ij = F r^2, m_j/rho_j = V_j). Returns V_j (rho_i + rho_j) F r^2/(r^2 + eta2)
+  !> (eta2 = 0.01 d^2 keeps it finite as r -> 0), the factor of u_ij; the walk sums it times
+  !> u_ij and multiplies by nu/rho_i. A dummy j carries the no-slip velocity of the wall
+  !> (boundary_pressure.f90), so the wall drags the fluid as a wall at rest does.
+  pure elemental real(dp) function viscous_pair(volj, rhoi, rhoj, f, r2, eta2) result(fv)
+    real(dp), intent(in) :: volj, rhoi, rhoj, f, r2, eta2
+    fv = volj*(rhoi + rhoj)*f*r2/(r2 + eta2)
+  end function viscous_pair
 end module weirsph_pair_terms

@@ -29,13 +29,15 @@ module weirsph_parameters
   integer, parameter, public :: par_gx = 4           !< gravity, x [m/s^2]
   integer, parameter, public :: par_gz = 5           !< gravity, z [m/s^2]
   integer, parameter, public :: par_repulsion_d = 6  !< wall repulsion strength D [m^2/s^2]
-  integer, parameter, public :: n_par = 6
+  integer, parameter, public :: par_nu = 7           !< kinematic viscosity nu [m^2/s] (laminar_viscosity)
+  integer, parameter, public :: n_par = 7
 
   !> the flag word: bit of each switch
   integer, parameter, public :: flag_hydrostatic_correction = 0  !< Pi_ij in the diffusion (METHOD §3); off: Ferrari's original
   integer, parameter, public :: flag_wall_repulsion = 1          !< first-layer repulsion (METHOD §4)
-  integer, parameter, public :: flag_inflow_pressure = 2           !< inflow buffer particles present (METHOD §5)
-  integer, parameter, public :: n_flags = 3
+  integer, parameter, public :: flag_inflow_pressure = 2         !< inflow buffer particles present (METHOD §5)
+  integer, parameter, public :: flag_laminar_viscosity = 3       !< Morris et al. (1997) viscosity, no-slip walls
+  integer, parameter, public :: n_flags = 4
   integer, parameter, public :: no_flag = -1  !< owner of a record entry that every sweep reads
 
   !> store columns (state, rates) and aux fields
@@ -75,6 +77,8 @@ contains
     names(par_gz) = "gz"
     names(par_repulsion_d) = "repulsion_d"
     owner(par_repulsion_d) = flag_wall_repulsion
+    names(par_nu) = "nu"
+    owner(par_nu) = flag_laminar_viscosity
   end subroutine record_layout
 
   !> Name of each flag bit, by bit + 1.
@@ -84,6 +88,7 @@ contains
     names(flag_hydrostatic_correction + 1) = "hydrostatic_correction"
     names(flag_wall_repulsion + 1) = "wall_repulsion"
     names(flag_inflow_pressure + 1) = "inflow_pressure"
+    names(flag_laminar_viscosity + 1) = "laminar_viscosity"
   end subroutine flag_layout
 
   !> Name of each state (and rates) column.

@@ -11,8 +11,9 @@
 !> before it calls in here.
 module weirsph_sweep
   use weirsph_kinds, only: dp, ik
-  use weirsph_parameters, only: physics, flag_on, flag_hydrostatic_correction, flag_wall_repulsion, n_par, &
-                                par_dx, par_rho0, par_c0, par_gx, par_gz, par_repulsion_d, max_thin_plates, &
+  use weirsph_parameters, only: physics, flag_on, flag_hydrostatic_correction, flag_wall_repulsion, flag_laminar_viscosity, &
+                                n_par, &
+                                par_dx, par_rho0, par_c0, par_gx, par_gz, par_repulsion_d, par_nu, max_thin_plates, &
                                 ix, iz, iu, iw, irho, ip, ic, ivol, ihrc2, iphi, naux
   use weirsph_particle_kinds, only: is_wall, kind_fluid, kind_wall_first, kind_inflow, kind_outflow
   use weirsph_kernel, only: support_radius2, kernel_norm, gauss_exp
@@ -20,7 +21,7 @@ module weirsph_sweep
   use weirsph_cell_list, only: cell_grid, make_grid, build_cell_list, candidate_ranges
   use weirsph_thin_plates, only: plate_set, plate_near, pair_visible
   use weirsph_boundary_pressure, only: boundary_pressure
-  use weirsph_pair_terms, only: continuity_pair, pressure_pair, wall_repulsion_pair
+  use weirsph_pair_terms, only: continuity_pair, pressure_pair, wall_repulsion_pair, viscous_pair
   implicit none
   private
   public :: prepare_call, force_sweep, fluid_eos
@@ -110,8 +111,8 @@ contains
     real(dp) :: xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, voli, phii
     real(dp) :: xij, zij, r2, rij, f, volj, rhoj, div, diff
     real(dp) :: sdiv, sdiff, sfx, sfz, srx, srz, fm, frep
-    real(dp) :: dx, fac, inv_d2, r2max, r02, gx, gz, repulsion_d
-    logical :: corrected, repulsion, near
+    real(dp) :: dx, fac, inv_d2, r2max, r02, gx, gz, repulsion_d, nu, eta2, svx, svz, fv
+    logical :: corrected, repulsion, viscous, near
 
     dx = prm%v(par_dx)
     fac = -2.0_dp*kernel_norm(dx)/(dx*dx)
@@ -125,12 +126,17 @@ contains
     ! not pay for it
     corrected = flag_on(prm, flag_hydrostatic_correction)
     repulsion = flag_on(prm, flag_wall_repulsion)
+    viscous = flag_on(prm, flag_laminar_viscosity)
+    nu = 0.0_dp
+    if (viscous) nu = prm%v(par_nu)
+    eta2 = 0.01_dp*dx*dx
 
     !$omp parallel do schedule(dynamic, 256) default(none) &
     !$omp shared(n, state, m, kind, face, aux, rates, plates, grid, cell_of, cell_start, order) &
-    !$omp shared(fac, inv_d2, r2max, r02, gx, gz, repulsion_d, corrected, repulsion) &
+    !$omp shared(fac, inv_d2, r2max, r02, gx, gz, repulsion_d, corrected, repulsion, viscous, nu, eta2) &
     !$omp private(i, j, k, r, kfirst, klast, xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, voli, phii) &
-    !$omp private(xij, zij, r2, rij, f, volj, rhoj, div, diff, sdiv, sdiff, sfx, sfz, srx, srz, fm, frep, near)
+    !$omp private(xij, zij, r2, rij, f, volj, rhoj, div, diff, sdiv, sdiff, sfx, sfz, srx, srz, fm, frep, near) &
+    !$omp private(svx, svz, fv)
     do i = 1, n
       if (kind(i) /= kind_fluid) then
         if (kind(i) == kind_inflow .or. kind(i) == kind_outflow) then
@@ -165,6 +171,8 @@ contains
       sfz = 0.0_dp
       srx = 0.0_dp
       srz = 0.0_dp
+      svx = 0.0_dp
+      svz = 0.0_dp
       call candidate_ranges(cell_of(i), grid, cell_start, kfirst, klast)
       do r = 1, 3
         do k = kfirst(r), klast(r)
@@ -187,6 +195,11 @@ contains
           fm = pressure_pair(vi2, volj, pi, aux(ip, j), rhoi, rhoj, f)
           sfx = sfx + fm*xij
           sfz = sfz + fm*zij
+          if (viscous) then
+            fv = viscous_pair(volj, rhoi, rhoj, f, r2, eta2)
+            svx = svx + fv*(ui - state(j, iu))
+            svz = svz + fv*(wi - state(j, iw))
+          end if
           if (kind(j) == kind_wall_first .and. r2 < r02) then
             frep = wall_repulsion_pair(r2, r02)
             srx = srx + frep*xij
@@ -199,6 +212,10 @@ contains
       rates(i, irho) = rhoi*sdiv + sdiff
       rates(i, iu) = -sfx/m(i) + gx
       rates(i, iw) = -sfz/m(i) + gz
+      if (viscous) then
+        rates(i, iu) = rates(i, iu) + nu*svx/rhoi
+        rates(i, iw) = rates(i, iw) + nu*svz/rhoi
+      end if
       if (repulsion) then
         rates(i, iu) = rates(i, iu) + repulsion_d*srx
         rates(i, iw) = rates(i, iw) + repulsion_d*srz

@@ -12,7 +12,7 @@
 !> their own velocity and keep u, w and rho as the first sweep of the step left them.
 module weirsph_time_stages
   use weirsph_kinds, only: dp, ik
-  use weirsph_parameters, only: physics, par_dx, par_c0, nstate, ix, iz, iu, iw, irho, naux
+  use weirsph_parameters, only: physics, flag_on, flag_laminar_viscosity, par_dx, par_c0, par_nu, nstate, ix, iz, iu, iw, irho, naux
   use weirsph_particle_kinds, only: kind_fluid, is_wall
   use weirsph_cell_list, only: cell_grid
   use weirsph_thin_plates, only: plate_set
@@ -64,6 +64,8 @@ contains
     end if
     dt = min(dt_max, courant*prm%v(par_dx)/(prm%v(par_c0) + sqrt(u2max)))
     if (a2max > 0.0_dp) dt = min(dt, 0.25_dp*sqrt(prm%v(par_dx)/sqrt(a2max)))
+    ! viscous diffusion (Morris et al. 1997, eq. 10): dt <= 0.125 d^2/nu
+    if (flag_on(prm, flag_laminar_viscosity)) dt = min(dt, 0.125_dp*prm%v(par_dx)**2/prm%v(par_nu))
   end subroutine stable_dt
 
   !> y = y0 + h k for every particle that is not a wall (walls are set by extrapolation).

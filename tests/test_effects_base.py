@@ -22,7 +22,7 @@ def test_a_class_without_name_or_with_an_unknown_term_is_refused():
     with pytest.raises(TypeError, match="sets no name"):
         type("Nameless", (Effect,), {})
     with pytest.raises(TypeError, match="unknown Fortran terms"):
-        type("Viscous", (Term,), {"name": "viscous", "terms": frozenset({"laminar_viscosity"})})
+        type("Made", (Term,), {"name": "made_up", "terms": frozenset({"made_up_term"})})
 
 
 def test_registry_covers_every_compiled_effect_and_terms_have_no_checkpoint_group():
@@ -32,8 +32,9 @@ def test_registry_covers_every_compiled_effect_and_terms_have_no_checkpoint_grou
         assert all(e in REGISTRY for e in c.effects), (name, c.effects)
         seen |= set(c.effects)
     # every registered effect is used by a built-in scene but the gates (weir_gate's are
-    # gone at t = 0; tests/test_effects_gates.py removes some later)
-    assert seen == set(REGISTRY) - {"gates"}
+    # gone at t = 0; tests/test_effects_gates.py removes some later) and the laminar
+    # viscosity (no built-in scene is viscous; tests/test_effects_viscosity.py)
+    assert seen == set(REGISTRY) - {"gates", "laminar_viscosity"}
     for name, cls in REGISTRY.items():
         assert cls.name == name
         assert cls.terms <= TERMS

@@ -24,11 +24,12 @@ from .probes import Probes
 from .sinks import Sinks
 from .steady_stop import SteadyStop
 from .terms import HydrostaticCorrection, ThinPlates, WallPressure, WallRepulsion
+from .viscosity import LaminarViscosity
 
 #: effect name -> class
 REGISTRY = MappingProxyType({cls.name: cls for cls in (
     WallPressure, Gates, InflowBuffer, OutflowBuffer, Sinks, Probes, SteadyStop,
-    ThinPlates, HydrostaticCorrection, WallRepulsion,
+    ThinPlates, HydrostaticCorrection, WallRepulsion, LaminarViscosity,
 )})
 
 
@@ -42,6 +43,6 @@ def build_effects(compiled) -> list[Effect]:
 
 
 __all__ = [
-    "REGISTRY", "TERMS", "Effect", "Gates", "HydrostaticCorrection", "InflowBuffer", "OutflowBuffer", "Probes",
+    "REGISTRY", "TERMS", "Effect", "Gates", "HydrostaticCorrection", "InflowBuffer", "LaminarViscosity", "OutflowBuffer", "Probes",
     "Sinks", "SteadyStop", "Term", "ThinPlates", "WallPressure", "WallRepulsion", "build_effects", "plain_number",
 ]

@@ -1,0 +1,22 @@
+"""Laminar viscosity (Morris, Fox & Zhu 1997): a Fortran term switched on by a scene's
+kinematic viscosity ``nu`` > 0 [m^2/s].
+
+The term itself is ``viscous_pair`` in ``fortran/pair_terms.f90``; with it the dummy walls
+carry the no-slip velocity (``fortran/boundary_pressure.f90``) and the step obeys
+dt <= 0.125 d^2/nu (``fortran/time_stages.f90``).  Off by default (nu = 0): a scene without
+it runs none of it.
+"""
+
+from __future__ import annotations
+
+from .base import Term
+
+
+class LaminarViscosity(Term):
+    """du_i/dt += (nu/rho_i) sum_j V_j (rho_i + rho_j) F r^2/(r^2 + 0.01 d^2) (u_i - u_j)."""
+
+    name = "laminar_viscosity"
+    terms = frozenset({"laminar_viscosity"})
+
+    def record(self) -> dict:
+        return {"nu": float(self.c.scene["nu"])}
