@@ -73,7 +73,8 @@ contains
   !>   Du_i/Dt += sum_j m_j (mu_i + mu_j) (x_ij . grad_i W_ij) / (rho_i rho_j (r^2 + 0.01 d^2)) u_ij
   !>            = (nu/rho_i) sum_j V_j (rho_i + rho_j) F r^2 / (r^2 + 0.01 d^2) u_ij
   !>
-  !> (x_ij . grad_i W_ij = F r^2, m_j/rho_j = V_j). Returns V_j (rho_i + rho_j) F r^2/(r^2 + eta2)
+  !> (x_ij . grad_i W_ij = F r^2, m_j/rho_j = V_j, dx^2 for a dummy as in the pressure
+  !> gradient). Returns V_j (rho_i + rho_j) F r^2/(r^2 + eta2)
   !> (eta2 = 0.01 d^2 keeps it finite as r -> 0), the factor of u_ij; the walk sums it times
   !> u_ij and multiplies by nu/rho_i. A dummy j carries the no-slip velocity of the wall
   !> (boundary_pressure.f90), so the wall drags the fluid as a wall at rest does.

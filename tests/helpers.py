@@ -59,6 +59,7 @@ class Physics:
     correction: float = 1.0
     wall_repulsion: int = 1
     inflow: int = 0
+    nu: float = 0.0  #: kinematic viscosity [m^2/s]; > 0 switches the laminar viscosity on
     #: thin plates: (4, MAX_THIN_PLATES) Fortran-order array of mid-plane x, bottom z, top z, reach [m]
     plates: np.ndarray = field(default_factory=lambda: core.no_plates()[1])
     n_plates: int = 0
@@ -69,6 +70,7 @@ class Physics:
             "hydrostatic_correction": self.correction != 0.0,
             "wall_repulsion": bool(self.wall_repulsion),
             "inflow_pressure": bool(self.inflow),
+            "laminar_viscosity": self.nu > 0,
         }
         return core.physics(vars(self), [name for name, on in flags.items() if on])
 
@@ -87,6 +89,7 @@ class Physics:
             correction=self.correction,
             wall_repulsion=bool(self.wall_repulsion),
             inflow=bool(self.inflow),
+            nu=self.nu,
             plates=self.plates[:, : self.n_plates].T.copy(),
         )
 

@@ -162,7 +162,7 @@ def thin_plate_visible(x, z, face, i, j, plates):
 
 def force_sweep(
     x, z, u, w, rho, m, kind, *, dx, rho0, c0, gx, gz, repulsion_d, correction, wall_repulsion, inflow=False,
-    face=None, plates=None,
+    face=None, plates=None, nu=0.0,
 ):
     """Every rate of METHOD §1-4 for one particle set, by brute force.
 
@@ -171,7 +171,8 @@ def force_sweep(
     original diffusion); ``wall_repulsion`` switches the first-layer repulsion; ``inflow``
     switches the inflow-buffer pressure extrapolation of METHOD §5.  ``face`` and ``plates``
     describe thin plates (:func:`thin_plate_visible`); pairs hidden by a plate are dropped
-    from every sum.
+    from every sum.  ``nu`` > 0 adds the laminar viscosity of Morris et al. (1997) and gives
+    the dummy walls the no-slip velocity (minus the W-weighted mean of their sources').
 
     Returns a dict with
         rho, u, w  : the state after the sweep (dummy walls get rho from the extrapolated
@@ -235,6 +236,13 @@ def force_sweep(
     vol[is_wall] = dx * dx
     u[is_wall] = 0.0
     w[is_wall] = 0.0
+    if nu > 0:
+        # no-slip dummies (Adami et al. 2012, eq. 22, wall at rest): u_w = -sum_f u_f W_wf / sum_f W_wf
+        sum_u = np.bincount(wi, weights=u[fj] * wwf, minlength=n)
+        sum_v = np.bincount(wi, weights=w[fj] * wwf, minlength=n)
+        has = is_wall & (sum_w > 0)
+        u[has] = -sum_u[has] / sum_w[has]
+        w[has] = -sum_v[has] / sum_w[has]
 
     # ---- inflow buffer (METHOD §5): hydrostatic extrapolation weighted by W V_a,
     #   p_b = sum_a (p_a + rho_a g (z_a - z_b)) W_ba V_a / sum_a W_ba V_a   (g = (0, -g)),
@@ -293,8 +301,18 @@ def force_sweep(
     rpz = np.bincount(i, weights=mag * zij, minlength=n)
     acc_r = np.column_stack([rpx, rpz])
 
+    # laminar viscosity (Morris et al. 1997, eq. 8), mu = rho nu, m_j/rho_j = V_j (dx^2 for
+    # a dummy, as in the pressure force):
+    #   (1/rho_i) sum_j V_j (mu_i + mu_j) (x_ij . grad_i W_ij) / (r^2 + 0.01 d^2) (u_i - u_j)
+    acc_v = np.zeros((n, 2))
+    if nu > 0:
+        mu = rho * nu
+        coef_v = vol[j] * (mu[i] + mu[j]) * (xij * gwx + zij * gwz) / (rho[i] * (r**2 + 0.01 * d * d))
+        acc_v[:, 0] = np.bincount(i, weights=coef_v * (u[i] - u[j]), minlength=n)
+        acc_v[:, 1] = np.bincount(i, weights=coef_v * (w[i] - w[j]), minlength=n)
+
     rates = np.zeros((n, 5))
-    # fluid: Dx/Dt = u, Du/Dt = pressure + gravity (+ repulsion), Drho/Dt = div + diff
+    # fluid: Dx/Dt = u, Du/Dt = pressure + gravity (+ repulsion, + viscosity), Drho/Dt = div + diff
     rates[fl, 0] = u[fl]
     rates[fl, 1] = w[fl]
     rates[fl, 2] = acc_p[fl, 0] + gx
@@ -302,6 +320,8 @@ def force_sweep(
     if wall_repulsion:
         rates[fl, 2] += repulsion_d * acc_r[fl, 0]
         rates[fl, 3] += repulsion_d * acc_r[fl, 1]
+    rates[fl, 2] += acc_v[fl, 0]
+    rates[fl, 3] += acc_v[fl, 1]
     rates[fl, 4] = div[fl] + diff[fl]
     # buffers (METHOD §5): move with their own velocity, every other field frozen
     buf = (kind == INFLOW) | (kind == OUTFLOW)
@@ -314,6 +334,7 @@ def force_sweep(
         "diff": np.where(fl, diff, 0.0),
         "pressure": np.where(fl[:, None], acc_p, 0.0),
         "repulsion": np.where(fl[:, None], acc_r, 0.0),
+        "viscosity": np.where(fl[:, None], acc_v, 0.0),
     }
     return {
         "rho": rho,

@@ -76,6 +76,27 @@ def test_sweep_matches_reference(gravity, correction, repulsion, seed, inflow):
     assert_close_columns(store.rates[:n], expected["rates"], ("dx/dt", "dz/dt", "du/dt", "dw/dt", "drho/dt"))
 
 
+@pytest.mark.parametrize("gravity", [(0.0, -9.81), (1.7, -9.6)], ids=["g_down", "g_tilted"])
+@pytest.mark.parametrize("seed", [3, 4])
+def test_sweep_with_laminar_viscosity_matches_reference(gravity, seed):
+    """The viscous term and the no-slip dummy velocities against the NumPy reference, on
+    the random particle set with moving fluid; and the term is really there (not vacuous)."""
+    phys = Physics(gx=gravity[0], gz=gravity[1], nu=0.05)
+    store = scene_with_garbage_walls(seed, phys)
+    expected = reference_of(store, phys)
+    n = store.n
+    x0 = store.state[:n, :2].copy()
+    status, _ = sweep(store, phys)
+    assert status == 0
+    exp_state = np.column_stack([x0[:, 0], x0[:, 1], expected["u"], expected["w"], expected["rho"]])
+    assert_close_columns(store.state[:n], exp_state, STATE_COLS)
+    assert_close_columns(store.rates[:n], expected["rates"], ("dx/dt", "dz/dt", "du/dt", "dw/dt", "drho/dt"))
+    visc = expected["parts"]["viscosity"]
+    assert np.abs(visc).max() > 1e-3 * np.abs(expected["rates"][:, 2:4]).max()
+    walls = (store.kinds == WALL) | (store.kinds == WALL_FIRST)
+    assert np.abs(store.u[walls]).max() > 0  # the dummies carry a no-slip velocity
+
+
 def test_scene_exercises_every_branch():
     """The random scene really tests what test_sweep_matches_reference claims: clipped and
     unclipped wall pressures, dummies with no fluid source, dummies that see only inflow
