@@ -74,10 +74,8 @@ py.install_sources(
   'python/weirsph/solver.py',
   'python/weirsph/output.py',
   'python/weirsph/checkpoint.py',
-  'python/weirsph/plots.py',
   'python/weirsph/cli.py',
   'python/weirsph/progress.py',
-  'python/weirsph/analysis.py',
   'python/weirsph/boundaries.py',
   'python/weirsph/monitors.py',
   'python/weirsph/hydraulics.py',
@@ -86,6 +84,26 @@ py.install_sources(
   'python/weirsph/study.py',
   'python/weirsph/rating.py',
   subdir: 'weirsph',
+)
+py.install_sources(
+  'python/weirsph/analysis/__init__.py',
+  'python/weirsph/analysis/result.py',
+  'python/weirsph/analysis/series.py',
+  'python/weirsph/analysis/estimators.py',
+  'python/weirsph/analysis/interpolate.py',
+  'python/weirsph/analysis/geometry.py',
+  'python/weirsph/analysis/measures.py',
+  subdir: 'weirsph/analysis',
+)
+py.install_sources(
+  'python/weirsph/plots/__init__.py',
+  'python/weirsph/plots/common.py',
+  'python/weirsph/plots/snapshots.py',
+  'python/weirsph/plots/tank.py',
+  'python/weirsph/plots/drain.py',
+  'python/weirsph/plots/weir.py',
+  'python/weirsph/plots/animation.py',
+  subdir: 'weirsph/plots',
 )
 py.install_sources(
   'python/weirsph/scenes/hydrostatic_tank.toml',

@@ -192,7 +192,7 @@ def measure_rating(result) -> dict:
     """
     from .hydraulics import nappe_rms
     from .output import open_run
-    from .plots import steady_window, time_average
+    from .analysis.series import steady_window, time_average
 
     sc = result.scene
     s = result.series

@@ -616,7 +616,8 @@ class _Loop:
                         # CPU seconds of this process over the time loop (all its threads); a
                         # resumed run's earlier part is not known here: NaN
                         cpu = time.process_time() - cpu_start if fresh else float("nan")
-                        extra = {"steps": sim.steps, "sweeps": sim.sweeps, "cpu_seconds": cpu}
+                        extra = {"steps": sim.steps, "sweeps": sim.sweeps, "cpu_seconds": cpu,
+                                 "particles": summary.particles, "wall_seconds": wall}
                         if steady is not None:
                             extra["steady_time"] = steady.stopped_at if steady.stopped_at is not None else float("nan")
                         writer.close(status, summary.line(), extra, message=message)

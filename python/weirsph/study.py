@@ -231,7 +231,7 @@ def weir_figures(result, seconds: float = WEIR_WINDOW, q_target: float | None = 
         RMS of the time-averaged nappes against the Lodomez polynomials [units of h0].
     """
     from .output import open_run
-    from .plots import time_average
+    from .analysis.series import time_average
 
     with open_run(result.path) as f:
         ts = float(f.attrs.get("steady_time", math.nan))

@@ -307,13 +307,13 @@ def run_facts(result) -> dict:
 def measure_run(result) -> dict:
     """Numbers of any run: the mean of every gauge and discharge probe over the last steady
     window (:func:`weirsph.plots.steady_window`), the final E_pot drift [%] and max |rho/rho0 - 1|."""
-    from .plots import steady_window
+    from .analysis.series import steady_window
 
     s = result.series
     row = {}
     if s.get("time") is not None and s["time"].size:
         m = steady_window(result)
-        for p in result.scene.get("probe", []):
+        for p in result.scene["probe"]:
             if p.get("type") in ("gauge", "discharge") and p["name"] in s:
                 v = s[p["name"]][m]
                 row[p["name"]] = float(np.nanmean(v)) if np.isfinite(v).any() else math.nan

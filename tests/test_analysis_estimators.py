@@ -1,4 +1,4 @@
-"""Snapshot probes (weirsph.probes) on synthetic particle sets whose answers are known.
+"""The snapshot estimators (weirsph.analysis.estimators) on synthetic particle sets whose answers are known.
 
 Lattices follow weirsph.compile: centres at (i + 1/2) dx from the wall faces.  Spacings are
 powers of two where the test relies on exact lattice arithmetic (strip membership)."""
@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from weirsph import probes as pr
+from weirsph.analysis import estimators as pr
 from weirsph.particles import FLUID, INFLOW, OUTFLOW, WALL, WALL_FIRST
 
 

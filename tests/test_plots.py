@@ -1,5 +1,5 @@
-"""The hydraulics figures (head_history, nappe_profiles, weir_profiles, streamlines, discharges),
-the GIF animation (`weirsph animate`) and their numeric helpers.
+"""The hydraulics figures (weirsph.plots: head_history, nappe_profiles, weir_profiles, streamlines,
+discharges), the GIF animation (`weirsph animate`), and the run measurements they draw.
 
 The runs are short and coarse (a few seconds in all): they check that every figure is drawn
 from real run files and reads as a picture, not that the physics has converged.
@@ -8,7 +8,6 @@ from real run files and reads as a picture, not that the physics has converged.
 from __future__ import annotations
 
 import math
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -18,12 +17,8 @@ from PIL import Image, ImageSequence
 import weirsph
 from helpers import PNG_MAGIC, run_cli
 from weirsph import hydraulics, plots
+from weirsph.analysis import measures
 from weirsph.output import RunFileError
-
-
-
-
-
 
 
 def assert_image(path: Path, min_size: int = 300) -> np.ndarray:
@@ -61,65 +56,7 @@ def runs(tmp_path_factory):
     return out
 
 
-# ---------------------------------------------------------------------------- numeric helpers
-def test_time_window_selects_the_last_seconds():
-    t = np.arange(0.0, 3.0001, 0.5)
-    np.testing.assert_array_equal(plots.time_window(t, 1.0), t >= 2.0)
-    assert plots.time_window(t, 10.0).all()  # a run shorter than the window: all of it
-    assert plots.time_window(np.zeros(0), 1.0).size == 0
-    with pytest.raises(ValueError):
-        plots.time_window(t, 0.0)
-
-
-def test_time_average_ignores_nan_and_keeps_empty_bins_nan():
-    rows = np.array([[1.0, np.nan, 5.0, np.nan],
-                     [3.0, 2.0, np.nan, np.nan],
-                     [100.0, 100.0, 100.0, 100.0]])
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")  # no "mean of empty slice"
-        avg = plots.time_average(rows, mask=[True, True, False])
-    np.testing.assert_allclose(avg[:3], [2.0, 2.0, 5.0])
-    assert math.isnan(avg[3])
-    np.testing.assert_allclose(plots.time_average(rows), [104 / 3, 51.0, 52.5, 100.0])
-    assert plots.time_average(np.array([1.0, np.nan, 3.0])) == pytest.approx(2.0)  # 1-D: a scalar
-
-
-def test_running_mean():
-    y = np.full(20, 0.7)
-    np.testing.assert_allclose(plots.running_mean(y, 5), y)
-    lin = np.arange(20.0)
-    rm = plots.running_mean(lin, 5)
-    np.testing.assert_allclose(rm[2:-2], lin[2:-2])  # centred: exact for a line away from the ends
-    assert rm[0] == pytest.approx(1.0)  # window shrinks to samples 0..2 at the start
-    np.testing.assert_allclose(plots.running_mean(lin, 4), plots.running_mean(lin, 5))  # even -> odd
-    gappy = np.array([1.0, np.nan, 3.0, np.nan, np.nan, np.nan, np.nan])
-    rm = plots.running_mean(gappy, 3)
-    assert rm[1] == pytest.approx(2.0) and math.isnan(rm[5])
-    assert plots.running_mean(np.zeros(0), 3).size == 0
-
-
-def test_first_crossing_interpolates():
-    t = np.array([0.0, 1.0, 2.0, 3.0])
-    y = np.array([1.0, 0.6, 0.2, 0.1])
-    assert plots.first_crossing(t, y, 0.4) == pytest.approx(1.5)
-    assert plots.first_crossing(t, y, 0.6) == pytest.approx(1.0)
-    assert plots.first_crossing(t, y, 2.0) == 0.0
-    assert math.isnan(plots.first_crossing(t, y, 0.05))
-    # the first crossing counts, not a later one after a rebound; NaN samples are skipped
-    t2 = np.arange(6.0)
-    y2 = np.array([1.0, np.nan, 0.0, 1.0, 0.0, 0.0])
-    assert plots.first_crossing(t2, y2, 0.5) == pytest.approx(1.0)
-
-
-def test_first_crossing_of_the_gamma_solution_gives_gamma_time():
-    """The time-to-0.2-delta helper on the analytical draining curve gives Gamma's own time."""
-    L, w, delta = 1.0, 0.4, 0.1
-    t = np.linspace(0.0, 8.0, 4001)
-    h = hydraulics.draining_tank_head(t, L, w, delta)
-    t_exact = hydraulics.draining_tank_time(0.2 * delta, L, w, delta)
-    assert plots.first_crossing(t, h, 0.2 * delta) == pytest.approx(t_exact, abs=1e-5)
-
-
+# ---------------------------------------------------------------------------- helpers
 def test_color_limits_are_robust():
     v = np.concatenate([np.linspace(0.0, 1.0, 1000), [50.0, -40.0]])  # two splashes
     lo, hi = plots.color_limits(v)
@@ -127,22 +64,6 @@ def test_color_limits_are_robust():
     assert plots.color_limits([]) == (0.0, 1.0)
     lo, hi = plots.color_limits([2.0, 2.0])
     assert hi > lo
-
-
-def test_shepard_grid_on_a_lattice():
-    dx = 0.01
-    xs, zs = np.meshgrid(np.arange(0.5, 40) * dx, np.arange(0.5, 20) * dx)  # 0.4 m x 0.2 m of water
-    x, z = xs.ravel(), zs.ravel()
-    vals = np.column_stack([np.full(x.size, 0.3), 2.0 * x + 1.0])
-    xg = np.array([0.2])
-    zg = np.array([0.1, 0.2, 0.26])  # interior, at the free surface, 6 dx above it
-    f, fill = plots.shepard_grid(x, z, vals, np.full(x.size, dx * dx), xg, zg, dx)
-    assert f.shape == (3, 1, 2) and fill.shape == (3, 1)
-    assert f[0, 0, 0] == pytest.approx(0.3) and f[1, 0, 0] == pytest.approx(0.3)  # constants exact
-    assert f[0, 0, 1] == pytest.approx(1.4, abs=1e-3 * dx * 2)  # linear in x, symmetric support
-    assert fill[0, 0] == pytest.approx(1.0, abs=0.01)
-    assert fill[1, 0] == pytest.approx(0.5, abs=0.05)
-    assert fill[2, 0] == 0.0 and np.isnan(f[2, 0]).all()
 
 
 # ---------------------------------------------------------------------------- series attributes
@@ -159,7 +80,7 @@ def test_result_series_attrs(runs):
 # ---------------------------------------------------------------------------- figures
 def test_head_history(runs, tmp_path):
     on, off = runs["tank_on"], runs["tank_off"]
-    info = plots.head_times(on)
+    info = measures.head_times(on)
     assert info["L"] == pytest.approx(1.0) and info["w"] == pytest.approx(0.4)
     assert info["delta"] == pytest.approx(0.1, abs=1e-9)
     assert info["h_target"] == pytest.approx(0.02, abs=1e-9)
@@ -197,19 +118,6 @@ def test_discharges(runs, tmp_path):
         paths = plots.discharges(runs[tag], out_dir=tmp_path, prefix=f"{tag}_")
         assert paths == [tmp_path / f"{tag}_discharges.png"]
         assert_image(paths[0])
-
-
-def test_gate_geometry_of_the_weir_gate(runs):
-    """The Rehbock and orifice references of weir_gate use crest 0.2 m and the opening 0.03-0.05 m."""
-    geo = plots._gate_geometry(runs["gate"])
-    assert geo["crest_z"] == pytest.approx(0.2) and geo["height"] == pytest.approx(0.2)
-    assert geo["openings"] == [pytest.approx((0.03, 0.05))]
-    assert plots._gate_geometry(runs["weir"]) is None  # one plate, no opening
-    q = plots._inflow_q(runs["weir"], np.array([0.0, 0.2]))
-    np.testing.assert_allclose(q, 0.203)
-    q = plots._inflow_q(runs["channel"], np.array([0.0, 0.2]))
-    np.testing.assert_allclose(q, 0.5 * 0.2)  # U H
-    assert plots._inflow_q(runs["gate"], np.array([0.0])) is None
 
 
 def test_figures_refuse_scenes_without_their_probes(runs, tmp_path):

@@ -1,4 +1,5 @@
-"""Reading runs back: :class:`Result` gives series, frames and parameters as numpy arrays."""
+"""Reading runs back: :class:`Result` gives series, frames, parameters and the validated
+scene of a run file as numpy arrays and plain values."""
 
 from __future__ import annotations
 
@@ -6,11 +7,15 @@ import math
 import os
 import tomllib
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
 
-from .output import FRAME_FIELDS, RunFileError, open_run
+from ..output import FRAME_FIELDS, RunFileError, open_run
+from ..scene import Scene, SceneError, validate
+
+__all__ = ["Frame", "Result"]
 
 
 @dataclass
@@ -41,6 +46,15 @@ class Result:
     parameters : dict of resolved parameters (dx, c0, depth, ...)
     status : 'complete', 'interrupted', 'unstable' or 'running' (killed)
     message : why the run stopped early (the instability or the interruption), else ''
+    summary : the run's one-line summary as printed at its end ('' if it never ended)
+    steps, sweeps : time steps and force sweeps of the time loop (None if the run never ended)
+    particles : particles in the store at the end of the run (None if not recorded)
+    wall_seconds : wall time of the time loop [s] (NaN if not recorded)
+    cpu_seconds : CPU time of the process over the time loop [s], all threads (NaN if not
+        recorded, and for a resumed run, whose earlier part is not known)
+    steady_time : the time [s] at which the steady-state stop fired (NaN if it did not, or the
+        scene has none)
+    scene : the run's scene, validated (:class:`weirsph.scene.Scene`, every default filled in)
     """
 
     def __init__(self, path: str | os.PathLike):
@@ -58,8 +72,16 @@ class Result:
         self.status = str(f.attrs["status"])
         self.summary = str(f.attrs.get("summary", ""))
         self.message = str(f.attrs.get("message", ""))
+        self.steps = _count(f.attrs.get("steps"))
+        self.sweeps = _count(f.attrs.get("sweeps"))
+        self.particles = _count(f.attrs.get("particles"))
+        self.wall_seconds = float(f.attrs.get("wall_seconds", math.nan))
+        self.cpu_seconds = float(f.attrs.get("cpu_seconds", math.nan))
+        self.steady_time = float(f.attrs.get("steady_time", math.nan))
         self.scene_name = str(f.attrs["scene_name"])
         self.scene_toml = str(f["scene"].attrs["resolved_toml"])
+        self.scene_source = str(f["scene"].attrs.get("toml", ""))
+        self.scene_origin = str(f["scene"].attrs.get("origin", "<python>"))
         self.parameters = {k: _plain(v) for k, v in f["parameters"].attrs.items()}
         self.series = {k: f["series"][k][()] for k in f["series"]}
         self.series_attrs = {k: np.asarray(v) for k, v in f["series"].attrs.items()}
@@ -71,9 +93,13 @@ class Result:
         ]
         self.frame_times = np.array([frames[n].attrs["time"] for n in self.frame_names], dtype=float)
 
-    @property
-    def scene(self) -> dict:
-        return tomllib.loads(self.scene_toml)
+    @cached_property
+    def scene(self) -> Scene:
+        """The resolved scene of the run, validated again: the scene the run ran."""
+        try:
+            return validate(tomllib.loads(self.scene_toml), source=self.scene_source, origin=self.scene_origin)
+        except (SceneError, tomllib.TOMLDecodeError) as e:
+            raise RunFileError(f"{self.path}: the run's scene does not validate ({e})") from None
 
     def __len__(self) -> int:
         return len(self.frame_names)
@@ -96,6 +122,10 @@ class Result:
         """[E_pot(t) - E_pot(0)] / E_pot(0) of the series (fraction, not %)."""
         e = self.series["E_pot"]
         return (e - e[0]) / e[0]
+
+
+def _count(v) -> int | None:
+    return None if v is None else int(v)
 
 
 def _plain(v):
