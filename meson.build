@@ -80,9 +80,6 @@ py.install_sources(
   'python/weirsph/monitors.py',
   'python/weirsph/hydraulics.py',
   'python/weirsph/probes.py',
-  'python/weirsph/sweep.py',
-  'python/weirsph/study.py',
-  'python/weirsph/rating.py',
   subdir: 'weirsph',
 )
 py.install_sources(
@@ -104,6 +101,22 @@ py.install_sources(
   'python/weirsph/plots/weir.py',
   'python/weirsph/plots/animation.py',
   subdir: 'weirsph/plots',
+)
+py.install_sources(
+  'python/weirsph/runs/__init__.py',
+  'python/weirsph/runs/task.py',
+  'python/weirsph/runs/executor.py',
+  'python/weirsph/runs/progress.py',
+  'python/weirsph/runs/table.py',
+  'python/weirsph/runs/naming.py',
+  'python/weirsph/runs/sweeps.py',
+  subdir: 'weirsph/runs',
+)
+py.install_sources(
+  'python/weirsph/studies/__init__.py',
+  'python/weirsph/studies/rating.py',
+  'python/weirsph/studies/accuracy_cost.py',
+  subdir: 'weirsph/studies',
 )
 py.install_sources(
   'python/weirsph/scenes/hydrostatic_tank.toml',

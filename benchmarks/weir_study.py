@@ -22,7 +22,7 @@ import time
 import numpy as np
 
 import weirsph
-from weirsph.study import drain_figures, weir_figures
+from weirsph.studies.accuracy_cost import drain_figures, weir_figures
 
 
 def settled_time(t, q, level, q_target=0.203, q_tol=0.01, level_tol=0.005, window=1.0):
@@ -63,7 +63,7 @@ def weir(resolution, start, out, threads, t_end, tolerance=None, plate_layers=No
 
 def weir_row(r, wall=float("nan")):
     """The figures of one sharp_crested_weir run (averages over the last second before
-    the steady-state stop, or before the end: :func:`weirsph.study.weir_figures`)."""
+    the steady-state stop, or before the end: :func:`weirsph.studies.accuracy_cost.weir_figures`)."""
     f = weir_figures(r)
     s = r.series
     scene = r.scene
@@ -91,7 +91,7 @@ def drain(resolution, correction, out, threads):
     r = weirsph.run(scene, out=f"{out}/drain_res{resolution:g}_{'corr' if correction else 'nocorr'}", threads=threads)
     wall = time.perf_counter() - t0
     # Gamma assumes a horizontal surface; the release starts the tank sloshing, so the head is
-    # averaged over one period of the first sloshing mode (weirsph.study.drain_figures)
+    # averaged over one period of the first sloshing mode (weirsph.studies.accuracy_cost.drain_figures)
     f = drain_figures(r)
     row = {"case": "draining_tank", "resolution": resolution, "correction": correction,
            "t_0.2delta_sph": f["t_head_sph"], "t_0.2delta_sph_unaveraged": f["t_head_sph_unaveraged"],

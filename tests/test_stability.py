@@ -38,7 +38,7 @@ ENERGY_LIMIT = 0.005
 
 def inflow_energy_bound(scene: dict, rho0: float, g: float, dx: float) -> tuple[float, float]:
     """(power [W/m], one column's energy [J/m]) an inflow brings in, at most (module docstring)."""
-    inflow = scene.get("inflow")
+    inflow = scene["inflow"]
     if inflow is None:
         return 0.0, 0.0
     depth = inflow["depth"] if isinstance(inflow["depth"], (int, float)) else scene["depth"]
@@ -48,7 +48,7 @@ def inflow_energy_bound(scene: dict, rho0: float, g: float, dx: float) -> tuple[
     else:
         q = float(inflow["discharge"])
         u = q / depth
-    datum = scene.get("datum_z", 0.0)
+    datum = scene["datum_z"]
     power = rho0 * q * (g * (inflow["bed"] + depth - datum) + 0.5 * u * u)
     column = rho0 * dx * depth * (g * (inflow["bed"] + 0.5 * depth - datum) + 0.5 * u * u)
     return power, column

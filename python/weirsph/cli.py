@@ -28,11 +28,11 @@ writes a GIF of the pressure-coloured particles (default DIR/animation.gif) and 
 ``sweep`` runs a scene over axes of its keys (a sweep file, or ``--axis`` on the command line)
 on a Dask LocalCluster, an existing Dask cluster (``--scheduler``) or one run after another
 (``--serial``), skips runs already complete in DIR, and writes DIR/summary.csv, summary.md
-and summary.png (:mod:`weirsph.sweep`).  ``rating-curve`` is the built-in sweep of the
-sharp-crested weir: Cd against h0/w and the nappe apex (:mod:`weirsph.rating`).
+and summary.png (:mod:`weirsph.runs`).  ``rating-curve`` is the built-in sweep of the
+sharp-crested weir: Cd against h0/w and the nappe apex (:mod:`weirsph.studies.rating`).
 ``study accuracy-cost`` runs the benchmark cases over resolution, hydrostatic correction
 and integrator and writes the error against CPU time with its Pareto front, DIR/study.csv,
-study.md and study.png (:mod:`weirsph.study`).
+study.md and study.png (:mod:`weirsph.studies.accuracy_cost`).
 
 Errors print one line ``weirsph: error: ...`` on stderr, never a traceback, and exit with
 2 (bad scene, bad option or unreadable run file), 3 (the run went unstable), 4 (a sweep
@@ -227,7 +227,7 @@ def build_parser() -> argparse.ArgumentParser:
 def _study_resolutions(texts: list[str] | None, cases: list[str]) -> dict:
     """``--resolutions``: plain numbers for every case, ``CASE=R1,R2`` for one (which wins)."""
     from .scene import SceneError
-    from .study import CASES
+    from .studies.accuracy_cost import CASES
 
     if not texts:
         return {}
@@ -355,7 +355,7 @@ def _sweep_exit(result) -> int:
 
 def _cmd_sweep(args) -> int:
     from .scene import SceneError, parse_value
-    from .sweep import Sweep, is_sweep_file, load_sweep, markdown_table, parse_axis, run_sweep, sweep_from_dict
+    from .runs import Sweep, is_sweep_file, load_sweep, markdown_table, parse_axis, run_sweep, sweep_from_dict
 
     if is_sweep_file(args.sweep):
         sweep = load_sweep(args.sweep)
@@ -386,7 +386,7 @@ def _cmd_sweep(args) -> int:
 
 
 def _cmd_rating_curve(args) -> int:
-    from . import rating
+    from .studies import rating
 
     result = rating.run_rating_curve(
         args.out, heads=args.heads or rating.HEADS, resolution=args.resolution or rating.DEFAULT_RESOLUTION,
@@ -398,7 +398,7 @@ def _cmd_rating_curve(args) -> int:
 
 def _cmd_study(args) -> int:
     from .scene import INTEGRATORS, SceneError
-    from .study import CASES, DEFAULT_T_STAR, run_study
+    from .studies.accuracy_cost import CASES, DEFAULT_T_STAR, run_study
 
     if args.study is None:
         raise SceneError("study: name the study, e.g. 'weirsph study accuracy-cost --out DIR' "

@@ -27,7 +27,7 @@ includes the waits for a core).  The CPU time the process spent in the loop (run
 attribute ``cpu_seconds``, which leaves those waits out) is kept beside it as
 ``process_cpu_s``, a check on how much sharing the machine inflated the wall time.
 
-The runs go through the sweep machinery (:func:`weirsph.sweep.execute`): a Dask
+The runs go through :func:`weirsph.runs.execute`: a Dask
 LocalCluster by default, ``workers=N``, ``scheduler=ADDRESS`` or ``serial=True``.  Each run
 writes ``OUT/<case>/<run>/run.h5``; a run already complete for the same scene is not run
 again, so a stopped study restarts where it stopped.  The study writes
@@ -49,22 +49,22 @@ budget the most accurate is the last front point within it.
 from __future__ import annotations
 
 import copy
-import csv
 import json
 import math
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
-from .hydraulics import G, draining_tank_head, draining_tank_time, nappe_rms, sloshing_period
-from .scene import INTEGRATORS, SceneError, _set_key, validate
+from ..analysis.series import running_mean, sample_count, time_average
+from ..hydraulics import G, draining_tank_head, draining_tank_time, nappe_rms, sloshing_period
+from ..runs import Task, columns, execute, markdown_lines, scene_table, write_csv
+from ..scene import INTEGRATORS, SceneError, _set_key, validate
 
 __all__ = ["CASES", "Case", "Metric", "DEFAULT_T_STAR", "study_tasks", "run_study", "StudyResult", "pareto_front",
            "study_rows", "write_study_csv", "study_markdown", "plot_study", "measure_tank", "measure_drain",
-           "measure_weir", "drain_figures", "weir_figures", "running_mean"]
+           "measure_weir", "drain_figures", "weir_figures"]
 
 #: t* = t sqrt(g/H) at which the tank's E_pot drift is read (the end of its runs)
 DEFAULT_T_STAR = 13.0
@@ -148,19 +148,12 @@ CASES: dict[str, Case] = {
 
 
 # ---------------------------------------------------------------------------- measurements
-def running_mean(t, values, window: float) -> tuple[np.ndarray, np.ndarray]:
-    """Running mean of a series over ``window`` seconds (a whole number of samples, at least one).
-
-    Returns (t_mid, mean): the times at the middle of each full window and the means there;
-    the samples are taken as equally spaced (the median spacing sets the sample count).
-    """
+def _window_means(t, values, seconds: float) -> tuple[np.ndarray, np.ndarray]:
+    """Means over every whole window of ``seconds`` (a whole number of samples, at least one;
+    the median spacing sets the count) and the times at their middles."""
     t = np.asarray(t, dtype=float)
-    v = np.asarray(values, dtype=float)
-    if t.size < 2:
-        return t.copy(), v.copy()
-    n = max(1, int(round(window / float(np.median(np.diff(t))))))
-    n = min(n, t.size)
-    mean = np.convolve(v, np.ones(n) / n, mode="valid")
+    n = min(sample_count(t, seconds), max(t.size, 1))
+    mean = running_mean(values, n, full=True)
     return t[n // 2: n // 2 + mean.size], mean
 
 
@@ -204,13 +197,13 @@ def drain_figures(result) -> dict:
         below = np.flatnonzero(hs <= target)
         return float(ts[below[0]]) if below.size else math.nan
 
-    ts, hs = running_mean(t, h, period)
+    ts, hs = _window_means(t, h, period)
     t_sph = crossing(ts, hs)
-    t_inst = crossing(*running_mean(t, h, 0.1))
+    t_inst = crossing(*_window_means(t, h, 0.1))
     t_gamma = float(draining_tank_time(target, L, w, delta, g))
     ok = np.isfinite(hs)
     rms = float(np.sqrt(np.mean((hs[ok] - draining_tank_head(ts[ok], L, w, delta, g)) ** 2))) if ok.any() else math.nan
-    k = max(1, int(round(period / float(np.median(np.diff(t)))))) if t.size > 1 else 1
+    k = sample_count(t, period)
     return {
         "t_head_sph": t_sph, "t_head_sph_unaveraged": t_inst, "t_head_gamma": t_gamma,
         "t_head_error": t_sph / t_gamma - 1.0, "head_rms_m": rms, "head_end_m": float(np.mean(hs[-k:])),
@@ -230,11 +223,7 @@ def weir_figures(result, seconds: float = WEIR_WINDOW, q_target: float | None = 
         0.203 m^2/s), ``h_far_m`` and ``h_up_m`` (levels) [m], ``rms_upper`` and ``rms_lower``:
         RMS of the time-averaged nappes against the Lodomez polynomials [units of h0].
     """
-    from .output import open_run
-    from .analysis.series import time_average
-
-    with open_run(result.path) as f:
-        ts = float(f.attrs.get("steady_time", math.nan))
+    ts = result.steady_time
     s = result.series
     t = s["time"]
     end = ts if math.isfinite(ts) else float(t[-1])
@@ -256,14 +245,9 @@ def _run_numbers(result) -> dict:
     """Settings and counts of any study run: the resolved integrator and Courant number, the
     force sweeps and the process CPU seconds of the time loop (run.h5 attributes; NaN in files
     written before weirsph recorded it), fluid particles at the start and the t* reached."""
-    from .output import open_run
-
     prm = result.parameters
-    with open_run(result.path) as f:
-        sweeps = int(f.attrs.get("sweeps", -1))
-        cpu = float(f.attrs.get("cpu_seconds", math.nan))
     t_star = result.t_star
-    return {"sweeps": sweeps if sweeps >= 0 else math.nan, "process_cpu_s": cpu,
+    return {"sweeps": result.sweeps if result.sweeps is not None else math.nan, "process_cpu_s": result.cpu_seconds,
             "fluid_particles": int(prm["n_fluid"]),
             "t_star_reached": float(t_star[-1]) if t_star.size else math.nan,
             "integrator_run": str(prm.get("integrator", "")), "courant": float(prm["courant"])}
@@ -285,7 +269,7 @@ def measure_weir(result) -> dict:
     return {**_run_numbers(result), **weir_figures(result)}
 
 
-#: the measure functions of the study's cases (weirsph.sweep runs them by name on the workers)
+#: the measure functions of the study's cases (each task carries its case's)
 MEASURES: dict[str, Callable] = {"tank": measure_tank, "drain": measure_drain, "weir": measure_weir}
 
 
@@ -340,19 +324,17 @@ def _check_choices(cases, resolutions, corrections, integrators, t_star) -> tupl
 
 
 def study_tasks(out, cases=tuple(CASES), resolutions: dict | None = None, corrections=(True, False),
-                integrators=tuple(INTEGRATORS), t_star: float = DEFAULT_T_STAR) -> list[dict]:
-    """Sweep tasks (:mod:`weirsph.sweep`) of every run of the study, each single-threaded.
+                integrators=tuple(INTEGRATORS), t_star: float = DEFAULT_T_STAR) -> list[Task]:
+    """Tasks (:class:`weirsph.runs.Task`) of every run of the study, each single-threaded.
 
     ``resolutions`` maps a case to its H/dx values (default :attr:`Case.resolutions`).  Every
     scene is validated here: the first that cannot run raises SceneError naming the run.
     """
-    from .sweep import _load_table, _task
-
     cases, res, corrections, integrators = _check_choices(cases, resolutions, corrections, integrators, t_star)
     tasks = []
     for c in cases:
         case = CASES[c]
-        base, source, origin = _load_table(case.scene)
+        base, source, origin = scene_table(case.scene)
         fixed = dict(case.fixed)
         if c == "tank":
             depth = float(base["depth"])
@@ -373,8 +355,8 @@ def study_tasks(out, cases=tuple(CASES), resolutions: dict | None = None, correc
                         raise SceneError(f"study run ({c}, H/dx = {r:g}, correction {CORRECTION_NAMES[corr]}, "
                                          f"{integ}): {e}") from None
                     name = f"{c}/{run_dir_name(r, corr, integ)}"
-                    tasks.append(_task(name, label, data, source, origin, Path(out) / name, 1,
-                                       measure=f"study:{case.measure}"))
+                    tasks.append(Task(name, label, data, source, origin, str(Path(out) / name), 1,
+                                      measure=MEASURES[case.measure]))
     return tasks
 
 
@@ -440,28 +422,9 @@ def study_rows(run_rows: list[dict], t_star: float | None = None) -> list[dict]:
     return out
 
 
-def _csv_cell(v) -> str:
-    if v is None:
-        return ""
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, float):
-        return repr(v) if math.isfinite(v) else "nan"
-    return str(v).replace("\n", " ")
-
-
 def write_study_csv(rows: list[dict], path) -> Path:
     """``study.csv``: the columns of :data:`CSV_FIRST`, then every other key of the rows."""
-    cols = list(CSV_FIRST)
-    for r in rows:
-        cols += [k for k in r if k not in cols]
-    path = Path(path)
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(cols)
-        for r in rows:
-            w.writerow([_csv_cell(r.get(c)) for c in cols])
-    return path
+    return write_csv(rows, path, columns(rows, CSV_FIRST))
 
 
 def _setting(r: dict) -> str:
@@ -524,7 +487,7 @@ def study_markdown(rows: list[dict], t_star: float | None = DEFAULT_T_STAR) -> s
         heads += ["process CPU [s]"] if with_process else []
         heads += [f"{m.name} [{m.shown_unit}]" if m.shown_unit else m.name for m in case.metrics]
         heads += ["status"]
-        lines += ["| " + " | ".join(heads) + " |", "|" + "---|" * len(heads)]
+        table = []
         for run in order:
             b = run["base"]
             cells = [f"{b['resolution']:g}", CORRECTION_NAMES[bool(b["correction"])], b["integrator"],
@@ -542,7 +505,8 @@ def study_markdown(rows: list[dict], t_star: float | None = DEFAULT_T_STAR) -> s
             if b.get("message"):
                 status += ": " + " ".join(str(b["message"]).split()).replace("|", "/")
             cells.append(status)
-            lines.append("| " + " | ".join(cells) + " |")
+            table.append(cells)
+        lines += markdown_lines(heads, table)
         lines.append("")
         for m in case.metrics:
             front = sorted((r for r in crows if r["metric"] == m.key and r["pareto"]), key=lambda r: r["cpu_s"])
@@ -664,17 +628,15 @@ def run_study(out, cases=tuple(CASES), resolutions: dict | None = None, correcti
     Every run is validated before anything is written (SceneError).  Runs already complete
     in ``out`` are read, not run again.  Failed runs are in the rows with their message.
     """
-    from .sweep import execute
-
     tasks = study_tasks(out, cases, resolutions, corrections, integrators, t_star)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    cases_run = list(dict.fromkeys(t["values"]["case"] for t in tasks))
+    cases_run = list(dict.fromkeys(t.values["case"] for t in tasks))
     (out / "study.json").write_text(json.dumps({"accuracy_cost": {
-        "cases": cases_run, "resolutions": {c: sorted({t["values"]["resolution"] for t in tasks
-                                                        if t["values"]["case"] == c}) for c in cases_run},
-        "corrections": list(dict.fromkeys(t["values"]["correction"] for t in tasks)),
-        "integrators": list(dict.fromkeys(t["values"]["integrator"] for t in tasks)),
+        "cases": cases_run, "resolutions": {c: sorted({t.values["resolution"] for t in tasks
+                                                        if t.values["case"] == c}) for c in cases_run},
+        "corrections": list(dict.fromkeys(t.values["correction"] for t in tasks)),
+        "integrators": list(dict.fromkeys(t.values["integrator"] for t in tasks)),
         "t_star": t_star if "tank" in cases_run else None, "threads": 1}}, indent=2) + "\n")
     run_rows = execute(tasks, scheduler=scheduler, workers=workers, serial=serial, client=client, progress=progress,
                        stream=stream)

@@ -36,15 +36,19 @@ the apex at the default resolution (see the README's weir results).
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
 import numpy as np
 
-from .hydraulics import (
-    G, USBR_LOWER_APEX, discharge_coefficient, kindsvater_carter_cd, lower_nappe_apex, rehbock_cd,
+from ..analysis.series import steady_window, time_average
+from ..hydraulics import (
+    G, USBR_LOWER_APEX, discharge_coefficient, kindsvater_carter_cd, lower_nappe_apex, nappe_rms, rehbock_cd,
     rehbock_discharge,
 )
+from ..runs import SweepResult, Task, execute, markdown_lines, run_name, write_tables
+from ..scene import dumps_toml, validate
 
 __all__ = ["HEADS", "DEFAULT_RESOLUTION", "WEIR_HEIGHT", "rating_scene", "rating_tasks", "measure_rating", "run_rating_curve",
            "envelope_apex", "rating_table", "plot_rating_curve"]
@@ -143,10 +147,8 @@ AXIS = "h0/w_target"  #: the axis of the rating-curve sweep
 
 
 def rating_tasks(out, heads=HEADS, resolution: float = DEFAULT_RESOLUTION, w: float = WEIR_HEIGHT,
-                 tolerance: float = 0.01, t_end: float | None = None, threads: int | None = None) -> list[dict]:
-    """Sweep tasks of a rating curve (one per head ratio), validated; see :mod:`weirsph.sweep`."""
-    from .scene import dumps_toml, validate
-    from .sweep import _task, run_name
+                 tolerance: float = 0.01, t_end: float | None = None, threads: int | None = None) -> list[Task]:
+    """Tasks of a rating curve (one per head ratio, measured by :func:`measure_rating`), validated."""
 
     tasks = []
     for r in heads:
@@ -155,7 +157,8 @@ def rating_tasks(out, heads=HEADS, resolution: float = DEFAULT_RESOLUTION, w: fl
         validate(dict(data), source=source, origin="rating_curve")
         values = {AXIS: float(r)}
         name = run_name({"h0_w": float(r)})
-        tasks.append(_task(name, values, data, source, "rating_curve", Path(out) / name, threads, measure="rating"))
+        tasks.append(Task(name, values, data, source, "rating_curve", str(Path(out) / name), threads,
+                          measure=measure_rating))
     return tasks
 
 
@@ -190,10 +193,6 @@ def measure_rating(result) -> dict:
     h0/w and the difference from Rehbock [%], the lower-nappe apex (X, Z) in units of the
     measured h0, the RMS of the nappes against Lodomez [h0] and whether the steady stop fired.
     """
-    from .hydraulics import nappe_rms
-    from .output import open_run
-    from .analysis.series import steady_window, time_average
-
     sc = result.scene
     s = result.series
     weir = sc["weir"]
@@ -210,8 +209,7 @@ def measure_rating(result) -> dict:
     lower = time_average(s["nappe_lower"], m) * h_ref / h0
     upper = time_average(s["nappe_upper"], m) * h_ref / h0
     apex_x, apex_z = envelope_apex(X, lower)
-    with open_run(result.path) as f:
-        steady = math.isfinite(float(f.attrs.get("steady_time", math.nan)))
+    steady = math.isfinite(result.steady_time)
     cd = float(discharge_coefficient(q, h0, g))
     cd_r = float(rehbock_cd(h0, w))
     return {
@@ -238,8 +236,7 @@ TABLE = (
 
 def rating_table(rows: list[dict]) -> str:
     """The rating curve as a Markdown table (failed runs show their status and error)."""
-    head = "| " + " | ".join(h for _, h, _ in TABLE) + " | status |"
-    lines = [head, "|" + "---|" * (len(TABLE) + 1)]
+    cells_of_rows = []
     for r in rows:
         cells = []
         for key, _, fmt in TABLE:
@@ -251,8 +248,8 @@ def rating_table(rows: list[dict]) -> str:
             status = "complete, not steady at t_end"
         if r.get("error"):
             status += f": {r['error']}"
-        lines.append("| " + " | ".join(cells) + f" | {status} |")
-    return "\n".join(lines)
+        cells_of_rows.append(cells + [status])
+    return "\n".join(markdown_lines([h for _, h, _ in TABLE] + ["status"], cells_of_rows))
 
 
 def plot_rating_curve(rows: list[dict], path) -> Path | None:
@@ -314,11 +311,7 @@ def run_rating_curve(out, heads=HEADS, resolution: float = DEFAULT_RESOLUTION, w
                      scheduler: str | None = None, workers: int | None = None, serial: bool = False,
                      client=None, progress: bool | None = None, stream=None):
     """Run the rating curve as a sweep into ``out``: runs, ``summary.csv``/``.md`` and
-    ``rating_curve.png``.  Returns a :class:`weirsph.sweep.SweepResult`."""
-    import json
-
-    from .sweep import SweepResult, execute, write_summary
-
+    ``rating_curve.png``.  Returns a :class:`weirsph.runs.SweepResult`."""
     tasks = rating_tasks(out, heads, resolution, w, tolerance, t_end, threads)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -327,7 +320,7 @@ def run_rating_curve(out, heads=HEADS, resolution: float = DEFAULT_RESOLUTION, w
                                     indent=2) + "\n")
     rows = execute(tasks, scheduler=scheduler, workers=workers, serial=serial, client=client, progress=progress,
                    stream=stream)
-    files = list(write_summary(rows, out, ["run", AXIS, "status"],
+    files = list(write_tables(rows, out, ["run", AXIS, "status"],
                                title=f"Rating curve of the sharp-crested weir, w = {w:g} m, h0/dx = {resolution:g}"))
     fig = plot_rating_curve(rows, out / "rating_curve.png")
     if fig is not None:

@@ -1,4 +1,4 @@
-"""The accuracy-cost study (weirsph.study, ``weirsph study accuracy-cost``): a tiny tank study
+"""The accuracy-cost study (weirsph.studies.accuracy_cost, ``weirsph study accuracy-cost``): a tiny tank study
 and its CSV/MD/PNG, the Pareto front on hand-made points, restarts, the draining-tank
 measurement on a synthetic head, the weir and drain cases end to end, bad arguments."""
 
@@ -15,7 +15,7 @@ import pytest
 
 import weirsph
 from helpers import PNG_MAGIC, run_cli
-from weirsph import study as S
+from weirsph.studies import accuracy_cost as S
 from weirsph.hydraulics import draining_tank_head, draining_tank_time, sloshing_period
 
 #: the tiny study: the tank at H/dx = 10 and 12 (8 is refused: the walls are thinner than
