@@ -73,15 +73,9 @@ py.install_sources(
   'python/weirsph/solver.py',
   'python/weirsph/output.py',
   'python/weirsph/checkpoint.py',
-  'python/weirsph/plots.py',
   'python/weirsph/cli.py',
   'python/weirsph/progress.py',
-  'python/weirsph/analysis.py',
   'python/weirsph/hydraulics.py',
-  'python/weirsph/probes.py',
-  'python/weirsph/sweep.py',
-  'python/weirsph/study.py',
-  'python/weirsph/rating.py',
   subdir: 'weirsph',
 )
 py.install_sources(
@@ -96,6 +90,42 @@ py.install_sources(
   'python/weirsph/effects/steady_stop.py',
   'python/weirsph/effects/viscosity.py',
   subdir: 'weirsph/effects',
+)
+py.install_sources(
+  'python/weirsph/analysis/__init__.py',
+  'python/weirsph/analysis/result.py',
+  'python/weirsph/analysis/series.py',
+  'python/weirsph/analysis/estimators.py',
+  'python/weirsph/analysis/interpolate.py',
+  'python/weirsph/analysis/geometry.py',
+  'python/weirsph/analysis/measures.py',
+  subdir: 'weirsph/analysis',
+)
+py.install_sources(
+  'python/weirsph/plots/__init__.py',
+  'python/weirsph/plots/common.py',
+  'python/weirsph/plots/snapshots.py',
+  'python/weirsph/plots/tank.py',
+  'python/weirsph/plots/drain.py',
+  'python/weirsph/plots/weir.py',
+  'python/weirsph/plots/animation.py',
+  subdir: 'weirsph/plots',
+)
+py.install_sources(
+  'python/weirsph/runs/__init__.py',
+  'python/weirsph/runs/task.py',
+  'python/weirsph/runs/executor.py',
+  'python/weirsph/runs/progress.py',
+  'python/weirsph/runs/table.py',
+  'python/weirsph/runs/naming.py',
+  'python/weirsph/runs/sweeps.py',
+  subdir: 'weirsph/runs',
+)
+py.install_sources(
+  'python/weirsph/studies/__init__.py',
+  'python/weirsph/studies/rating.py',
+  'python/weirsph/studies/accuracy_cost.py',
+  subdir: 'weirsph/studies',
 )
 py.install_sources(
   'python/weirsph/scenes/hydrostatic_tank.toml',

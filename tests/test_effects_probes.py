@@ -4,7 +4,7 @@
 import numpy as np
 
 import weirsph
-from weirsph import probes as P
+from weirsph.analysis import estimators as P
 from weirsph.compile import compile_scene
 from weirsph.effects import Probes
 from weirsph.solver import Simulation

@@ -521,7 +521,7 @@ def nappe_rms(X_sph, Z_sph, which):
     ----------
     X_sph, Z_sph : array_like
         Envelope points in crest-centred units of h0 [-], e.g. from
-        :func:`weirsph.probes.nappe_envelopes`.
+        :func:`weirsph.analysis.estimators.nappe_envelopes`.
     which : {'upper', 'lower'}
         The envelope to compare with.
 

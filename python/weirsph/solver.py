@@ -659,7 +659,8 @@ class _Loop:
                         # CPU seconds of this process over the time loop (all its threads); a
                         # resumed run's earlier part is not known here: NaN
                         cpu = time.process_time() - cpu_start if fresh else float("nan")
-                        extra = {"steps": sim.steps, "sweeps": sim.sweeps, "cpu_seconds": cpu} | sim.run_attributes()
+                        extra = {"steps": sim.steps, "sweeps": sim.sweeps, "cpu_seconds": cpu,
+                                 "particles": summary.particles, "wall_seconds": wall} | sim.run_attributes()
                         writer.close(status, summary.line(), extra, message=message)
             finally:
                 guard.restore()

@@ -1,5 +1,5 @@
 """Probes: measurements a scene declares, sampled every series_interval into /series
-(METHOD §7; the estimators are those of :mod:`weirsph.probes`).
+(METHOD §7; the estimators are those of :mod:`weirsph.analysis.estimators`).
 
   gauge      free-surface elevation at x (mean over `width` if given) -> /series/<name> [m]
   discharge  volume flux through the vertical section x (optionally only z in [z0, z1])
@@ -16,7 +16,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from .. import probes as P
+from ..analysis import estimators as P
 from ..hydraulics import rehbock_head
 from ..scene import table_value
 from .base import Effect

@@ -22,19 +22,23 @@ weak compressibility (< 1 %, METHOD §1) afterwards.
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
-from .core import KAPPA
-from .particles import FLUID, INFLOW, OUTFLOW
+from ..particles import FLUID, INFLOW, OUTFLOW
+from .interpolate import KAPPA, shepard
+
+__all__ = ["FLUID_KINDS", "KAPPA", "free_surface_level", "section_discharge", "nappe_envelopes", "vertical_profile",
+           "water"]
 
 #: particle kinds that are water for the probes (fluid and the two buffers, METHOD §5)
 FLUID_KINDS = (FLUID, INFLOW, OUTFLOW)
 
 
-def _fluid(kind, fluid_kinds) -> np.ndarray:
+def water(kind, fluid_kinds=FLUID_KINDS) -> np.ndarray:
+    """Mask of the particles whose kind is water (default: fluid and the two buffers)."""
     return np.isin(np.asarray(kind), np.asarray(fluid_kinds))
+
 
 
 def _out(a):
@@ -73,7 +77,7 @@ def free_surface_level(x, z, kind, x0, dx, fluid_kinds=FLUID_KINDS):
     """
     x = np.asarray(x, dtype=float)
     z = np.asarray(z, dtype=float)
-    sel = _fluid(kind, fluid_kinds)
+    sel = water(kind, fluid_kinds)
     xf, zf = x[sel], z[sel]
     x0a = np.asarray(x0, dtype=float)
     out = np.full(x0a.shape, np.nan)
@@ -133,7 +137,7 @@ def section_discharge(x, z, u, vol, kind, x0, dx, fluid_kinds=FLUID_KINDS, windo
     if window not in ("box", "tent"):
         raise ValueError(f"window must be 'box' or 'tent', not {window!r}")
     x = np.asarray(x, dtype=float)
-    sel = _fluid(kind, fluid_kinds)
+    sel = water(kind, fluid_kinds)
     xf = x[sel]
     flux = (np.asarray(vol, dtype=float) * np.asarray(u, dtype=float))[sel]
     x0a = np.asarray(x0, dtype=float)
@@ -199,7 +203,7 @@ def nappe_envelopes(
     h0 = float(h0)
     if not h0 > 0:
         raise ValueError(f"h0 must be > 0, got {h0!r}")
-    sel = _fluid(kind, fluid_kinds)
+    sel = water(kind, fluid_kinds)
     X = (np.asarray(x, dtype=float)[sel] - crest_x) / h0
     zf = np.asarray(z, dtype=float)[sel]
     Xb = np.atleast_1d(np.asarray(X_bins, dtype=float))
@@ -222,7 +226,7 @@ def nappe_envelopes(
 def vertical_profile(x, z, values, vol, kind, x0, z_points, dx, fluid_kinds=FLUID_KINDS):
     """SPH interpolation of a particle field along the vertical x = x0 (METHOD §2, §7.4).
 
-    Shepard-normalised kernel interpolation over the water particles j::
+    :func:`weirsph.analysis.interpolate.shepard` over the water particles j::
 
         f(x0, z_k) = sum_j f_j W_kj V_j / sum_j W_kj V_j
 
@@ -263,24 +267,4 @@ def vertical_profile(x, z, values, vol, kind, x0, z_points, dx, fluid_kinds=FLUI
         Interpolated values (units of ``values``); NaN where no water particle lies
         within kappa dx (strictly) of the point.
     """
-    x = np.asarray(x, dtype=float)
-    z = np.asarray(z, dtype=float)
-    vals = np.asarray(values, dtype=float)
-    vol = np.asarray(vol, dtype=float)
-    zp = np.atleast_1d(np.asarray(z_points, dtype=float))
-    h = KAPPA * dx
-    sel = _fluid(kind, fluid_kinds) & (np.abs(x - x0) < h)
-    sel &= (z > zp.min() - h) & (z < zp.max() + h)
-    xs, zs, vs = x[sel], z[sel], vol[sel]
-    fs = vals[sel]
-    r2 = (xs[None, :] - x0) ** 2 + (zs[None, :] - zp[:, None]) ** 2
-    W = np.where(r2 < h * h, np.exp(-r2 / (dx * dx)) - math.exp(-(KAPPA**2)), 0.0)
-    WV = W * vs[None, :]
-    den = WV.sum(axis=1)
-    num = WV @ fs
-    with np.errstate(invalid="ignore", divide="ignore"):
-        if num.ndim == 2:
-            out = np.where(den[:, None] > 0, num / den[:, None], np.nan)
-        else:
-            out = np.where(den > 0, num / den, np.nan)
-    return out
+    return shepard(x, z, values, vol, x0, z_points, dx, mask=water(kind, fluid_kinds))[0]
