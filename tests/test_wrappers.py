@@ -14,7 +14,8 @@ import pytest
 import reference as ref
 import weirsph
 from helpers import KAPPA, Physics, grid_around, random_scene
-from weirsph import _core, compile, core, particles, probes
+from weirsph import _core, compile, core, particles
+from weirsph.analysis import interpolate
 from weirsph.scene import INTEGRATORS
 from weirsph.particles import FLUID, INFLOW, OUTFLOW, WALL, WALL_FIRST
 
@@ -172,7 +173,7 @@ def test_store_layout_agrees():
 def test_constants_agree():
     """kappa and the thin-plate limit, mirrored by other modules, are the core's."""
     assert core.KAPPA == 3.0
-    assert compile.KAPPA == core.KAPPA and probes.KAPPA == core.KAPPA and KAPPA == core.KAPPA
+    assert compile.KAPPA == core.KAPPA and interpolate.KAPPA == core.KAPPA and KAPPA == core.KAPPA
     assert ref.KAPPA == core.KAPPA  # the reference restates it on purpose; it must agree
     assert compile.MAX_THIN_PLATES == core.MAX_THIN_PLATES
     assert core.no_plates()[1].shape == (4, core.MAX_THIN_PLATES)
