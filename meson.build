@@ -69,7 +69,6 @@ py.extension_module('_core',
 py.install_sources(
   'python/weirsph/__init__.py',
   'python/weirsph/particles.py',
-  'python/weirsph/scene.py',
   'python/weirsph/compile.py',
   'python/weirsph/solver.py',
   'python/weirsph/output.py',
@@ -87,6 +86,18 @@ py.install_sources(
   'python/weirsph/rating.py',
   subdir: 'weirsph',
 )
+
+py.install_sources(
+  'python/weirsph/scene/__init__.py',
+  'python/weirsph/scene/schema.py',
+  'python/weirsph/scene/geometry.py',
+  'python/weirsph/scene/validate.py',
+  'python/weirsph/scene/overrides.py',
+  'python/weirsph/scene/load.py',
+  'python/weirsph/scene/toml.py',
+  subdir: 'weirsph/scene',
+)
+
 py.install_sources(
   'python/weirsph/scenes/hydrostatic_tank.toml',
   'python/weirsph/scenes/dam_break.toml',

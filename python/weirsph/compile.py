@@ -15,10 +15,10 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from matplotlib.path import Path as MPath
 
 from .particles import FLUID, WALL, WALL_FIRST, ParticleStore
-from .scene import INTEGRATORS, Scene, SceneError, max_depth, plate_rect, required_c0
+from .scene import INTEGRATORS, Scene, SceneError, reference_depth, required_c0
+from .scene.geometry import FluidShape
 
 KAPPA = 3.0  # kernel support radius in units of d (fortran/kernel.f90)
 
@@ -136,12 +136,7 @@ def thin_plates(scene: Scene, t: float = 0.0) -> list[dict]:
     Such a plate gets one set of dummy columns per face (``fortran/thin_plates.f90``).
     """
     layers = int(scene["wall_layers"])
-    out = []
-    for k, pl in enumerate(scene["plate"]):
-        if pl["layers"] >= layers or (pl["remove_at"] is not None and pl["remove_at"] <= t):
-            continue
-        out.append({"index": k, "rect": plate_rect(scene.data, pl)})
-    return out
+    return [{"index": s.index, "rect": s.bounds(), "solid": s} for s in scene.solids(t) if s.thin_plate(layers)]
 
 
 def wall_dummies(scene: Scene, t: float = 0.0):
@@ -161,12 +156,10 @@ def wall_dummies(scene: Scene, t: float = 0.0):
     thin = thin_plates(scene, t)
     if len(thin) > MAX_THIN_PLATES:
         raise SceneError(f"key 'plate': {len(thin)} thin plates present; at most {MAX_THIN_PLATES} are supported")
-    thin_idx = {p["index"] for p in thin}
     solid = np.zeros(X.shape, dtype=bool)
-    for label, r, _ in scene.solids(t):
-        if label.startswith("plate[") and int(label[6 : label.index("]")]) in thin_idx:
-            continue
-        solid |= (X > r.x0) & (X < r.x1) & (Z > r.z0) & (Z < r.z1)
+    for s in scene.solids(t):
+        if not s.thin_plate(layers):
+            solid |= s.contains(X, Z)
     near = ~solid
     layer = np.zeros(X.shape, dtype=np.int32)
     for k in range(1, layers + 1):
@@ -180,8 +173,7 @@ def wall_dummies(scene: Scene, t: float = 0.0):
     plate_cells = np.zeros(X.shape, dtype=bool)
     taken = np.zeros(X.shape, dtype=bool)     # ordinary dummies replaced by face dummies
     for p, pl in enumerate(thin):
-        r = pl["rect"]
-        inside = (X > r.x0) & (X < r.x1) & (Z > r.z0) & (Z < r.z1)
+        inside = pl["solid"].contains(X, Z)
         cols = np.flatnonzero(inside.any(axis=1))
         rows = np.flatnonzero(inside.any(axis=0))
         if cols.size == 0 or rows.size == 0:
@@ -252,7 +244,7 @@ def compile_scene(scene: Scene, capacity: int | None = None) -> Compiled:
     rho0 = float(scene["rho0"])
     gx, gz = (float(v) for v in scene["gravity"])
     g = math.hypot(gx, gz)
-    depth = max_depth(scene.data)
+    depth = reference_depth(scene.data)
     c0 = required_c0(scene.data) if scene["c0"] == "auto" else float(scene["c0"])
     X, Z = lattice(scene)
     wx, wz, wkind, wface, solid, plates = wall_dummies(scene, 0.0)
@@ -260,15 +252,9 @@ def compile_scene(scene: Scene, capacity: int | None = None) -> Compiled:
     store = ParticleStore(capacity or 1024)
     taken = np.zeros(X.shape, dtype=bool)
     for k, b in enumerate(scene["fluid"]):
-        if b["shape"] == "rectangle":
-            (bx0, bx1), (bz0, bz1) = b["x"], b["z"]
-            inside = (X > bx0) & (X < bx1) & (Z > bz0) & (Z < bz1)
-            top = bz1
-        else:
-            path = MPath(np.asarray(b["points"], dtype=float))
-            inside = path.contains_points(np.column_stack([X.ravel(), Z.ravel()])).reshape(X.shape)
-            top = max(p[1] for p in b["points"])
-        inside &= ~solid & ~taken
+        shape = FluidShape(b)
+        inside = shape.contains(X, Z) & ~solid & ~taken
+        top = shape.top
         if not inside.any():
             raise SceneError(f"fluid[{k}]: no particle fits at dx = {dx:g} m (block smaller than one lattice cell)")
         taken |= inside

@@ -1,0 +1,266 @@
+"""Scene geometry: the solids (walls and plates) behind one small interface, and fluid blocks.
+
+Every check of :mod:`weirsph.scene.validate` and every lattice operation of
+:mod:`weirsph.compile` sees a solid only through :class:`Solid`: which lattice points it
+holds (:meth:`Solid.contains`, vectorised), its bounding box, its label, kind and index, when
+it goes (``remove_at``), the opening it leaves to another solid, and the strips behind its
+faces where its dummy layers continue when it is thinner than ``wall_layers`` dx
+(:meth:`Solid.backing_strips`).  :class:`RectSolid` implements it for the rectangles of
+``[[wall]]`` and ``[[plate]]``; a polygon wall would be one more subclass, not a special case
+in every check.
+
+Dummy layers behind a thin wall (:func:`backing`): a wall face needs ``wall_layers`` lattice
+layers of dummies behind it to cover the kernel support (METHOD §4).  A wall thinner than
+that in x or z keeps its own cells and continues, for the dummies only, into the strip of
+depth ``wall_layers`` dx behind the face away from the fluid, where that strip lies outside
+the domain (the lattice padding, which no particle may occupy) or inside other solids.  A
+strip that reaches into the domain's open space is never used, so a wall with fluid on both
+sides must be thick enough itself (or be a ``[[plate]]``, whose thin form has dummies on each
+face, ``fortran/thin_plates.f90``).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["Rect", "Solid", "RectSolid", "FluidShape", "solids_of", "plate_rect", "backing", "polygon_area",
+           "fluid_shape"]
+
+
+@dataclass(frozen=True)
+class Rect:
+    """An axis-aligned rectangle [x0, x1] x [z0, z1] [m]."""
+
+    x0: float
+    x1: float
+    z0: float
+    z1: float
+
+    def overlap_area(self, other: "Rect") -> float:
+        w = min(self.x1, other.x1) - max(self.x0, other.x0)
+        h = min(self.z1, other.z1) - max(self.z0, other.z0)
+        return max(w, 0.0) * max(h, 0.0)
+
+    def inside(self, other: "Rect", tol: float = 0.0) -> bool:
+        return (
+            self.x0 >= other.x0 - tol
+            and self.x1 <= other.x1 + tol
+            and self.z0 >= other.z0 - tol
+            and self.z1 <= other.z1 + tol
+        )
+
+    def contains(self, x, z):
+        """Points strictly inside (a lattice cell whose centre is inside), vectorised."""
+        return (x > self.x0) & (x < self.x1) & (z > self.z0) & (z < self.z1)
+
+    def samples(self, step: float) -> tuple[np.ndarray, np.ndarray]:
+        """Points at the centres of a grid of spacing <= step covering the rectangle."""
+        nx = max(1, int(np.ceil((self.x1 - self.x0) / step)))
+        nz = max(1, int(np.ceil((self.z1 - self.z0) / step)))
+        xs = self.x0 + (np.arange(nx) + 0.5) * (self.x1 - self.x0) / nx
+        zs = self.z0 + (np.arange(nz) + 0.5) * (self.z1 - self.z0) / nz
+        X, Z = np.meshgrid(xs, zs, indexing="ij")
+        return X.ravel(), Z.ravel()
+
+
+def polygon_area(pts) -> float:
+    """Signed area of a polygon [[x, z], ...] (shoelace) [m^2]."""
+    a = 0.0
+    for (x0, z0), (x1, z1) in zip(pts, pts[1:] + pts[:1]):
+        a += x0 * z1 - x1 * z0
+    return 0.5 * a
+
+
+class Solid(ABC):
+    """A wall or a plate: what the checks and the lattice need to know of it."""
+
+    kind: str                   #: "wall" or "plate"
+    index: int                  #: position in the scene's list of that kind
+    name: str | None
+    remove_at: float | None     #: time it goes [s] (a gate), None if it stays
+
+    @property
+    def label(self) -> str:
+        """How messages name it: ``wall[2] ('right')``."""
+        return f"{self.kind}[{self.index}]" + (f" ('{self.name}')" if self.name else "")
+
+    def present(self, t: float) -> bool:
+        """Whether it stands at time t [s]."""
+        return self.remove_at is None or self.remove_at > t
+
+    @abstractmethod
+    def contains(self, x, z):
+        """Boolean array: the points (x, z) [m] strictly inside (lattice cell centres)."""
+
+    @abstractmethod
+    def bounds(self) -> Rect:
+        """The bounding box [m]."""
+
+    @abstractmethod
+    def thickness(self) -> float:
+        """Its smallest size [m]: what must hold at least one lattice row or column."""
+
+    @abstractmethod
+    def overlap_area(self, rect: Rect) -> float:
+        """Area [m^2] it shares with a rectangle."""
+
+    @abstractmethod
+    def opening(self, other: "Solid") -> float | None:
+        """Width [m] of the opening between it and another solid where they face each other
+        (one above the other, or side by side), None where they do not face."""
+
+    @abstractmethod
+    def backing_strips(self, dx: float, layers: int) -> list[tuple[str, Rect]]:
+        """(face, strip) behind each face across which it is thinner than ``layers`` dx: the
+        regions into which its dummy layers may continue (:func:`backing`)."""
+
+    def thin_plate(self, wall_layers: int) -> bool:
+        """Whether it is a plate thinner than ``wall_layers`` columns: dummies on each face
+        (``fortran/thin_plates.f90``) instead of dummy cells inside it."""
+        return False
+
+
+class RectSolid(Solid):
+    """A rectangular wall or plate."""
+
+    def __init__(self, kind: str, index: int, rect: Rect, name: str | None = None,
+                 remove_at: float | None = None, layers: int | None = None):
+        self.kind, self.index, self.rect = kind, index, rect
+        self.name, self.remove_at = name, remove_at
+        self.layers = layers    #: a plate's thickness in lattice columns
+
+    def __repr__(self) -> str:
+        return f"RectSolid({self.label}, {self.rect})"
+
+    def contains(self, x, z):
+        return self.rect.contains(x, z)
+
+    def bounds(self) -> Rect:
+        return self.rect
+
+    def thickness(self) -> float:
+        r = self.rect
+        return min(r.x1 - r.x0, r.z1 - r.z0)
+
+    def overlap_area(self, rect: Rect) -> float:
+        return self.rect.overlap_area(rect)
+
+    def opening(self, other: Solid) -> float | None:
+        a, b = self.rect, other.bounds()
+        if min(a.x1, b.x1) - max(a.x0, b.x0) > 0:      # one above the other
+            return max(b.z0 - a.z1, a.z0 - b.z1)
+        if min(a.z1, b.z1) - max(a.z0, b.z0) > 0:      # side by side
+            return max(b.x0 - a.x1, a.x0 - b.x1)
+        return None
+
+    def backing_strips(self, dx: float, layers: int) -> list[tuple[str, Rect]]:
+        r, d = self.rect, layers * dx
+        out = []
+        if r.x1 - r.x0 < d * (1 - 1e-9):
+            out += [("left", Rect(r.x0 - d, r.x0, r.z0, r.z1)), ("right", Rect(r.x1, r.x1 + d, r.z0, r.z1))]
+        if r.z1 - r.z0 < d * (1 - 1e-9):
+            out += [("bottom", Rect(r.x0, r.x1, r.z0 - d, r.z0)), ("top", Rect(r.x0, r.x1, r.z1, r.z1 + d))]
+        return out
+
+    def thin_plate(self, wall_layers: int) -> bool:
+        return self.kind == "plate" and self.layers < wall_layers
+
+
+def plate_rect(data: dict, plate: dict) -> Rect:
+    """A plate is a wall of `layers` dummy layers whose upstream face is at x [m]."""
+    dx = data["depth"] / data["resolution"]
+    return Rect(plate["x"], plate["x"] + plate["layers"] * dx, *plate["z"])
+
+
+def solids_of(data: dict, t: float | None = 0.0) -> list[Solid]:
+    """The walls and then the plates of a validated scene table present at time t [s]
+    (all of them when t is None)."""
+    out: list[Solid] = []
+    for k, w in enumerate(data["wall"]):
+        out.append(RectSolid("wall", k, Rect(*w["x"], *w["z"]), w["name"], w["remove_at"]))
+    for k, p in enumerate(data["plate"]):
+        out.append(RectSolid("plate", k, plate_rect(data, p), p["name"], p["remove_at"], p["layers"]))
+    return out if t is None else [s for s in out if s.present(t)]
+
+
+def backing(solids: list[Solid], domain: Rect, dx: float, layers: int) -> tuple[list[Rect], list[tuple[Solid, str]]]:
+    """Where the dummy layers of walls thinner than ``layers`` dx continue.
+
+    For each wall (not plates) thinner than ``layers`` dx across some pair of faces, each
+    face's strip of depth ``layers`` dx behind it is usable when every point of it lies
+    outside the domain or inside another solid of ``solids`` (thin plates excepted): space no
+    fluid can occupy.  Returns the usable strips, and (solid, axis) for each thin axis where
+    neither strip is usable (the face the fluid wets has nothing behind it).
+    """
+    others = [s for s in solids if not s.thin_plate(layers)]
+    strips, missing = [], []
+    for s in solids:
+        if s.kind != "wall":
+            continue
+        by_axis: dict[str, list[Rect]] = {}
+        for face, strip in s.backing_strips(dx, layers):
+            axis = "x" if face in ("left", "right") else "z"
+            by_axis.setdefault(axis, [])
+            x, z = strip.samples(0.25 * dx)
+            free = (x > domain.x0) & (x < domain.x1) & (z > domain.z0) & (z < domain.z1)
+            for o in others:
+                if o is not s:
+                    free &= ~o.contains(x, z)
+            if not free.any():
+                by_axis[axis].append(strip)
+        for axis, usable in by_axis.items():
+            if usable:
+                strips += usable
+            else:
+                missing.append((s, axis))
+    return strips, missing
+
+
+class FluidShape:
+    """A fluid block: a rectangle (x, z) or a polygon (points)."""
+
+    def __init__(self, block: dict):
+        self.block = block
+        if block["shape"] == "rectangle":
+            self.rect = Rect(*block["x"], *block["z"])
+            self.top = block["z"][1]
+        else:
+            xs, zs = [p[0] for p in block["points"]], [p[1] for p in block["points"]]
+            self.rect = Rect(min(xs), max(xs), min(zs), max(zs))
+            self.top = max(zs)
+
+    def bounds(self) -> Rect:
+        return self.rect
+
+    def contains(self, x, z):
+        """Boolean array of the points (x, z) inside the block (same shape as x)."""
+        if self.block["shape"] == "rectangle":
+            return self.rect.contains(x, z)
+        from matplotlib.path import Path as MPath  # point-in-polygon test
+
+        path = MPath(np.asarray(self.block["points"], dtype=float))
+        x = np.asarray(x)
+        return path.contains_points(np.column_stack([x.ravel(), np.asarray(z).ravel()])).reshape(x.shape)
+
+    def overlap_area(self, solid: Solid) -> float:
+        """Area [m^2] shared with a solid (for a polygon: the bounding boxes' overlap where
+        any of 8 x 8 points of the solid lies inside the polygon)."""
+        a = solid.overlap_area(self.rect)
+        if self.block["shape"] == "rectangle" or a == 0.0:
+            return a
+        from matplotlib.path import Path as MPath
+
+        poly = MPath(self.block["points"])
+        wr = solid.bounds()
+        xs = [wr.x0 + (i + 0.5) * (wr.x1 - wr.x0) / 8 for i in range(8)]
+        zs = [wr.z0 + (j + 0.5) * (wr.z1 - wr.z0) / 8 for j in range(8)]
+        pts = [(x, z) for x in xs for z in zs]
+        inside = solid.contains(np.array([p[0] for p in pts]), np.array([p[1] for p in pts]))
+        return float(any(poly.contains_point(p) for p, k in zip(pts, inside) if k)) * self.rect.overlap_area(wr)
+
+
+def fluid_shape(block: dict) -> FluidShape:
+    return FluidShape(block)

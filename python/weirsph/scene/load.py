@@ -1,0 +1,50 @@
+"""Loading a scene: a built-in name, a TOML file or a table, with keyword overrides."""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+from .overrides import _set_key
+from .schema import SceneError
+from .validate import Scene, validate
+
+__all__ = ["builtin_scenes", "load_scene"]
+
+
+def builtin_scenes() -> dict[str, Path]:
+    """Built-in scene names and their files."""
+    root = resources.files("weirsph") / "scenes"
+    return {p.name[:-5]: Path(str(p)) for p in root.iterdir() if p.name.endswith(".toml")}
+
+
+def load_scene(scene: str | Path | dict | Scene, **values) -> Scene:
+    """Load a built-in scene by name, a TOML file, or a table; ``values`` override keys.
+
+    >>> scene = load_scene("hydrostatic_tank", resolution=30, hydrostatic_correction=False)
+    """
+    if isinstance(scene, Scene):
+        return scene.with_values(**values) if values else scene
+    if isinstance(scene, dict):
+        data, source, origin = copy.deepcopy(scene), "", "<python>"
+    else:
+        builtins = builtin_scenes()
+        path = builtins.get(str(scene)) if str(scene) in builtins else Path(scene)
+        if not path.is_file():
+            raise SceneError(
+                f"scene {str(scene)!r}: no such file and no built-in scene of that name "
+                f"(built-in: {', '.join(sorted(builtins))})"
+            )
+        source = path.read_text()
+        try:
+            data = tomllib.loads(source)
+        except tomllib.TOMLDecodeError as e:
+            raise SceneError(f"scene file {path}: not valid TOML: {e}") from None
+        origin = str(scene) if str(scene) in builtins else str(path)
+    for k, v in values.items():
+        _set_key(data, k, v)
+    return validate(data, source=source, origin=origin)
+
+

@@ -1,0 +1,376 @@
+"""The scene schema: every key a scene may hold, its type, default, unit and check.
+
+A scene is plain data (a TOML file or the same content as Python objects).  Each table of
+the schema below maps a key to a :class:`Key`; :func:`check_table` checks one table against
+it and fills in the defaults.  Every error is a :class:`SceneError` naming the key, the value
+and the problem.
+
+Keys (units in brackets)::
+
+    name, description          text
+    depth                      the depth that sets the resolution, H [m]: dx = depth/resolution
+    resolution                 depth/dx [-]
+    t_end                      end time [s]
+    output_interval            time between particle frames [s]
+    series_interval            time between /series samples [s] (default output_interval/20)
+    integrator                 time integrator: "rk4" (default) or "symplectic" (INTEGRATORS)
+    courant                    acoustic Courant number Cr of dt = Cr dx/(c0 + |u|max) [-]
+                               (default: the integrator's, INTEGRATORS)
+    c0                         reference sound speed [m/s] or "auto" (10 max(|u|, sqrt(2 g H_ref)))
+    rho0                       reference density [kg/m^3]
+    gravity                    [gx, gz] [m/s^2]
+    datum_z                    elevation of the potential-energy datum [m]
+    wall_layers                dummy layers behind each wetted wall face (>= 4); a wall thinner
+                               than wall_layers dx gets the rest behind it, beyond the domain
+                               or in another wall (scene.geometry)
+    repulsion_coefficient      wall repulsion D = coefficient * 2 |g| H_ref [-]
+    figures                    figure names drawn by `weirsph plot`
+    [domain]  x, z             [min, max] of the region particles may occupy [m]
+    [effects]                  hydrostatic_correction, wall_repulsion (true/false)
+    [[fluid]]                  shape = "rectangle" (x, z) or "polygon" (points);
+                               velocity [u, w] [m/s]; pressure = "hydrostatic" | "zero";
+                               surface: free-surface elevation for the hydrostatic start [m]
+    [[wall]]                   name, x, z: a solid rectangle [m]
+
+Two depths, two meanings:
+
+- ``depth`` (the key) sets the particle spacing, dx = depth/resolution, and nothing else;
+- the *reference depth* H_ref = max(depth, tallest fluid block) (:func:`reference_depth`)
+  scales time (t* = t sqrt(g/H_ref)), the sound speed of ``c0 = "auto"`` and the wall
+  repulsion strength D.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass
+from typing import Any
+
+__all__ = ["SceneError", "Key", "Integrator", "INTEGRATORS", "RESERVED_SERIES", "FIGURES", "TOP", "DOMAIN",
+           "EFFECTS", "FLUID", "WALL", "PLATE", "SINK", "INFLOW", "OUTFLOW", "WEIR", "PROBE", "STEADY",
+           "STABILITY", "check_table", "table_value", "table_max", "reference_depth", "required_c0"]
+
+
+#: series every run writes (solver.SERIES) and those of the built-in effects: probe names must differ
+RESERVED_SERIES = (
+    "time", "step", "dt", "E_pot", "E_kin", "max_drho", "n_fluid", "n_total", "n_present", "n_injected",
+    "n_deleted", "inflow_depth", "inflow_velocity", "inflow_buffer_count", "outflow_buffer_count",
+)
+
+
+class SceneError(ValueError):
+    """A scene that cannot run, with the offending key and value in the message."""
+
+
+NUMBER = (int, float)
+
+
+def _positive(v):
+    return None if v > 0 else "must be > 0"
+
+
+def _nonnegative(v):
+    return None if v >= 0 else "must be >= 0"
+
+
+@dataclass(frozen=True)
+class Integrator:
+    """A time integrator of fortran/time_stages.f90 and its Courant limits."""
+
+    routine: str          #: the _core routine that takes one step
+    work: tuple           #: ParticleStore work arrays it takes after the rates, in order
+    sweeps: int           #: force sweeps per step
+    courant: float        #: default Cr
+    courant_max: float    #: largest Cr accepted
+    note: str             #: why courant_max, for the error message
+
+
+#: time integrators a scene may name (key 'integrator'); the first is the default
+INTEGRATORS = {
+    # RK4 on the acoustic waves of SPH is stable to roughly Cr = 1.3 to 1.5; beyond 1 the
+    # dt is no longer conservative, so refuse it (METHOD §3 suggests 0.5 to 0.75).
+    "rk4": Integrator("rk4_step", ("y0", "acc"), 4, 0.5, 1.0,
+                      "values above 1 are unstable with RK4 (0.5 to 0.75 recommended)"),
+    # The symplectic scheme (position Verlet, DualSPHysics) is stable on an oscillation for
+    # |omega dt| < 2 against RK4's 2.83, so its limit is about 0.7 of RK4's. Measured on the
+    # tank at H/dx = 10 to t* = 13: RK4 ran at Cr = 1.3 and blew up at 1.4, symplectic ran
+    # at 0.95 and blew up at 1.0. Its default 0.4 and limit 0.7 are the same fractions of
+    # that limit as RK4's 0.5 and 1.0 (about 0.4 and 0.7).
+    "symplectic": Integrator("symplectic_step", ("y0",), 2, 0.4, 0.7,
+                             "values above 0.7 are unstable with the symplectic scheme (0.4 recommended)"),
+}
+
+
+def _layers(v):
+    return None if v >= 4 else "must be >= 4: four dummy layers are needed to cover the 3 dx kernel support"
+
+
+def _plate_layers(v):
+    return None if v >= 1 else "must be >= 1 (a plate is at least one lattice column thick)"
+
+
+def _interval(v):
+    if len(v) != 2 or not all(isinstance(a, NUMBER) and not isinstance(a, bool) for a in v):
+        return "must be a pair of numbers [min, max]"
+    if not v[0] < v[1]:
+        return "must be increasing: [min, max] with min < max"
+    return None
+
+
+def _vector2(v):
+    if len(v) != 2 or not all(isinstance(a, NUMBER) and not isinstance(a, bool) for a in v):
+        return "must be a pair of numbers"
+    return None
+
+
+@dataclass(frozen=True)
+class Key:
+    """One key of a scene table: accepted types, default, check, and what it means."""
+
+    types: tuple
+    default: Any = None
+    check: Any = None             #: value -> None or the problem, as text
+    required: bool = False
+    choices: tuple | None = None
+    doc: str = ""                 #: meaning and unit
+
+
+TOP = {
+    "name": Key((str,), "scene"),
+    "description": Key((str,), ""),
+    "depth": Key(NUMBER, required=True, check=_positive,
+                 doc="the depth that sets the resolution [m]: dx = depth/resolution; t*, c0 = \"auto\" and "
+                     "the repulsion strength use the reference depth instead (reference_depth)"),
+    "resolution": Key(NUMBER, required=True, check=_positive, doc="depth/dx [-]"),
+    "t_end": Key(NUMBER, required=True, check=_positive),
+    "output_interval": Key(NUMBER, required=True, check=_positive),
+    "series_interval": Key(NUMBER, None, check=_positive),
+    "integrator": Key((str,), "rk4", choices=tuple(INTEGRATORS)),
+    "courant": Key(NUMBER, None),  # range checked by _check_courant: it depends on the integrator
+    "c0": Key(NUMBER + (str,), "auto",
+              doc="reference sound speed [m/s] or \"auto\": 10 max(|u|max, sqrt(2 g H_ref)), H_ref the "
+                  "reference depth (required_c0)"),
+    "rho0": Key(NUMBER, 1000.0, check=_positive),
+    "gravity": Key((list,), [0.0, -9.81], check=_vector2),
+    "datum_z": Key(NUMBER, 0.0),
+    "wall_layers": Key((int,), 4, check=_layers,
+                       doc="dummy layers behind each wetted wall face [-]; a thinner wall gets the rest "
+                           "behind it (scene.geometry.backing)"),
+    "repulsion_coefficient": Key(NUMBER, 1.0, check=_nonnegative,
+                                 doc="wall repulsion D = coefficient * 2 |g| H_ref [-], H_ref the reference depth"),
+    "figures": Key((list,), ["pressure_snapshot", "energy_drift"]),
+    "domain": Key((dict,), required=True),
+    "effects": Key((dict,), {}),
+    "fluid": Key((list,), required=True),
+    "wall": Key((list,), []),
+    "plate": Key((list,), []),
+    "sink": Key((list,), []),
+    "probe": Key((list,), []),
+    "inflow": Key((dict,), None),
+    "outflow": Key((dict,), None),
+    "weir": Key((dict,), None),
+    "steady_stop": Key((dict,), None),
+    "stability": Key((dict,), {}),
+}
+DOMAIN = {"x": Key((list,), required=True, check=_interval), "z": Key((list,), required=True, check=_interval)}
+EFFECTS = {
+    "hydrostatic_correction": Key((bool,), True),
+    "wall_repulsion": Key((bool,), True),
+}
+FLUID = {
+    "name": Key((str,), None),
+    "shape": Key((str,), "rectangle", choices=("rectangle", "polygon")),
+    "x": Key((list,), None, check=_interval),
+    "z": Key((list,), None, check=_interval),
+    "points": Key((list,), None),
+    "velocity": Key((list,), [0.0, 0.0], check=_vector2),
+    "pressure": Key((str,), "hydrostatic", choices=("hydrostatic", "zero")),
+    "surface": Key(NUMBER, None),
+    "start": Key((str,), "given", choices=("given", "rehbock", "still")),
+}
+WALL = {
+    "name": Key((str,), None),
+    "x": Key((list,), required=True, check=_interval),
+    "z": Key((list,), required=True, check=_interval),
+    "remove_at": Key(NUMBER, None, check=_nonnegative),
+}
+
+
+def _buffer_layers(v):
+    return None if v >= 3 else "must be >= 3: the buffer must be at least kappa d = 3 dx wide (METHOD §5)"
+
+
+def _time_table(v):
+    """A constant (number) or a table [[t, value], ...] with increasing t."""
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        return None
+    if (
+        not isinstance(v, list)
+        or len(v) < 1
+        or any(_vector2(row) if isinstance(row, list) else True for row in v)
+    ):
+        return "must be a number or a table [[t, value], ...]"
+    ts = [row[0] for row in v]
+    if any(b <= a for a, b in zip(ts, ts[1:])):
+        return "table times must increase"
+    return None
+
+
+PLATE = {
+    "name": Key((str,), None),
+    "x": Key(NUMBER, required=True),
+    "z": Key((list,), required=True, check=_interval),
+    "layers": Key((int,), None, check=_plate_layers),
+    "remove_at": Key(NUMBER, None, check=_nonnegative),
+}
+SINK = {
+    "name": Key((str,), None),
+    "x": Key((list,), required=True, check=_interval),
+    "z": Key((list,), required=True, check=_interval),
+}
+INFLOW = {
+    "x": Key(NUMBER, required=True),
+    "bed": Key(NUMBER, required=True),
+    "layers": Key((int,), 4, check=_buffer_layers),
+    "discharge": Key(NUMBER + (list,), None, check=_time_table),
+    "velocity": Key(NUMBER + (list,), None, check=_time_table),
+    "depth": Key(NUMBER + (list, str), required=True),
+    "level_x": Key(NUMBER, None),
+    "level_time": Key(NUMBER, 0.1, check=_positive),
+}
+OUTFLOW = {
+    "x": Key(NUMBER, required=True),
+    "layers": Key((int,), 4, check=_buffer_layers),
+}
+WEIR = {
+    "x": Key(NUMBER, required=True),
+    "bed": Key(NUMBER, required=True),
+    "height": Key(NUMBER, required=True, check=_positive),
+}
+PROBE = {
+    "name": Key((str,), required=True),
+    "type": Key((str,), required=True, choices=("gauge", "discharge", "nappe", "profile")),
+    "x": Key(NUMBER, None),
+    "z": Key((list,), None, check=_interval),
+    "points": Key((int,), 41, check=_positive),
+    "quantity": Key((str,), "u", choices=("u", "w", "p")),
+    "X": Key((list,), [-1.0, 2.0], check=_interval),
+    "h0": Key(NUMBER, None, check=_positive),
+    "width": Key(NUMBER, None, check=_positive),
+}
+STEADY = {
+    "discharge": Key((str,), required=True),
+    "level": Key((str,), required=True),
+    "window": Key(NUMBER, 0.5, check=_positive),
+    "tolerance": Key(NUMBER, 0.01, check=_positive),
+    "after": Key(NUMBER, 0.0, check=_nonnegative),
+}
+#: the instability detector (solver.Simulation.check_health): a run stops with a message
+#: naming the time, the quantity and the particle when one of these is exceeded
+STABILITY = {
+    # |rho/rho0 - 1| of any water particle: the 1 % design rule of c0 (METHOD §1) with margin
+    "max_density_deviation": Key(NUMBER, 0.05, check=_positive),
+    # rise of total mechanical energy of a scene without inflow, as a fraction of its initial
+    # potential energy above its lowest water particle (0: off); without an inflow an inviscid
+    # flow can only lose energy (to the scheme's dissipation, an outflow or a sink)
+    "max_energy_growth": Key(NUMBER, 0.02, check=_nonnegative),
+    # |u|/c0 of any water particle; weak compressibility assumes |u| <= c0/10
+    "max_mach": Key(NUMBER, 0.5, check=_positive),
+}
+FIGURES = ("pressure_snapshot", "energy_drift", "head_history", "nappe_profiles", "weir_profiles", "streamlines",
+           "discharges")
+
+
+def _type_name(types):
+    names = {int: "integer", float: "number", str: "string", bool: "true/false", list: "array", dict: "table"}
+    return " or ".join(dict.fromkeys(names[t] for t in types))
+
+
+def check_table(table: dict, schema: dict, where: str) -> dict:
+    """Check one table against its schema (unknown keys, required keys, types, finiteness,
+    choices, the key's own check) and return it with the defaults filled in."""
+    if not isinstance(table, dict):
+        raise SceneError(f"{where or 'scene'}: expected a table, got {table!r}")
+    for key in table:
+        if key not in schema:
+            raise SceneError(
+                f"unknown key '{where + '.' if where else ''}{key}' (value {table[key]!r}); "
+                f"allowed keys here: {', '.join(sorted(schema))}"
+            )
+    out = {}
+    for key, spec in schema.items():
+        path = f"{where}.{key}" if where else key
+        if key not in table or (table[key] is None and spec.default is None and not spec.required):
+            if spec.required:
+                raise SceneError(f"missing required key '{path}'")
+            out[key] = copy.deepcopy(spec.default)
+            continue
+        v = table[key]
+        ok = isinstance(v, spec.types) and not (isinstance(v, bool) and bool not in spec.types)
+        if not ok:
+            raise SceneError(f"key '{path}' = {v!r}: wrong type {type(v).__name__}, expected {_type_name(spec.types)}")
+        if isinstance(v, float) and not math.isfinite(v):
+            raise SceneError(f"key '{path}' = {v!r}: must be finite")
+        if spec.choices and v not in spec.choices:
+            raise SceneError(f"key '{path}' = {v!r}: must be one of {', '.join(map(repr, spec.choices))}")
+        if spec.check is not None:
+            msg = spec.check(v)
+            if msg:
+                raise SceneError(f"key '{path}' = {v!r}: {msg}")
+        out[key] = copy.deepcopy(v)
+    return out
+
+
+
+def table_value(v, t: float) -> float:
+    """A constant or a [[t, value], ...] table (linear interpolation, held at the ends) at t."""
+    if isinstance(v, (int, float)):
+        return float(v)
+    ts = [row[0] for row in v]
+    vs = [row[1] for row in v]
+    if t <= ts[0]:
+        return float(vs[0])
+    for (t0, v0), (t1, v1) in zip(zip(ts, vs), zip(ts[1:], vs[1:])):
+        if t <= t1:
+            return float(v0 + (v1 - v0) * (t - t0) / (t1 - t0))
+    return float(vs[-1])
+
+
+def table_max(v) -> float:
+    return float(v) if isinstance(v, (int, float)) else float(max(row[1] for row in v))
+
+
+def reference_depth(data: dict) -> float:
+    """The reference depth H_ref [m]: the larger of the key ``depth`` and the tallest fluid block.
+
+    H_ref scales time (t* = t sqrt(g/H_ref)), the sound speed of ``c0 = "auto"`` and the wall
+    repulsion D = coefficient 2 g H_ref.  The key ``depth`` alone sets dx = depth/resolution.
+    """
+    h = data["depth"]
+    for b in data["fluid"]:
+        zs = b["z"] if b["shape"] == "rectangle" else [p[1] for p in b["points"]]
+        top = b["surface"] if b["surface"] is not None else max(zs)
+        h = max(h, top - min(zs))
+    return h
+
+
+def required_c0(data: dict) -> float:
+    """The 1 % rule of METHOD §1: c0 = 10 max(|u|max, sqrt(2 g H_ref)) [m/s], H_ref the
+    :func:`reference_depth`."""
+    g = math.hypot(*data["gravity"])
+    umax = max((math.hypot(*b["velocity"]) for b in data["fluid"]), default=0.0)
+    inflow = data.get("inflow")
+    if inflow is not None:
+        if inflow["velocity"] is not None:
+            umax = max(umax, abs(table_max(inflow["velocity"])))
+        elif isinstance(inflow["depth"], str):  # measured: the reference depth stands for H
+            umax = max(umax, abs(table_max(inflow["discharge"])) / data["depth"])
+        else:
+            # q/H at the smallest positive depth of the table
+            d = inflow["depth"]
+            depths = [d] if isinstance(d, (int, float)) else [r[1] for r in d if r[1] > 0]
+            umax = max(umax, abs(table_max(inflow["discharge"])) / min(depths))
+    return 10.0 * max(umax, math.sqrt(2.0 * g * reference_depth(data)))
+
+

@@ -1,0 +1,336 @@
+"""Scene validation: :func:`validate` checks a scene table against the schema, then the
+geometry against itself and the resolution, and returns a :class:`Scene` with the defaults
+filled in.
+
+Every error is a :class:`~weirsph.scene.schema.SceneError` naming the key, the value and the
+problem.  The geometric checks see walls and plates only through the
+:class:`~weirsph.scene.geometry.Solid` interface.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import re
+from dataclasses import dataclass
+
+from .geometry import FluidShape, Rect, Solid, backing, polygon_area, solids_of
+from .overrides import _set_key
+from .schema import (DOMAIN, EFFECTS, FIGURES, FLUID, INFLOW, INTEGRATORS, OUTFLOW, PLATE, PROBE, RESERVED_SERIES,
+                     SINK, STABILITY, STEADY, TOP, WALL, WEIR, SceneError, _time_table, _vector2, check_table,
+                     required_c0, table_max, table_value)
+from .toml import dumps_toml
+
+__all__ = ["Scene", "validate"]
+
+
+@dataclass
+class Scene:
+    """A validated scene: plain values with defaults filled in.
+
+    ``data`` holds the whole table; attributes give the derived quantities.
+    """
+
+    data: dict
+    source: str = ""          #: TOML text of the scene as given (before overrides)
+    origin: str = "<python>"  #: file path or built-in name
+    #: keys the scene left out whose defaults depend on other keys (courant on the
+    #: integrator): overrides re-derive them instead of keeping the old default
+    derived: tuple = ()
+
+    # derived
+    @property
+    def name(self) -> str:
+        return self.data["name"]
+
+    @property
+    def dx(self) -> float:
+        """Particle spacing = smoothing length d [m]: depth / resolution."""
+        return self.data["depth"] / self.data["resolution"]
+
+    @property
+    def effects(self) -> dict:
+        return self.data["effects"]
+
+    def __getitem__(self, key):
+        return self.data[key]
+
+    def with_values(self, **values) -> "Scene":
+        """A copy with top-level or effect keys replaced (e.g. resolution=30), re-validated."""
+        data = copy.deepcopy(self.data)
+        for k in self.derived:
+            data[k] = None
+        for k, v in values.items():
+            _set_key(data, k, v)
+        return validate(data, source=self.source, origin=self.origin)
+
+    def to_toml(self) -> str:
+        return dumps_toml(self.data)
+
+    def solids(self, t: float | None = 0.0) -> list[Solid]:
+        """The walls and plates present at time t [s] (all when t is None), as
+        :class:`~weirsph.scene.geometry.Solid` objects."""
+        return solids_of(self.data, t)
+
+    def wall_rects(self, t: float = 0.0) -> list[Rect]:
+        """Bounding boxes of the walls and plates present at time t [s]."""
+        return [s.bounds() for s in self.solids(t)]
+
+    def removal_times(self) -> list[float]:
+        """Times > 0 at which a removable wall part (gate) disappears."""
+        ts = {w["remove_at"] for key in ("wall", "plate") for w in self.data[key]}
+        return sorted(t for t in ts if t is not None and t > 0)
+
+
+
+def _check_courant(top: dict) -> None:
+    """Fill in the integrator's default Courant number and refuse one beyond its limit."""
+    integ = INTEGRATORS[top["integrator"]]
+    if top["courant"] is None:
+        top["courant"] = integ.courant
+        return
+    v = top["courant"]
+    if not 0 < v <= integ.courant_max:
+        raise SceneError(
+            f"key 'courant' = {v!r}: must lie in (0, {integ.courant_max:g}] with integrator "
+            f"'{top['integrator']}'; {integ.note}"
+        )
+
+
+
+def _check_geometry(data: dict) -> None:
+    dx = data["depth"] / data["resolution"]
+    dom = Rect(*data["domain"]["x"], *data["domain"]["z"])
+    tol = 1e-9 * max(dom.x1 - dom.x0, dom.z1 - dom.z0)
+    layers = data["wall_layers"]
+    solids = solids_of(data, None)
+    for s in solids:
+        r = s.bounds()
+        if s.kind == "wall":
+            size = s.thickness()
+            if size < layers * dx * (1 - 1e-9):
+                raise SceneError(
+                    f"{s.label}: thickness {size:g} m is smaller than {layers} dummy layers of dx = {dx:g} m "
+                    f"(= {layers * dx:g} m, needed to cover the kernel support); refine the resolution "
+                    f"(depth/resolution) or thicken the wall"
+                )
+            if not r.inside(dom, tol):
+                w = data["wall"][s.index]
+                raise SceneError(f"{s.label}: x = {w['x']}, z = {w['z']} extends outside the domain {data['domain']}")
+        else:
+            if r.z1 - r.z0 < dx * (1 - 1e-9):
+                raise SceneError(f"{s.label}: height {r.z1 - r.z0:g} m is smaller than the particle spacing dx = {dx:g} m")
+            if not r.inside(dom, tol):
+                raise SceneError(
+                    f"{s.label}: x = [{r.x0:g}, {r.x1:g}], z = {data['plate'][s.index]['z']} extends outside the "
+                    f"domain {data['domain']}"
+                )
+    _check_openings(data, dx)
+    if not data["fluid"]:
+        raise SceneError("key 'fluid': a scene needs at least one fluid block")
+    gnorm = math.hypot(*data["gravity"])
+    blocks = []
+    for k, b in enumerate(data["fluid"]):
+        label = f"fluid[{k}]" + (f" ('{b['name']}')" if b["name"] else "")
+        if b["shape"] == "rectangle":
+            if b["x"] is None or b["z"] is None or b["points"] is not None:
+                raise SceneError(f"{label}: a rectangle needs 'x' and 'z' (and no 'points')")
+        else:
+            pts = b["points"]
+            if (
+                pts is None
+                or b["x"] is not None
+                or b["z"] is not None
+                or len(pts) < 3
+                or any(_vector2(p) if isinstance(p, list) else True for p in pts)
+            ):
+                raise SceneError(f"{label}: a polygon needs 'points' = [[x, z], ...] with at least 3 points")
+            if abs(polygon_area(pts)) <= 0:
+                raise SceneError(f"{label}: polygon points {pts} enclose no area")
+        shape = FluidShape(b)
+        r = shape.bounds()
+        size = min(r.x1 - r.x0, r.z1 - r.z0)
+        if size < dx * (1 - 1e-9):
+            raise SceneError(
+                f"{label}: size {size:g} m is smaller than the particle spacing dx = {dx:g} m "
+                f"(depth/resolution = {data['depth']}/{data['resolution']})"
+            )
+        if not r.inside(dom, tol):
+            raise SceneError(f"{label}: extends outside the domain x = {data['domain']['x']}, z = {data['domain']['z']}")
+        for s in solids:
+            a = shape.overlap_area(s)
+            if a > (0.01 * dx) ** 2:
+                raise SceneError(f"{label} overlaps {s.label} (overlap area {a:.3g} m^2): fluid may not start inside a wall")
+        for ol, orr in blocks:
+            if r.overlap_area(orr) > (0.01 * dx) ** 2 and b["shape"] == "rectangle":
+                raise SceneError(f"{label} overlaps {ol}: fluid blocks must not overlap")
+        if b["pressure"] == "hydrostatic" and gnorm > 0 and b["surface"] is not None and b["surface"] < r.z0:
+            raise SceneError(f"{label}: surface = {b['surface']} lies below the block's bottom z = {r.z0}")
+        blocks.append((label, r))
+    for f in data["figures"]:
+        if f not in FIGURES:
+            raise SceneError(f"key 'figures': unknown figure {f!r}; known: {', '.join(FIGURES)}")
+    if isinstance(data["c0"], str) and data["c0"] != "auto":
+        raise SceneError(f"key 'c0' = {data['c0']!r}: must be a number [m/s] or \"auto\"")
+    if not isinstance(data["c0"], str):
+        c_min = required_c0(data)
+        if data["c0"] < c_min * (1 - 1e-9):
+            raise SceneError(
+                f"key 'c0' = {data['c0']}: below the weak-compressibility limit {c_min:.4g} m/s "
+                f"(10 max(|u|max, sqrt(2 g H_ref))); density would vary by more than 1 %"
+            )
+
+
+def _removal_instants(data: dict) -> list[float]:
+    """t = 0 and every time a solid goes: the configurations of solids a scene passes through."""
+    return sorted({0.0} | {s.remove_at for s in solids_of(data, None) if s.remove_at is not None})
+
+
+def _check_openings(data: dict, dx: float) -> None:
+    """An opening between two solids that stand at the same time (a gate opening between
+    two plates, a slot between walls) must hold at least one lattice row or column."""
+    for t in _removal_instants(data):
+        solids = solids_of(data, t)
+        for i, a in enumerate(solids):
+            for b in solids[i + 1 :]:
+                gap = a.opening(b)
+                if gap is not None and 0 < gap < dx * (1 - 1e-9):
+                    raise SceneError(
+                        f"{a.label} and {b.label}: the opening between them ({gap:g} m{f' after t = {t:g} s' if t > 0 else ''}) "
+                        f"is smaller than the particle spacing dx = {dx:g} m; refine the resolution (depth/resolution)"
+                    )
+
+
+def _check_open_boundaries(top: dict) -> None:
+    dx = top["depth"] / top["resolution"]
+    dom = Rect(*top["domain"]["x"], *top["domain"]["z"])
+    inflow = top["inflow"]
+    if inflow is not None:
+        has_q, has_u = inflow["discharge"] is not None, inflow["velocity"] is not None
+        if has_q == has_u:
+            raise SceneError("inflow: give exactly one of 'discharge' (q [m^2/s]) or 'velocity' (U [m/s])")
+        d = inflow["depth"]
+        if isinstance(d, str):
+            if d != "measured":
+                raise SceneError(f"key 'inflow.depth' = {d!r}: must be a number [m], a table [[t, H], ...] or \"measured\"")
+            if not has_q:
+                raise SceneError("inflow.depth = \"measured\" needs a 'discharge' (the level follows, the discharge is imposed)")
+        else:
+            msg = _time_table(d)
+            if msg:
+                raise SceneError(f"key 'inflow.depth' = {d!r}: {msg}")
+            if table_max(d) <= 0 or (isinstance(d, list) and min(r[1] for r in d) < 0):
+                raise SceneError(f"key 'inflow.depth' = {d!r}: depths must be >= 0 and not all zero")
+            if inflow["bed"] + table_max(d) > dom.z1:
+                raise SceneError(
+                    f"key 'inflow.depth' = {d!r}: the inflow (bed {inflow['bed']} m + depth {table_max(d)} m) "
+                    f"is deeper than the domain (top z = {dom.z1} m)"
+                )
+        x0 = inflow["x"] - inflow["layers"] * dx
+        if not (dom.x0 <= x0 and inflow["x"] <= dom.x1):
+            raise SceneError(f"inflow: the buffer x = [{x0:g}, {inflow['x']:g}] m lies outside the domain x = {top['domain']['x']}")
+    outflow = top["outflow"]
+    if outflow is not None:
+        x1 = outflow["x"] + outflow["layers"] * dx
+        if not (dom.x0 <= outflow["x"] and x1 <= dom.x1):
+            raise SceneError(f"outflow: the buffer x = [{outflow['x']:g}, {x1:g}] m lies outside the domain x = {top['domain']['x']}")
+        for k, b in enumerate(top["fluid"]):
+            bx1 = b["x"][1] if b["shape"] == "rectangle" else max(p[0] for p in b["points"])
+            if bx1 > outflow["x"] + 1e-12:
+                raise SceneError(
+                    f"key 'outflow.x' = {outflow['x']}: the outflow threshold lies inside the fluid "
+                    f"(fluid[{k}] reaches x = {bx1}); place it downstream of the initial fluid"
+                )
+    names = [p["name"] for p in top["probe"]]
+    reserved = set(RESERVED_SERIES)
+    for k, p in enumerate(top["probe"]):
+        if names.count(p["name"]) > 1:
+            raise SceneError(f"probe[{k}]: name {p['name']!r} is used twice")
+        if not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", p["name"]):
+            raise SceneError(f"probe[{k}]: name {p['name']!r} must be letters, digits and '_', starting with a letter")
+        taken = {p["name"]} | ({p["name"] + "_upper", p["name"] + "_lower"} if p["type"] == "nappe" else set())
+        clash = taken & (reserved | {n + s for n in names if n != p["name"] for s in ("", "_upper", "_lower")})
+        if clash:
+            raise SceneError(f"probe[{k}]: name {p['name']!r} clashes with the series {', '.join(sorted(clash))}")
+    if inflow is not None and top["probe"] and any(pp["type"] == "nappe" and pp["h0"] is None for pp in top["probe"]) \
+            and inflow["discharge"] is None:
+        raise SceneError("a nappe probe without 'h0' needs an inflow 'discharge' to derive h0 from")
+    if inflow is None and any(pp["type"] == "nappe" and pp["h0"] is None for pp in top["probe"]):
+        raise SceneError("a nappe probe without 'h0' needs an [inflow] with a 'discharge' to derive h0 from")
+        if p["type"] in ("gauge", "discharge", "profile") and p["x"] is None:
+            raise SceneError(f"probe[{k}] ('{p['name']}'): a {p['type']} probe needs 'x' [m]")
+        if p["type"] == "profile" and p["z"] is None:
+            raise SceneError(f"probe[{k}] ('{p['name']}'): a profile probe needs 'z' = [z_min, z_max] [m]")
+        if p["type"] == "nappe" and top["weir"] is None:
+            raise SceneError(f"probe[{k}] ('{p['name']}'): a nappe probe needs a [weir] table (crest position)")
+    st = top["steady_stop"]
+    if st is not None:
+        types = {p["name"]: p["type"] for p in top["probe"]}
+        for key, want in (("discharge", "discharge"), ("level", "gauge")):
+            if types.get(st[key]) != want:
+                raise SceneError(f"key 'steady_stop.{key}' = {st[key]!r}: must name a {want} probe (probes: {', '.join(types) or 'none'})")
+    for k, b in enumerate(top["fluid"]):
+        if b["start"] != "given":
+            if top["weir"] is None or inflow is None or inflow["discharge"] is None:
+                raise SceneError(f"fluid[{k}]: start = {b['start']!r} needs a [weir] table and an [inflow] with a discharge")
+            if b["shape"] != "rectangle":
+                raise SceneError(f"fluid[{k}]: start = {b['start']!r} needs a rectangle block")
+
+
+def _resolve_start(top: dict) -> None:
+    """Fill in the reservoir of a weir start (METHOD §6): depth and velocity of the block.
+
+    rehbock: depth w + h0 with h0 from the Rehbock formula for the inflow discharge q, every
+    particle moving at q/(w + h0); still: water at rest up to the crest (depth w).
+    """
+    for b in top["fluid"]:
+        if b["start"] == "given":
+            continue
+        from ..hydraulics import rehbock_head
+
+        weir, inflow = top["weir"], top["inflow"]
+        g = math.hypot(*top["gravity"])
+        q = table_value(inflow["discharge"], 0.0)
+        w = weir["height"]
+        if b["start"] == "rehbock":
+            h0 = float(rehbock_head(q, w, g))
+            b["z"] = [weir["bed"], weir["bed"] + w + h0]
+            b["velocity"] = [q / (w + h0), 0.0]
+            if isinstance(inflow["depth"], (int, float)):
+                inflow["depth"] = w + h0  # METHOD §6: the reservoir depth is the inflow depth
+        else:
+            b["z"] = [weir["bed"], weir["bed"] + w]
+            b["velocity"] = [0.0, 0.0]
+        b["surface"] = None
+
+
+
+
+def validate(data: dict, source: str = "", origin: str = "<python>") -> Scene:
+    """Check a scene table and fill in defaults; raise :class:`SceneError` on the first problem."""
+    top = check_table(data, TOP, "")
+    top["domain"] = check_table(top["domain"], DOMAIN, "domain")
+    top["effects"] = check_table(top["effects"], EFFECTS, "effects")
+    for listkey, schema in (("fluid", FLUID), ("wall", WALL), ("plate", PLATE), ("sink", SINK), ("probe", PROBE)):
+        items = []
+        for k, item in enumerate(top[listkey]):
+            items.append(check_table(item, schema, f"{listkey}[{k}]"))
+        top[listkey] = items
+    for key, schema in (("inflow", INFLOW), ("outflow", OUTFLOW), ("weir", WEIR), ("steady_stop", STEADY)):
+        if top[key] is not None:
+            top[key] = check_table(top[key], schema, key)
+    top["stability"] = check_table(top["stability"], STABILITY, "stability")
+    for k, p in enumerate(top["plate"]):
+        if p["layers"] is None:
+            p["layers"] = top["wall_layers"]
+    derived = ("courant",) if top["courant"] is None else ()
+    _check_courant(top)
+    _check_open_boundaries(top)
+    _resolve_start(top)
+    if top["series_interval"] is None:
+        top["series_interval"] = top["output_interval"] / 20.0
+    # an output_interval longer than t_end is fine: the run always writes frames at t = 0 and
+    # t = t_end, so `--set t_end=0.05` shortens a scene without touching its intervals
+    _check_geometry(top)
+    return Scene(top, source=source or dumps_toml(data), origin=origin, derived=derived)
+
