@@ -41,6 +41,20 @@ def test_uniform_lattice_leaves_no_force_at_the_bed(name, resolution):
     assert a[bottom].max() < 0.1
 
 
+@pytest.mark.parametrize("name, resolution", [("hydrostatic_tank", 8), ("dam_break", 8), ("tank_with_step", 8),
+                                              ("draining_tank", 8), ("open_channel", 3)])
+def test_coarse_scene_runs_a_few_steps(name, resolution):
+    """Coarser than its walls are wall_layers dx thick: the dummies continue behind the
+    walls (weirsph.scene.geometry.backing) and the scene runs."""
+    scene = weirsph.load_scene(name, resolution=resolution)
+    sim = weirsph.Simulation(weirsph.compile_scene(scene))
+    for _ in range(20):
+        assert sim.step(1.0) > 0
+    s = sim.store
+    assert np.isfinite(s.state[: s.n]).all()
+    assert s.count(FLUID) > 0
+
+
 def test_walls_have_four_layers_and_a_first_layer():
     scene = weirsph.load_scene("hydrostatic_tank", resolution=20)
     c = weirsph.compile_scene(scene)
@@ -52,6 +66,17 @@ def test_walls_have_four_layers_and_a_first_layer():
     first = (s.kinds == WALL_FIRST) & (s.x > 0.2) & (s.x < 0.8) & (s.z < 0)
     assert np.allclose(s.z[first], -0.5 * dx)
     assert c.effects == ["wall_pressure", "hydrostatic_correction", "wall_repulsion"]
+
+
+def test_coarse_bed_has_four_layers_below_its_face():
+    # H/dx = 8: the bed (0.2 m = 3.2 dx) holds 3 lattice rows; the fourth lies below the domain
+    scene = weirsph.load_scene("hydrostatic_tank", resolution=8)
+    c = weirsph.compile_scene(scene)
+    s = c.store
+    dx = scene.dx
+    bed = ((s.kinds == WALL) | (s.kinds == WALL_FIRST)) & (s.x > 0.2) & (s.x < 0.8)
+    assert sorted(np.unique(np.round(s.z[bed] / dx, 6))) == [-3.5, -2.5, -1.5, -0.5]
+    assert s.z[bed].min() < scene["domain"]["z"][0]
 
 
 def test_effects_not_asked_for_are_not_run():

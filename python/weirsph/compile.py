@@ -18,7 +18,7 @@ import numpy as np
 
 from .particles import FLUID, WALL, WALL_FIRST, ParticleStore
 from .scene import INTEGRATORS, Scene, SceneError, reference_depth, required_c0
-from .scene.geometry import FluidShape
+from .scene.geometry import FluidReach, FluidShape, Rect, _dilate, backing, lattice_axes
 
 KAPPA = 3.0  # kernel support radius in units of d (fortran/kernel.f90)
 
@@ -96,29 +96,15 @@ class Compiled:
         }
 
 
-def _dilate(mask: np.ndarray) -> np.ndarray:
-    """One step of 8-neighbour (Chebyshev) dilation."""
-    p = np.pad(mask, 1)
-    out = np.zeros_like(mask)
-    for di in (0, 1, 2):
-        for dj in (0, 1, 2):
-            out |= p[di : di + mask.shape[0], dj : dj + mask.shape[1]]
-    return out
-
-
-def lattice(scene: Scene):
-    """Cell centres (xc, zc, 2-D arrays indexed [i, k]) of the scene's lattice.
+def lattice(scene: Scene, pad: int = 0):
+    """Cell centres (xc, zc, 2-D arrays indexed [i, k]) of the scene's lattice, ``pad`` cells
+    beyond the domain on every side.
 
     Cell centres sit at (i + 1/2) dx and (k + 1/2) dx from the origin (0, 0), so an edge at
     x = 0 or z = 0 (a bed, an inflow section) is a lattice line at every resolution; other
-    edges fall on the nearest lattice line.
+    edges fall on the nearest lattice line (:func:`weirsph.scene.geometry.lattice_axes`).
     """
-    dx = scene.dx
-    (x0, x1), (z0, z1) = scene["domain"]["x"], scene["domain"]["z"]
-    i0, i1 = math.floor(x0 / dx + 1e-9), math.ceil(x1 / dx - 1e-9)
-    k0, k1 = math.floor(z0 / dx + 1e-9), math.ceil(z1 / dx - 1e-9)
-    xc = (np.arange(i0, i1) + 0.5) * dx
-    zc = (np.arange(k0, k1) + 0.5) * dx
+    xc, zc = lattice_axes(Rect(*scene["domain"]["x"], *scene["domain"]["z"]), scene.dx, pad)
     return np.meshgrid(xc, zc, indexing="ij")
 
 
@@ -150,17 +136,24 @@ def wall_dummies(scene: Scene, t: float = 0.0):
     are real, the rest (beyond the plate, on the other side) are ghosts seen only through
     the plate (``fortran/thin_plates.f90``).  Its top row is a first layer (the crest).
     """
-    X, Z = lattice(scene)
     dx = scene.dx
     layers = int(scene["wall_layers"])
+    pad = layers + 1                       # room beyond the domain for a thin wall's dummies
+    X, Z = lattice(scene, pad)
+    inner = np.zeros(X.shape, dtype=bool)  # the lattice of the domain
+    inner[pad:-pad, pad:-pad] = True
     thin = thin_plates(scene, t)
     if len(thin) > MAX_THIN_PLATES:
         raise SceneError(f"key 'plate': {len(thin)} thin plates present; at most {MAX_THIN_PLATES} are supported")
+    solids = scene.solids(t)
     solid = np.zeros(X.shape, dtype=bool)
-    for s in scene.solids(t):
+    for s in solids:
         if not s.thin_plate(layers):
             solid |= s.contains(X, Z)
-    near = ~solid
+    # a wall thinner than `layers` dx continues behind its dry face (scene.geometry.backing)
+    for strip in backing(solids, dx, layers, FluidReach(scene.data, dx))[0]:
+        solid |= strip.contains(X, Z)
+    near = ~solid & inner
     layer = np.zeros(X.shape, dtype=np.int32)
     for k in range(1, layers + 1):
         grown = _dilate(near)
@@ -191,7 +184,7 @@ def wall_dummies(scene: Scene, t: float = 0.0):
         for side, (start, step) in enumerate(((iL, 1), (iR, -1))):
             for k in range(layers):
                 i = start + step * k
-                if not 0 <= i < X.shape[0]:
+                if not pad <= i < X.shape[0] - pad:
                     continue
                 real = iL <= i <= iR
                 x = X[i, 0]
@@ -223,7 +216,7 @@ def wall_dummies(scene: Scene, t: float = 0.0):
         np.concatenate(zs),
         np.concatenate(kinds).astype(np.int32),
         np.concatenate(faces).astype(np.int32),
-        solid | plate_cells,
+        (solid | plate_cells)[pad:-pad, pad:-pad],
         (len(thin), geometry),
     )
 
@@ -271,7 +264,9 @@ def compile_scene(scene: Scene, capacity: int | None = None) -> Compiled:
 
     (x0, x1), (z0, z1) = scene["domain"]["x"], scene["domain"]["z"]
     h = KAPPA * dx
-    pad = h
+    # one cell beyond the domain, or more where a thin wall's dummies lie beyond it
+    beyond = max(x0 - store.x.min(), z0 - store.z.min(), store.x.max() - x1, store.z.max() - z1)
+    pad = h if beyond < h else h * (math.floor(beyond / h) + 1)
     grid = Grid(x0 - pad, z0 - pad, h, int(math.ceil((x1 - x0 + 2 * pad) / h)), int(math.ceil((z1 - z0 + 2 * pad) / h)))
 
     effects = []

@@ -21,13 +21,14 @@ face, ``fortran/thin_plates.f90``).
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
 
 __all__ = ["Rect", "Solid", "RectSolid", "FluidShape", "solids_of", "plate_rect", "backing", "polygon_area",
-           "fluid_shape"]
+           "FluidReach", "lattice_axes"]
 
 
 @dataclass(frozen=True)
@@ -186,14 +187,98 @@ def solids_of(data: dict, t: float | None = 0.0) -> list[Solid]:
     return out if t is None else [s for s in out if s.present(t)]
 
 
-def backing(solids: list[Solid], domain: Rect, dx: float, layers: int) -> tuple[list[Rect], list[tuple[Solid, str]]]:
+def lattice_axes(domain: Rect, dx: float, pad: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Cell centres (1-D, x and z) of the lattice over a domain, ``pad`` cells beyond it.
+
+    Cell centres sit at (i + 1/2) dx from the origin (0, 0), so an edge at x = 0 or z = 0 (a
+    bed, an inflow section) is a lattice line at every resolution.  A centre depends only on
+    its index i, so padding leaves the centres of the domain's cells as they are.
+    """
+    i0, i1 = math.floor(domain.x0 / dx + 1e-9) - pad, math.ceil(domain.x1 / dx - 1e-9) + pad
+    k0, k1 = math.floor(domain.z0 / dx + 1e-9) - pad, math.ceil(domain.z1 / dx - 1e-9) + pad
+    return (np.arange(i0, i1) + 0.5) * dx, (np.arange(k0, k1) + 0.5) * dx
+
+
+def _dilate(mask: np.ndarray) -> np.ndarray:
+    """One step of 8-neighbour (Chebyshev) dilation."""
+    p = np.pad(mask, 1)
+    out = np.zeros_like(mask)
+    for di in (0, 1, 2):
+        for dj in (0, 1, 2):
+            out |= p[di : di + mask.shape[0], dj : dj + mask.shape[1]]
+    return out
+
+
+class FluidReach:
+    """Where fluid may ever be: a callable (x, z) -> bool array.
+
+    Outside the domain: never.  Inside: the lattice cells connected (8-neighbour) to a fluid
+    block or to the inflow buffer through cells no standing solid holds; a sink that water
+    reaches counts whole, but water does not cross it (it is removed there).  Solids that go
+    later (gates) do not block.  The flood fill runs only when a point inside the domain is
+    asked about.
+    """
+
+    def __init__(self, data: dict, dx: float):
+        self.data, self.dx = data, dx
+        self.domain = Rect(*data["domain"]["x"], *data["domain"]["z"])
+        self._mask = None
+
+    def mask(self) -> np.ndarray:
+        if self._mask is None:
+            d, dx = self.data, self.dx
+            xc, zc = lattice_axes(self.domain, dx)
+            X, Z = np.meshgrid(xc, zc, indexing="ij")
+            barrier = np.zeros(X.shape, dtype=bool)
+            for s in solids_of(d, None):
+                if s.remove_at is None:
+                    barrier |= s.contains(X, Z)
+            sinks = [Rect(*sk["x"], *sk["z"]).contains(X, Z) for sk in d["sink"]]
+            sink = np.zeros(X.shape, dtype=bool)
+            for sk in sinks:
+                sink |= sk
+            seed = np.zeros(X.shape, dtype=bool)
+            for b in d["fluid"]:
+                seed |= FluidShape(b).contains(X, Z)
+            inflow = d.get("inflow")
+            if inflow is not None:
+                x0 = inflow["x"] - inflow["layers"] * dx
+                seed |= (X > x0) & (X < inflow["x"]) & (Z > inflow["bed"])
+            passable = ~barrier
+            reach = seed & passable
+            while True:
+                grown = _dilate(reach & ~sink) & passable
+                grown |= reach
+                if np.array_equal(grown, reach):
+                    break
+                reach = grown
+            for sk in sinks:            # water reaching a sink may be anywhere in it
+                if (reach & sk).any():
+                    reach |= sk & passable
+            self._mask, self._axes = reach, (xc, zc)
+        return self._mask
+
+    def __call__(self, x, z):
+        x, z = np.asarray(x, dtype=float), np.asarray(z, dtype=float)
+        dom = self.domain
+        out = (x > dom.x0) & (x < dom.x1) & (z > dom.z0) & (z < dom.z1)
+        if out.any():
+            mask = self.mask()
+            xc, zc = self._axes
+            i = np.clip(np.floor((x[out] - xc[0]) / self.dx + 0.5).astype(int), 0, len(xc) - 1)
+            k = np.clip(np.floor((z[out] - zc[0]) / self.dx + 0.5).astype(int), 0, len(zc) - 1)
+            out[out] = mask[i, k]
+        return out
+
+
+def backing(solids: list[Solid], dx: float, layers: int, fluid_may_be) -> tuple[list[Rect], list[tuple[Solid, str]]]:
     """Where the dummy layers of walls thinner than ``layers`` dx continue.
 
     For each wall (not plates) thinner than ``layers`` dx across some pair of faces, each
-    face's strip of depth ``layers`` dx behind it is usable when every point of it lies
-    outside the domain or inside another solid of ``solids`` (thin plates excepted): space no
-    fluid can occupy.  Returns the usable strips, and (solid, axis) for each thin axis where
-    neither strip is usable (the face the fluid wets has nothing behind it).
+    face's strip of depth ``layers`` dx behind it is usable when no point of it is a place
+    where fluid may be: each lies inside another of ``solids`` (thin plates excepted) or where
+    ``fluid_may_be(x, z)`` (a :class:`FluidReach`) says no fluid comes.  Returns the usable
+    strips, and (solid, axis) for each thin axis where neither strip is usable.
     """
     others = [s for s in solids if not s.thin_plate(layers)]
     strips, missing = [], []
@@ -205,10 +290,12 @@ def backing(solids: list[Solid], domain: Rect, dx: float, layers: int) -> tuple[
             axis = "x" if face in ("left", "right") else "z"
             by_axis.setdefault(axis, [])
             x, z = strip.samples(0.25 * dx)
-            free = (x > domain.x0) & (x < domain.x1) & (z > domain.z0) & (z < domain.z1)
+            free = np.ones(x.shape, dtype=bool)
             for o in others:
                 if o is not s:
                     free &= ~o.contains(x, z)
+            if free.any():
+                free[free] = fluid_may_be(x[free], z[free])
             if not free.any():
                 by_axis[axis].append(strip)
         for axis, usable in by_axis.items():
@@ -260,7 +347,3 @@ class FluidShape:
         pts = [(x, z) for x in xs for z in zs]
         inside = solid.contains(np.array([p[0] for p in pts]), np.array([p[1] for p in pts]))
         return float(any(poly.contains_point(p) for p, k in zip(pts, inside) if k)) * self.rect.overlap_area(wr)
-
-
-def fluid_shape(block: dict) -> FluidShape:
-    return FluidShape(block)

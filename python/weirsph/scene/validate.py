@@ -14,7 +14,7 @@ import math
 import re
 from dataclasses import dataclass
 
-from .geometry import FluidShape, Rect, Solid, backing, polygon_area, solids_of
+from .geometry import FluidReach, FluidShape, Rect, Solid, backing, polygon_area, solids_of
 from .overrides import _set_key
 from .schema import (DOMAIN, EFFECTS, FIGURES, FLUID, INFLOW, INTEGRATORS, OUTFLOW, PLATE, PROBE, RESERVED_SERIES,
                      SINK, STABILITY, STEADY, TOP, WALL, WEIR, SceneError, _time_table, _vector2, check_table,
@@ -108,11 +108,10 @@ def _check_geometry(data: dict) -> None:
         r = s.bounds()
         if s.kind == "wall":
             size = s.thickness()
-            if size < layers * dx * (1 - 1e-9):
+            if size < dx * (1 - 1e-9):
                 raise SceneError(
-                    f"{s.label}: thickness {size:g} m is smaller than {layers} dummy layers of dx = {dx:g} m "
-                    f"(= {layers * dx:g} m, needed to cover the kernel support); refine the resolution "
-                    f"(depth/resolution) or thicken the wall"
+                    f"{s.label}: thickness {size:g} m is smaller than the particle spacing dx = {dx:g} m; "
+                    f"refine the resolution (depth/resolution) or thicken the wall"
                 )
             if not r.inside(dom, tol):
                 w = data["wall"][s.index]
@@ -128,25 +127,12 @@ def _check_geometry(data: dict) -> None:
     _check_openings(data, dx)
     if not data["fluid"]:
         raise SceneError("key 'fluid': a scene needs at least one fluid block")
+    _check_polygons(data)
+    _check_backing(data, dx)
     gnorm = math.hypot(*data["gravity"])
     blocks = []
     for k, b in enumerate(data["fluid"]):
         label = f"fluid[{k}]" + (f" ('{b['name']}')" if b["name"] else "")
-        if b["shape"] == "rectangle":
-            if b["x"] is None or b["z"] is None or b["points"] is not None:
-                raise SceneError(f"{label}: a rectangle needs 'x' and 'z' (and no 'points')")
-        else:
-            pts = b["points"]
-            if (
-                pts is None
-                or b["x"] is not None
-                or b["z"] is not None
-                or len(pts) < 3
-                or any(_vector2(p) if isinstance(p, list) else True for p in pts)
-            ):
-                raise SceneError(f"{label}: a polygon needs 'points' = [[x, z], ...] with at least 3 points")
-            if abs(polygon_area(pts)) <= 0:
-                raise SceneError(f"{label}: polygon points {pts} enclose no area")
         shape = FluidShape(b)
         r = shape.bounds()
         size = min(r.x1 - r.x0, r.z1 - r.z0)
@@ -178,6 +164,48 @@ def _check_geometry(data: dict) -> None:
             raise SceneError(
                 f"key 'c0' = {data['c0']}: below the weak-compressibility limit {c_min:.4g} m/s "
                 f"(10 max(|u|max, sqrt(2 g H_ref))); density would vary by more than 1 %"
+            )
+
+
+def _check_polygons(data: dict) -> None:
+    """Each fluid block has the keys of its shape."""
+    for k, b in enumerate(data["fluid"]):
+        label = f"fluid[{k}]" + (f" ('{b['name']}')" if b["name"] else "")
+        if b["shape"] == "rectangle":
+            if b["x"] is None or b["z"] is None or b["points"] is not None:
+                raise SceneError(f"{label}: a rectangle needs 'x' and 'z' (and no 'points')")
+        else:
+            pts = b["points"]
+            if (
+                pts is None
+                or b["x"] is not None
+                or b["z"] is not None
+                or len(pts) < 3
+                or any(_vector2(p) if isinstance(p, list) else True for p in pts)
+            ):
+                raise SceneError(f"{label}: a polygon needs 'points' = [[x, z], ...] with at least 3 points")
+            if abs(polygon_area(pts)) <= 0:
+                raise SceneError(f"{label}: polygon points {pts} enclose no area")
+
+
+def _check_backing(data: dict, dx: float) -> None:
+    """A wall thinner than ``wall_layers`` dx needs room for the rest of its dummy layers
+    behind one face of each thin pair: outside the domain, in other walls, or where no fluid
+    comes (:func:`~weirsph.scene.geometry.backing`), at every instant a gate goes."""
+    layers = data["wall_layers"]
+    if all(s.kind != "wall" or not s.backing_strips(dx, layers) for s in solids_of(data, None)):
+        return
+    reach = FluidReach(data, dx)
+    for t in _removal_instants(data):
+        _, missing = backing(solids_of(data, t), dx, layers, reach)
+        for s, axis in missing:
+            r = s.bounds()
+            size = r.x1 - r.x0 if axis == "x" else r.z1 - r.z0
+            raise SceneError(
+                f"{s.label}: thickness {size:g} m (in {axis}) is smaller than {layers} dummy layers of dx = {dx:g} m "
+                f"(= {layers * dx:g} m, needed to cover the kernel support) and fluid can reach both sides of it"
+                f"{f' after t = {t:g} s' if t > 0 else ''}, so the rest of its layers has nowhere to go; refine "
+                f"the resolution (depth/resolution), thicken the wall or make it a [[plate]]"
             )
 
 
@@ -257,6 +285,7 @@ def _check_open_boundaries(top: dict) -> None:
         raise SceneError("a nappe probe without 'h0' needs an inflow 'discharge' to derive h0 from")
     if inflow is None and any(pp["type"] == "nappe" and pp["h0"] is None for pp in top["probe"]):
         raise SceneError("a nappe probe without 'h0' needs an [inflow] with a 'discharge' to derive h0 from")
+    for k, p in enumerate(top["probe"]):
         if p["type"] in ("gauge", "discharge", "profile") and p["x"] is None:
             raise SceneError(f"probe[{k}] ('{p['name']}'): a {p['type']} probe needs 'x' [m]")
         if p["type"] == "profile" and p["z"] is None:

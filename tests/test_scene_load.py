@@ -1,0 +1,58 @@
+"""weirsph.scene.load: built-in scenes, files and tables."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scene_tables import tank
+
+from weirsph import SceneError, builtin_scenes, compile_scene, load_scene
+from weirsph.particles import FLUID, WALL, WALL_FIRST
+
+BUILTINS = sorted(builtin_scenes())
+
+
+def test_bad_toml_syntax(tmp_path):
+    path = tmp_path / "broken.toml"
+    path.write_text('name = "broken"\ndepth = = 0.5\n')
+    with pytest.raises(SceneError) as err:
+        load_scene(path)
+    msg = str(err.value)
+    assert str(path) in msg and "not valid TOML" in msg and "line 2" in msg
+
+
+def test_unknown_scene_name():
+    with pytest.raises(SceneError) as err:
+        load_scene("no_such_scene")
+    msg = str(err.value)
+    assert "'no_such_scene'" in msg and "no built-in scene" in msg
+    for name in BUILTINS:
+        assert name in msg  # the message lists what exists
+
+
+def test_file_table_and_name_give_the_same_scene(tmp_path):
+    path = tmp_path / "tank.toml"
+    path.write_text(builtin_scenes()["hydrostatic_tank"].read_text())
+    a, b, c = load_scene("hydrostatic_tank"), load_scene(path), load_scene(tank())
+    assert a.data == b.data == c.data
+    assert a.origin == "hydrostatic_tank" and b.origin == str(path) and c.origin == "<python>"
+
+
+@pytest.mark.parametrize("name", BUILTINS)
+def test_builtin_scene_validates_and_compiles(name):
+    scene = load_scene(name)
+    assert scene.name == name and scene["description"]
+    c = compile_scene(scene)
+    s = c.store
+    fl = s.mask(FLUID)
+    walls = s.mask(WALL) | s.mask(WALL_FIRST)
+    assert fl.sum() == c.n_initial["fluid"] > 0
+    assert walls.sum() == c.n_initial["wall"] > 0
+    assert s.count(WALL_FIRST) > 0
+    (x0, x1), (z0, z1) = scene["domain"]["x"], scene["domain"]["z"]
+    assert np.all((s.x > x0) & (s.x < x1) & (s.z > z0) & (s.z < z1))
+    assert np.all(np.isfinite(s.rho)) and np.all(s.masses > 0)
+    assert c.c0 >= 10 * math.sqrt(2 * 9.81 * c.depth) * (1 - 1e-12)
+    assert "hydrostatic_correction" in c.effects

@@ -1,0 +1,108 @@
+"""weirsph.scene.validate: geometry against itself and the resolution, cross-key checks, probes."""
+
+from __future__ import annotations
+
+import pytest
+from scene_tables import builtin_table, set_path, tank
+
+from weirsph import load_scene
+from weirsph.scene import SceneError, validate
+
+# (id, modifier, fragments that must all appear in the message: key, value, problem)
+BAD = [
+    ("fluid-in-bed", set_path("fluid[0].z", [-0.1, 0.5]), ["fluid[0] ('water') overlaps wall[0] ('bed')", "inside a wall"]),
+    ("fluid-in-side-wall", set_path("fluid[0].x", [0.0, 1.1]), ["fluid[0] ('water') overlaps wall[2] ('right')"]),
+    ("wall-thinner-than-dx", set_path("resolution", 2),
+     ["wall[0] ('bed')", "thickness 0.2 m", "smaller than the particle spacing", "dx = 0.25 m"]),
+    # a wall 2 dx thick with water on both sides: its other layers have nowhere to go
+    ("wall-wetted-on-both-sides",
+     lambda d: d["domain"].update(x=[-0.2, 1.4]) or d["wall"][2].update(x=[1.0, 1.05])
+     or d["fluid"].append({"x": [1.05, 1.4], "z": [0.0, 0.3]}),
+     ["wall[2] ('right')", "thickness 0.05 m (in x)", "smaller than 4 dummy layers of dx = 0.025 m",
+      "fluid can reach both sides", "[[plate]]"]),
+    ("fluid-thinner-than-dx", set_path("fluid[0].z", [0.0, 0.02]),
+     ["fluid[0] ('water')", "size 0.02 m", "smaller than the particle spacing dx = 0.025 m"]),
+    ("c0-too-low", set_path("c0", 10.0), ["key 'c0' = 10.0", "below the weak-compressibility limit 31.32", "1 %"]),
+    ("c0-word", set_path("c0", "fast"), ["key 'c0' = 'fast'", "auto"]),
+    ("fluid-outside-domain", set_path("domain.z", [-0.2, 0.4]), ["outside the domain"]),
+    ("wall-outside-domain", set_path("wall[2].x", [1.0, 1.3]), ["wall[2] ('right')", "extends outside the domain"]),
+    ("unknown-figure", set_path("figures", ["pressure_snapshot", "vorticity"]), ["unknown figure 'vorticity'"]),
+    ("opening-smaller-than-dx",
+     lambda d: d.update(plate=[{"x": 0.5, "z": [-0.2, 0.1]}, {"x": 0.5, "z": [0.115, 1.0], "name": "upper"}],
+                        fluid=[{**d["fluid"][0], "x": [0.0, 0.5]}]),
+     ["plate[0] and plate[1] ('upper')", "opening between them (0.015 m)", "smaller than the particle spacing dx = 0.025 m"]),
+    ("slot-between-walls-smaller-than-dx",
+     lambda d: d["domain"].update(x=[-0.2, 1.4]) or d["wall"].append({"x": [1.21, 1.4], "z": [-0.2, 1.0]}),
+     ["wall[0] ('bed') and wall[3]", "opening between them (0.01 m)", "dx = 0.025 m"]),
+    ("polygon-two-points", lambda d: d["fluid"][0].update(shape="polygon", points=[[0, 0], [1, 0]], x=None, z=None),
+     ["fluid[0] ('water')", "at least 3 points"]),
+    ("polygon-no-area",
+     lambda d: d["fluid"][0].update(shape="polygon", points=[[0, 0], [0.5, 0.1], [1, 0.2]], x=None, z=None),
+     ["fluid[0] ('water')", "enclose no area"]),
+    ("polygon-in-wall",
+     lambda d: d["fluid"][0].update(shape="polygon", points=[[0.1, -0.1], [0.9, 0.1], [0.1, 0.4]], x=None, z=None),
+     ["fluid[0] ('water') overlaps wall[0] ('bed')"]),
+    ("rectangle-with-points", set_path("fluid[0].points", [[0, 0], [1, 0], [1, 1]]),
+     ["fluid[0] ('water')", "a rectangle needs 'x' and 'z' (and no 'points')"]),
+]
+
+
+@pytest.mark.parametrize("modify, fragments", [b[1:] for b in BAD], ids=[b[0] for b in BAD])
+def test_bad_geometry_message(modify, fragments):
+    data = tank()
+    modify(data)
+    with pytest.raises(SceneError) as err:
+        validate(data)
+    msg = str(err.value)
+    for frag in fragments:
+        assert frag in msg, f"{frag!r} missing from: {msg}"
+    assert "\n" not in msg
+
+
+# probe checks: these once sat after a `raise` and never ran (a gauge without x gave an
+# all-NaN series, a profile without z a TypeError in the run)
+PROBE_BAD = [
+    ("gauge-without-x", {"name": "h", "type": "gauge"}, "probe[3] ('h'): a gauge probe needs 'x' [m]"),
+    ("discharge-without-x", {"name": "q", "type": "discharge"}, "probe[3] ('q'): a discharge probe needs 'x' [m]"),
+    ("profile-without-x", {"name": "u", "type": "profile", "z": [0.0, 0.2]},
+     "probe[3] ('u'): a profile probe needs 'x' [m]"),
+    ("profile-without-z", {"name": "u", "type": "profile", "x": 1.0},
+     "probe[3] ('u'): a profile probe needs 'z' = [z_min, z_max] [m]"),
+    ("nappe-without-weir", {"name": "jet", "type": "nappe", "h0": 0.1},
+     "probe[3] ('jet'): a nappe probe needs a [weir] table (crest position)"),
+]
+
+
+@pytest.mark.parametrize("probe, message", [b[1:] for b in PROBE_BAD], ids=[b[0] for b in PROBE_BAD])
+def test_probe_needs_its_position(probe, message):
+    data = builtin_table("open_channel")   # three probes; the new one is probe[3]
+    data["probe"].append(probe)
+    with pytest.raises(SceneError) as err:
+        validate(data)
+    assert str(err.value) == message
+
+
+def test_probes_with_their_positions_pass():
+    data = builtin_table("open_channel")
+    data["probe"] += [{"name": "u", "type": "profile", "x": 1.0, "z": [0.0, 0.2]},
+                      {"name": "h", "type": "gauge", "x": 0.5}]
+    assert [p["name"] for p in validate(data)["probe"]] == ["q_mid", "h_mid", "h_up", "u", "h"]
+
+
+def test_nappe_without_h0_needs_an_inflow_discharge():
+    data = builtin_table("open_channel")   # its inflow imposes a velocity
+    data["probe"].append({"name": "jet", "type": "nappe"})
+    with pytest.raises(SceneError, match="a nappe probe without 'h0' needs an inflow 'discharge'"):
+        validate(data)
+
+
+def test_steady_stop_names_probes_of_the_right_type():
+    data = builtin_table("sharp_crested_weir")
+    data["steady_stop"]["level"] = "q_up"
+    with pytest.raises(SceneError, match=r"key 'steady_stop.level' = 'q_up': must name a gauge probe"):
+        validate(data)
+
+
+def test_builtin_scenes_validate():
+    for name in ("hydrostatic_tank", "open_channel", "sharp_crested_weir", "weir_gate", "draining_tank"):
+        assert load_scene(name).name == name
