@@ -10,6 +10,7 @@ from scene_tables import tank
 
 from weirsph import SceneError, builtin_scenes, compile_scene, load_scene
 from weirsph.particles import FLUID, WALL, WALL_FIRST
+from weirsph.scene import reference_depth
 
 BUILTINS = sorted(builtin_scenes())
 
@@ -54,5 +55,5 @@ def test_builtin_scene_validates_and_compiles(name):
     (x0, x1), (z0, z1) = scene["domain"]["x"], scene["domain"]["z"]
     assert np.all((s.x > x0) & (s.x < x1) & (s.z > z0) & (s.z < z1))
     assert np.all(np.isfinite(s.rho)) and np.all(s.masses > 0)
-    assert c.c0 >= 10 * math.sqrt(2 * 9.81 * c.depth) * (1 - 1e-12)
+    assert c.c0 >= 10 * math.sqrt(2 * 9.81 * reference_depth(scene.data)) * (1 - 1e-12)
     assert "hydrostatic_correction" in c.effects

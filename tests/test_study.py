@@ -279,7 +279,7 @@ def test_command_line_study(tmp_path):
     (["--integrators", "euler"], "unknown integrator 'euler'"),
     (["--corrections", "maybe"], "invalid choice: 'maybe'"),
     (["--serial", "--workers", "2"], "not allowed with argument"),
-    (["--cases", "tank", "--resolutions", "8"], "thickness 0.2 m is smaller than 4 dummy layers"),
+    (["--cases", "tank", "--resolutions", "2"], "thickness 0.2 m is smaller than the particle spacing"),
 ])
 def test_bad_arguments_are_refused_before_anything_is_written(argv, fragment, tmp_path):
     out = tmp_path / "never"
@@ -288,8 +288,8 @@ def test_bad_arguments_are_refused_before_anything_is_written(argv, fragment, tm
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("weirsph: error:"), proc.stderr
     assert fragment in lines[0], lines[0]
-    if "H/dx = 8" in lines[0] or "dummy layers" in lines[0]:
-        assert re.search(r"study run \(tank, H/dx = 8,", lines[0])  # names the run
+    if "H/dx = 2" in lines[0] or "particle spacing" in lines[0]:
+        assert re.search(r"study run \(tank, H/dx = 2,", lines[0])  # names the run
     assert not out.exists()
 
 

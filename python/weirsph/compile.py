@@ -131,7 +131,11 @@ def wall_dummies(scene: Scene, t: float = 0.0):
 
     Solid cells (centre inside a wall or a plate at least ``wall_layers`` thick) within
     ``wall_layers`` cells (Chebyshev distance) of an open cell get a dummy; those touching
-    an open cell form the first layer.  A thinner plate gets, for each face, ``wall_layers``
+    an open cell form the first layer.  A wall thinner than ``wall_layers`` dx continues, for
+    its dummies, into the strips behind its dry faces (:func:`weirsph.scene.geometry.backing`:
+    beyond the domain, in another wall, or where no fluid reaches), so every wetted face has
+    ``wall_layers`` dummy layers behind it; the lattice is padded beyond the domain for them.
+    Open cells are the domain's lattice cells outside the solids.  A thinner plate gets, for each face, ``wall_layers``
     dummy columns starting at its first column on that side: the columns inside the plate
     are real, the rest (beyond the plate, on the other side) are ghosts seen only through
     the plate (``fortran/thin_plates.f90``).  Its top row is a first layer (the crest).
