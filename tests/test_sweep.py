@@ -235,10 +235,10 @@ def test_bad_sweep_tables_are_refused(table, fragment):
 
 def test_bad_run_is_refused_before_anything_is_written(tmp_path):
     d = tmp_path / "never"
-    proc = run_cli("sweep", "hydrostatic_tank", "--axis", "resolution=20,5", "--out", d, "--serial")
+    proc = run_cli("sweep", "hydrostatic_tank", "--axis", "resolution=20,2", "--out", d, "--serial")
     assert proc.returncode == 2
     err = proc.stderr.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("weirsph: error: sweep run (resolution = 5)"), proc.stderr
+    assert len(err) == 1 and err[0].startswith("weirsph: error: sweep run (resolution = 2)"), proc.stderr
     assert not d.exists()
     proc = run_cli("sweep", "hydrostatic_tank", "--out", d)
     assert proc.returncode == 2 and "--axis" in proc.stderr and not d.exists()

@@ -135,10 +135,11 @@ def wall_dummies(scene: Scene, t: float = 0.0):
     its dummies, into the strips behind its dry faces (:func:`weirsph.scene.geometry.backing`:
     beyond the domain, in another wall, or where no fluid reaches), so every wetted face has
     ``wall_layers`` dummy layers behind it; the lattice is padded beyond the domain for them.
-    Open cells are the domain's lattice cells outside the solids.  A thinner plate gets, for each face, ``wall_layers``
-    dummy columns starting at its first column on that side: the columns inside the plate
-    are real, the rest (beyond the plate, on the other side) are ghosts seen only through
-    the plate (``fortran/thin_plates.f90``).  Its top row is a first layer (the crest).
+    Open cells are the domain's lattice cells outside the solids.  A plate thinner than
+    ``wall_layers`` columns gets, for each face, ``wall_layers`` dummy columns starting at its
+    first column on that side: the columns inside the plate are real, the rest (beyond the
+    plate, on the other side) are ghosts seen only through the plate
+    (``fortran/thin_plates.f90``).  Its top row is a first layer (the crest).
     """
     dx = scene.dx
     layers = int(scene["wall_layers"])
