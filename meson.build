@@ -68,7 +68,6 @@ py.install_sources(
   'python/weirsph/__init__.py',
   'python/weirsph/particles.py',
   'python/weirsph/core.py',
-  'python/weirsph/scene.py',
   'python/weirsph/compile.py',
   'python/weirsph/solver.py',
   'python/weirsph/output.py',
@@ -78,6 +77,18 @@ py.install_sources(
   'python/weirsph/hydraulics.py',
   subdir: 'weirsph',
 )
+
+py.install_sources(
+  'python/weirsph/scene/__init__.py',
+  'python/weirsph/scene/schema.py',
+  'python/weirsph/scene/geometry.py',
+  'python/weirsph/scene/validate.py',
+  'python/weirsph/scene/overrides.py',
+  'python/weirsph/scene/load.py',
+  'python/weirsph/scene/toml.py',
+  subdir: 'weirsph/scene',
+)
+
 py.install_sources(
   'python/weirsph/effects/__init__.py',
   'python/weirsph/effects/base.py',

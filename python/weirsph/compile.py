@@ -17,11 +17,11 @@ from types import MappingProxyType
 from typing import Mapping
 
 import numpy as np
-from matplotlib.path import Path as MPath
 
 from .core import KAPPA, MAX_THIN_PLATES
 from .particles import FLUID, WALL, WALL_FIRST, ParticleStore
-from .scene import INTEGRATORS, Scene, SceneError, max_depth, plate_rect, required_c0
+from .scene import INTEGRATORS, Scene, SceneError, reference_depth, required_c0
+from .scene.geometry import FluidReach, FluidShape, Rect, _dilate, backing, lattice_axes
 
 
 @dataclass(frozen=True)
@@ -102,29 +102,15 @@ class Compiled:
         }
 
 
-def _dilate(mask: np.ndarray) -> np.ndarray:
-    """One step of 8-neighbour (Chebyshev) dilation."""
-    p = np.pad(mask, 1)
-    out = np.zeros_like(mask)
-    for di in (0, 1, 2):
-        for dj in (0, 1, 2):
-            out |= p[di : di + mask.shape[0], dj : dj + mask.shape[1]]
-    return out
-
-
-def lattice(scene: Scene):
-    """Cell centres (xc, zc, 2-D arrays indexed [i, k]) of the scene's lattice.
+def lattice(scene: Scene, pad: int = 0):
+    """Cell centres (xc, zc, 2-D arrays indexed [i, k]) of the scene's lattice, ``pad`` cells
+    beyond the domain on every side.
 
     Cell centres sit at (i + 1/2) dx and (k + 1/2) dx from the origin (0, 0), so an edge at
     x = 0 or z = 0 (a bed, an inflow section) is a lattice line at every resolution; other
-    edges fall on the nearest lattice line.
+    edges fall on the nearest lattice line (:func:`weirsph.scene.geometry.lattice_axes`).
     """
-    dx = scene.dx
-    (x0, x1), (z0, z1) = scene["domain"]["x"], scene["domain"]["z"]
-    i0, i1 = math.floor(x0 / dx + 1e-9), math.ceil(x1 / dx - 1e-9)
-    k0, k1 = math.floor(z0 / dx + 1e-9), math.ceil(z1 / dx - 1e-9)
-    xc = (np.arange(i0, i1) + 0.5) * dx
-    zc = (np.arange(k0, k1) + 0.5) * dx
+    xc, zc = lattice_axes(Rect(*scene["domain"]["x"], *scene["domain"]["z"]), scene.dx, pad)
     return np.meshgrid(xc, zc, indexing="ij")
 
 
@@ -139,12 +125,7 @@ def thin_plates(scene: Scene, t: float = 0.0) -> list[dict]:
     Such a plate gets one set of dummy columns per face (``fortran/thin_plates.f90``).
     """
     layers = int(scene["wall_layers"])
-    out = []
-    for k, pl in enumerate(scene["plate"]):
-        if pl["layers"] >= layers or (pl["remove_at"] is not None and pl["remove_at"] <= t):
-            continue
-        out.append({"index": k, "rect": plate_rect(scene.data, pl)})
-    return out
+    return [{"index": s.index, "rect": s.bounds(), "solid": s} for s in scene.solids(t) if s.thin_plate(layers)]
 
 
 def wall_dummies(scene: Scene, t: float = 0.0):
@@ -153,24 +134,34 @@ def wall_dummies(scene: Scene, t: float = 0.0):
 
     Solid cells (centre inside a wall or a plate at least ``wall_layers`` thick) within
     ``wall_layers`` cells (Chebyshev distance) of an open cell get a dummy; those touching
-    an open cell form the first layer.  A thinner plate gets, for each face, ``wall_layers``
-    dummy columns starting at its first column on that side: the columns inside the plate
-    are real, the rest (beyond the plate, on the other side) are ghosts seen only through
-    the plate (``fortran/thin_plates.f90``).  Its top row is a first layer (the crest).
+    an open cell form the first layer.  A wall thinner than ``wall_layers`` dx continues, for
+    its dummies, into the strips behind its dry faces (:func:`weirsph.scene.geometry.backing`:
+    beyond the domain, in another wall, or where no fluid reaches), so every wetted face has
+    ``wall_layers`` dummy layers behind it; the lattice is padded beyond the domain for them.
+    Open cells are the domain's lattice cells outside the solids.  A plate thinner than
+    ``wall_layers`` columns gets, for each face, ``wall_layers`` dummy columns starting at its
+    first column on that side: the columns inside the plate are real, the rest (beyond the
+    plate, on the other side) are ghosts seen only through the plate
+    (``fortran/thin_plates.f90``).  Its top row is a first layer (the crest).
     """
-    X, Z = lattice(scene)
     dx = scene.dx
     layers = int(scene["wall_layers"])
+    pad = layers + 1                       # room beyond the domain for a thin wall's dummies
+    X, Z = lattice(scene, pad)
+    inner = np.zeros(X.shape, dtype=bool)  # the lattice of the domain
+    inner[pad:-pad, pad:-pad] = True
     thin = thin_plates(scene, t)
     if len(thin) > MAX_THIN_PLATES:
         raise SceneError(f"key 'plate': {len(thin)} thin plates present; at most {MAX_THIN_PLATES} are supported")
-    thin_idx = {p["index"] for p in thin}
+    solids = scene.solids(t)
     solid = np.zeros(X.shape, dtype=bool)
-    for label, r, _ in scene.solids(t):
-        if label.startswith("plate[") and int(label[6 : label.index("]")]) in thin_idx:
-            continue
-        solid |= (X > r.x0) & (X < r.x1) & (Z > r.z0) & (Z < r.z1)
-    near = ~solid
+    for s in solids:
+        if not s.thin_plate(layers):
+            solid |= s.contains(X, Z)
+    # a wall thinner than `layers` dx continues behind its dry face (scene.geometry.backing)
+    for strip in backing(solids, dx, layers, FluidReach(scene.data, dx))[0]:
+        solid |= strip.contains(X, Z)
+    near = ~solid & inner
     layer = np.zeros(X.shape, dtype=np.int32)
     for k in range(1, layers + 1):
         grown = _dilate(near)
@@ -183,8 +174,7 @@ def wall_dummies(scene: Scene, t: float = 0.0):
     plate_cells = np.zeros(X.shape, dtype=bool)
     taken = np.zeros(X.shape, dtype=bool)     # ordinary dummies replaced by face dummies
     for p, pl in enumerate(thin):
-        r = pl["rect"]
-        inside = (X > r.x0) & (X < r.x1) & (Z > r.z0) & (Z < r.z1)
+        inside = pl["solid"].contains(X, Z)
         cols = np.flatnonzero(inside.any(axis=1))
         rows = np.flatnonzero(inside.any(axis=0))
         if cols.size == 0 or rows.size == 0:
@@ -202,7 +192,7 @@ def wall_dummies(scene: Scene, t: float = 0.0):
         for side, (start, step) in enumerate(((iL, 1), (iR, -1))):
             for k in range(layers):
                 i = start + step * k
-                if not 0 <= i < X.shape[0]:
+                if not pad <= i < X.shape[0] - pad:
                     continue
                 real = iL <= i <= iR
                 x = X[i, 0]
@@ -234,7 +224,7 @@ def wall_dummies(scene: Scene, t: float = 0.0):
         np.concatenate(zs),
         np.concatenate(kinds).astype(np.int32),
         np.concatenate(faces).astype(np.int32),
-        solid | plate_cells,
+        (solid | plate_cells)[pad:-pad, pad:-pad],
         (len(thin), geometry),
     )
 
@@ -255,7 +245,7 @@ def compile_scene(scene: Scene, capacity: int | None = None) -> Compiled:
     rho0 = float(scene["rho0"])
     gx, gz = (float(v) for v in scene["gravity"])
     g = math.hypot(gx, gz)
-    depth = max_depth(scene.data)
+    depth = reference_depth(scene.data)
     c0 = required_c0(scene.data) if scene["c0"] == "auto" else float(scene["c0"])
     X, Z = lattice(scene)
     wx, wz, wkind, wface, solid, plates = wall_dummies(scene, 0.0)
@@ -263,15 +253,9 @@ def compile_scene(scene: Scene, capacity: int | None = None) -> Compiled:
     store = ParticleStore(capacity or 1024)
     taken = np.zeros(X.shape, dtype=bool)
     for k, b in enumerate(scene["fluid"]):
-        if b["shape"] == "rectangle":
-            (bx0, bx1), (bz0, bz1) = b["x"], b["z"]
-            inside = (X > bx0) & (X < bx1) & (Z > bz0) & (Z < bz1)
-            top = bz1
-        else:
-            path = MPath(np.asarray(b["points"], dtype=float))
-            inside = path.contains_points(np.column_stack([X.ravel(), Z.ravel()])).reshape(X.shape)
-            top = max(p[1] for p in b["points"])
-        inside &= ~solid & ~taken
+        shape = FluidShape(b)
+        inside = shape.contains(X, Z) & ~solid & ~taken
+        top = shape.top
         if not inside.any():
             raise SceneError(f"fluid[{k}]: no particle fits at dx = {dx:g} m (block smaller than one lattice cell)")
         taken |= inside
@@ -288,7 +272,9 @@ def compile_scene(scene: Scene, capacity: int | None = None) -> Compiled:
 
     (x0, x1), (z0, z1) = scene["domain"]["x"], scene["domain"]["z"]
     h = KAPPA * dx
-    pad = h
+    # one cell beyond the domain, or more where a thin wall's dummies lie beyond it
+    beyond = max(x0 - store.x.min(), z0 - store.z.min(), store.x.max() - x1, store.z.max() - z1)
+    pad = h if beyond < h else h * (math.floor(beyond / h) + 1)
     grid = Grid(x0 - pad, z0 - pad, h, int(math.ceil((x1 - x0 + 2 * pad) / h)), int(math.ceil((z1 - z0 + 2 * pad) / h)))
 
     # the effects that run, in the order they run (their after_step hooks, their series)
