@@ -70,14 +70,18 @@ py.install_sources(
   'python/weirsph/core.py',
   'python/weirsph/compile.py',
   'python/weirsph/solver.py',
-  'python/weirsph/output.py',
-  'python/weirsph/checkpoint.py',
   'python/weirsph/cli.py',
   'python/weirsph/progress.py',
   'python/weirsph/hydraulics.py',
   subdir: 'weirsph',
 )
 
+py.install_sources(
+  'python/weirsph/io/__init__.py',
+  'python/weirsph/io/output.py',
+  'python/weirsph/io/checkpoint.py',
+  subdir: 'weirsph/io',
+)
 py.install_sources(
   'python/weirsph/scene/__init__.py',
   'python/weirsph/scene/schema.py',

@@ -12,7 +12,7 @@ import pytest
 import weirsph
 from weirsph.analysis import geometry
 from weirsph.hydraulics import rehbock_head
-from weirsph.output import RunFileError
+from weirsph.io.output import RunFileError
 
 
 class _Run:

@@ -21,7 +21,7 @@ import pytest
 
 import weirsph
 from helpers import ENV, FOUNTAIN, run_cli, start_cli
-from weirsph import checkpoint
+from weirsph.io import checkpoint
 from weirsph.compile import compile_scene
 from weirsph.particles import FLUID, WALL, ParticleStore
 from weirsph.solver import Simulation
@@ -156,7 +156,8 @@ KILL_AT_A_FRAME = textwrap.dedent("""
     # file holds frames and series rows the checkpoint does not count
     import os, signal, sys
     import weirsph
-    from weirsph import output, solver
+    from weirsph import solver
+    from weirsph.io import output
 
     solver._Loop.checkpoint_due = lambda self: self.sim.steps == {step}
     write = output.RunWriter.write_frame
@@ -229,7 +230,7 @@ KILL_IN_A_WRITE = textwrap.dedent("""
     # SIGKILL in the middle of the second checkpoint write, after {arrays} of its arrays
     import os, signal, sys
     import weirsph
-    from weirsph import checkpoint
+    from weirsph.io import checkpoint
 
     saves = [0]
     written = [0]

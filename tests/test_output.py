@@ -19,7 +19,7 @@ import pytest
 
 import weirsph
 from helpers import ENV, weirsph_cmd
-from weirsph.output import FRAME_FIELDS, RunFileError
+from weirsph.io.output import FRAME_FIELDS, RunFileError
 from weirsph.particles import FLUID
 
 RES, T_END, OUT_DT = 10, 0.05, 0.01  # 200 fluid particles, about 65 steps
@@ -312,7 +312,7 @@ def test_a_frame_cut_short_is_skipped_on_reading(tank_run, tmp_path):
 
 def test_sigterm_during_a_frame_write_waits_for_the_write(tmp_path, monkeypatch):
     # a signal that lands while a frame is being written must not leave a half-written frame
-    from weirsph import output
+    from weirsph.io import output
 
     original = output.RunWriter.write_frame
     calls = []

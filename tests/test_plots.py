@@ -18,7 +18,7 @@ import weirsph
 from helpers import PNG_MAGIC, run_cli
 from weirsph import hydraulics, plots
 from weirsph.analysis import measures
-from weirsph.output import RunFileError
+from weirsph.io.output import RunFileError
 
 
 def assert_image(path: Path, min_size: int = 300) -> np.ndarray:

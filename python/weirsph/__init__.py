@@ -21,9 +21,9 @@ import os as _os
 _os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from .analysis import Frame, Result
-from .checkpoint import CheckpointError
+from .io.checkpoint import CheckpointError
 from .compile import compile_scene
-from .output import RunFileError
+from .io.output import RunFileError
 from .scene import Scene, SceneError, builtin_scenes, load_scene
 from .solver import InstabilityError, RunInterrupted, Simulation, resume, run, set_threads
 

@@ -460,7 +460,7 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_INPUT
 
     # imported here so that `weirsph --help` does not load the compiled core
-    from .output import RunFileError
+    from .io.output import RunFileError
     from .scene import SceneError
     from .solver import InstabilityError, RunInterrupted
 

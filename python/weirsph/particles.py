@@ -48,7 +48,7 @@ class ParticleStore:
 
     #: every per-particle array: name -> (columns, or None for a 1-D array; dtype).  Every
     #: array has ``capacity`` rows and is allocated, grown, moved on delete and saved in a
-    #: checkpoint (:mod:`weirsph.checkpoint`) from this table, so a new per-particle array
+    #: checkpoint (:mod:`weirsph.io.checkpoint`) from this table, so a new per-particle array
     #: needs only a line here
     ARRAYS = {
         "state": (5, np.float64),

@@ -25,9 +25,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import checkpoint, core
+from . import core
+from .io import checkpoint
 from .compile import Compiled, compile_scene, wall_dummies
-from .output import RunFileError, RunWriter
+from .io.output import RunFileError, RunWriter
 from .effects import build_effects
 from .particles import FLUID, INFLOW, OUTFLOW, WALL, WALL_FIRST, ParticleStore
 from .progress import ProgressBar
@@ -488,7 +489,7 @@ def resume(directory: str | os.PathLike, t_end: float | None = None, progress: b
     scene's end time (to continue a complete run or to stop earlier); ``checkpoint_every``
     defaults to the interval the run was started with.  Everything is checked before
     anything is written: a missing, corrupt or foreign checkpoint or run file raises
-    :class:`weirsph.output.RunFileError` and leaves the directory as it was.
+    :class:`weirsph.io.output.RunFileError` and leaves the directory as it was.
     """
     directory = Path(directory)
     if directory.name in ("run.h5", checkpoint.NAME) and not directory.is_dir():

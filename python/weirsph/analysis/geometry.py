@@ -11,7 +11,7 @@ import math
 import numpy as np
 
 from ..hydraulics import rehbock_head
-from ..output import RunFileError
+from ..io.output import RunFileError
 from ..scene import plate_rect, table_value
 
 __all__ = ["gravity", "probes", "weir", "need_weir", "inflow_discharge", "nappe_h0", "gate_geometry", "plates_at",

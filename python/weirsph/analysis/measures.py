@@ -8,7 +8,7 @@ import math
 import numpy as np
 
 from ..hydraulics import draining_tank_time
-from ..output import RunFileError
+from ..io.output import RunFileError
 from .estimators import free_surface_level
 from .geometry import fluid_extent, gravity, level_gauge, need_series, need_weir
 from .series import first_crossing

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..output import FRAME_FIELDS, RunFileError, open_run
+from ..io.output import FRAME_FIELDS, RunFileError, open_run
 from ..scene import Scene, SceneError, validate
 
 __all__ = ["Frame", "Result"]

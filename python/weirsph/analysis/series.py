@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from ..output import RunFileError
+from ..io.output import RunFileError
 
 __all__ = ["time_window", "steady_window", "time_average", "running_mean", "sample_count", "first_crossing",
            "window_frames"]

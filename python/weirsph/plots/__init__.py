@@ -43,7 +43,7 @@ import os
 import re
 from pathlib import Path
 
-from ..output import RunFileError
+from ..io.output import RunFileError
 from .animation import animate
 from .common import color_limits, run_label
 from .drain import head_history

@@ -12,7 +12,7 @@ from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 
 from ..analysis import geometry as geo
-from ..output import RunFileError
+from ..io.output import RunFileError
 from ..particles import GHOST
 from .common import color_limits, draw_particles, is_wall, pressure_scale, run_label
 

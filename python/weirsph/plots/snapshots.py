@@ -13,7 +13,7 @@ from matplotlib.figure import Figure
 
 from ..analysis import geometry as geo
 from ..analysis.interpolate import shepard_grid
-from ..output import RunFileError
+from ..io.output import RunFileError
 from ..particles import GHOST
 from .common import (
     color_limits, draw_particles, is_wall, output_dir, pressure_scale, run_label, save, time_tag, water_mask,

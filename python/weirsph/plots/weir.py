@@ -18,7 +18,7 @@ from ..hydraulics import (
     LODOMEZ_LOWER_RANGE, LODOMEZ_UPPER_RANGE, lodomez_lower, lodomez_upper, lower_nappe_apex, nappe_rms,
     orifice_discharge, rehbock_discharge,
 )
-from ..output import RunFileError
+from ..io.output import RunFileError
 from ..particles import GHOST
 from .common import is_wall, output_dir, run_label, save, window_label
 

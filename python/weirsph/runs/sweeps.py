@@ -52,7 +52,7 @@ from typing import Any
 
 import numpy as np
 
-from ..scene import EFFECTS, SceneError, TOP, _set_key, builtin_scenes, parse_value, validate
+from ..scene import EFFECTS, SceneError, TOP, set_key, builtin_scenes, parse_value, validate
 from .executor import execute
 from .naming import fmt, run_name, unique
 from .table import columns, write_tables
@@ -108,7 +108,7 @@ class Sweep:
         for values in self.points():
             data = copy.deepcopy(base)
             for k, v in list(self.fixed.items()) + list(values.items()):
-                _set_key(data, k, copy.deepcopy(v))
+                set_key(data, k, copy.deepcopy(v))
             try:
                 validate(copy.deepcopy(data), source=source, origin=origin)
             except SceneError as e:

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..analysis import Result
 from ..analysis.series import steady_window
-from ..output import RunFileError
+from ..io.output import RunFileError
 from ..scene import validate
 
 __all__ = ["Task", "run_task", "is_finished", "run_facts", "measure_run"]

@@ -12,8 +12,8 @@
 """
 
 from .geometry import Rect, RectSolid, Solid, backing, plate_rect, solids_of
-from .load import builtin_scenes, load_scene
-from .overrides import _set_key, apply_overrides, parse_value
+from .load import apply_overrides, builtin_scenes, load_scene
+from .overrides import parse_value, set_key
 from .schema import (DOMAIN, EFFECTS, FIGURES, FLUID, INFLOW, INTEGRATORS, OUTFLOW, PLATE, PROBE, RESERVED_SERIES,
                      SINK, STABILITY, STEADY, TOP, WALL, WEIR, Integrator, Key, SceneError, reference_depth,
                      required_c0, table_max, table_value)

@@ -7,11 +7,11 @@ import tomllib
 from importlib import resources
 from pathlib import Path
 
-from .overrides import _set_key
+from .overrides import parse_value, set_key
 from .schema import SceneError
 from .validate import Scene, validate
 
-__all__ = ["builtin_scenes", "load_scene"]
+__all__ = ["apply_overrides", "builtin_scenes", "load_scene"]
 
 
 def builtin_scenes() -> dict[str, Path]:
@@ -44,7 +44,16 @@ def load_scene(scene: str | Path | dict | Scene, **values) -> Scene:
             raise SceneError(f"scene file {path}: not valid TOML: {e}") from None
         origin = str(scene) if str(scene) in builtins else str(path)
     for k, v in values.items():
-        _set_key(data, k, v)
+        set_key(data, k, v)
     return validate(data, source=source, origin=origin)
 
 
+def apply_overrides(scene: Scene, assignments: list[str]) -> Scene:
+    """Apply ``KEY=VALUE`` strings (the CLI's --set) and re-validate."""
+    values = {}
+    for a in assignments:
+        if "=" not in a:
+            raise SceneError(f"--set {a!r}: expected KEY=VALUE")
+        k, v = a.split("=", 1)
+        values[k.strip()] = parse_value(v.strip())
+    return scene.with_values(**values)

@@ -5,17 +5,13 @@ from __future__ import annotations
 
 import re
 import tomllib
-from typing import TYPE_CHECKING
 
 from .schema import EFFECTS, TOP, SceneError
 
-if TYPE_CHECKING:
-    from .validate import Scene
-
-__all__ = ["parse_value", "apply_overrides"]
+__all__ = ["parse_value", "set_key"]
 
 
-def _set_key(data: dict, key: str, value) -> None:
+def set_key(data: dict, key: str, value) -> None:
     """Set a (dotted) key such as 'resolution', 'effects.wall_repulsion' or 'fluid[0].velocity'.
 
     A bare effect name like 'hydrostatic_correction' means effects.<name>.  Unknown names
@@ -65,16 +61,3 @@ def parse_value(text: str):
         return tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
         return text
-
-
-def apply_overrides(scene: Scene, assignments: list[str]) -> Scene:
-    """Apply ``KEY=VALUE`` strings (the CLI's --set) and re-validate."""
-    values = {}
-    for a in assignments:
-        if "=" not in a:
-            raise SceneError(f"--set {a!r}: expected KEY=VALUE")
-        k, v = a.split("=", 1)
-        values[k.strip()] = parse_value(v.strip())
-    return scene.with_values(**values)
-
-

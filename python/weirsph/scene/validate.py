@@ -15,7 +15,7 @@ import re
 from dataclasses import dataclass
 
 from .geometry import FluidReach, FluidShape, Rect, Solid, backing, polygon_area, solids_of
-from .overrides import _set_key
+from .overrides import set_key
 from .schema import (DOMAIN, EFFECTS, FIGURES, FLUID, INFLOW, INTEGRATORS, OUTFLOW, PLATE, PROBE, RESERVED_SERIES,
                      SINK, STABILITY, STEADY, TOP, WALL, WEIR, SceneError, _time_table, _vector2, check_table,
                      required_c0, table_max, table_value)
@@ -61,7 +61,7 @@ class Scene:
         for k in self.derived:
             data[k] = None
         for k, v in values.items():
-            _set_key(data, k, v)
+            set_key(data, k, v)
         return validate(data, source=self.source, origin=self.origin)
 
     def to_toml(self) -> str:

@@ -60,7 +60,7 @@ import numpy as np
 from ..analysis.series import running_mean, sample_count, time_average
 from ..hydraulics import G, draining_tank_head, draining_tank_time, nappe_rms, sloshing_period
 from ..runs import Task, columns, execute, markdown_lines, scene_table, write_csv
-from ..scene import INTEGRATORS, SceneError, _set_key, validate
+from ..scene import INTEGRATORS, SceneError, set_key, validate
 
 __all__ = ["CASES", "Case", "Metric", "DEFAULT_T_STAR", "study_tasks", "run_study", "StudyResult", "pareto_front",
            "study_rows", "write_study_csv", "study_markdown", "plot_study", "measure_tank", "measure_drain",
@@ -347,7 +347,7 @@ def study_tasks(out, cases=tuple(CASES), resolutions: dict | None = None, correc
                     data = copy.deepcopy(base)
                     values = {**fixed, "resolution": r, "hydrostatic_correction": corr, "integrator": integ}
                     for k, v in values.items():
-                        _set_key(data, k, v)
+                        set_key(data, k, v)
                     label = {"case": c, "resolution": r, "correction": corr, "integrator": integ}
                     try:
                         validate(copy.deepcopy(data), source=source, origin=origin)

@@ -17,7 +17,7 @@ Layout of ``run.h5``::
 
 Frames are flushed as they are written, so an interrupted run keeps every frame before
 the interruption.  Particle counts may differ between frames (open boundaries).  A resumed
-run (:mod:`weirsph.checkpoint`) appends to the same file after cutting it back to the
+run (:mod:`weirsph.io.checkpoint`) appends to the same file after cutting it back to the
 frames and series rows of its checkpoint.
 """
 
@@ -30,7 +30,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from .particles import output_kinds
+from ..particles import output_kinds
 
 FORMAT = "weirsph-run"
 VERSION = 1
@@ -80,7 +80,7 @@ class RunWriter:
         """Reopen ``directory/run.h5`` to continue a run: frames from ``n_frames`` on and
         /series rows from ``n_series`` on (written after the checkpoint by a run that was
         killed) are removed, and the scene and parameters are those of ``compiled`` (a new
-        t_end).  The caller has checked the file (:func:`weirsph.checkpoint.check_run_file`).
+        t_end).  The caller has checked the file (:func:`weirsph.io.checkpoint.check_run_file`).
         """
         self = cls.__new__(cls)
         self.dir = Path(directory)

@@ -37,7 +37,7 @@ import h5py
 import numpy as np
 
 from .output import FRAME_FIELDS, RunFileError, open_run
-from .particles import ParticleStore
+from ..particles import ParticleStore
 
 FORMAT = "weirsph-checkpoint"
 VERSION = 1
@@ -79,7 +79,7 @@ class Checkpoint:
 
     def scene(self):
         """The scene as it was run (resolved), validated again."""
-        from .scene import SceneError, validate
+        from ..scene import SceneError, validate
 
         try:
             data = tomllib.loads(self.scene_toml)
