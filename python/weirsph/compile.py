@@ -93,6 +93,7 @@ class Compiled:
             "repulsion_d": self.repulsion_d,
             "hydrostatic_correction": bool(s.effects["hydrostatic_correction"]),
             "wall_repulsion": bool(s.effects["wall_repulsion"]),
+            "nu": float(s["nu"]),
             "datum_z": float(s["datum_z"]),
             "wall_layers": int(s["wall_layers"]),
             "n_fluid": self.n_initial.get("fluid", 0),
@@ -299,6 +300,8 @@ def compile_scene(scene: Scene, capacity: int | None = None) -> Compiled:
         effects.append("hydrostatic_correction")
     if scene.effects["wall_repulsion"] and store.count(WALL_FIRST):
         effects.append("wall_repulsion")
+    if scene["nu"] > 0:
+        effects.append("laminar_viscosity")
     return Compiled(
         scene=scene,
         dx=dx,

@@ -24,6 +24,8 @@ Keys (units in brackets)::
                                than wall_layers dx gets the rest behind it, beyond the domain
                                or in another wall (scene.geometry)
     repulsion_coefficient      wall repulsion D = coefficient * 2 |g| H_ref [-]
+    nu                         kinematic viscosity [m^2/s] of the laminar viscosity term
+                               (Morris et al. 1997, no-slip walls); 0 (default): inviscid, off
     figures                    figure names drawn by `weirsph plot`
     [domain]  x, z             [min, max] of the region particles may occupy [m]
     [effects]                  hydrostatic_correction, wall_repulsion (true/false)
@@ -159,6 +161,8 @@ TOP = {
                            "behind it (scene.geometry.backing)"),
     "repulsion_coefficient": Key(NUMBER, 1.0, check=_nonnegative,
                                  doc="wall repulsion D = coefficient * 2 |g| H_ref [-], H_ref the reference depth"),
+    "nu": Key(NUMBER, 0.0, check=_nonnegative,
+              doc="kinematic viscosity [m^2/s]; > 0 switches the laminar viscosity on (effects/viscosity.py)"),
     "figures": Key((list,), ["pressure_snapshot", "energy_drift"]),
     "domain": Key((dict,), required=True),
     "effects": Key((dict,), {}),
