@@ -6,8 +6,9 @@
 !> Notation: x_ij = x_i - x_j, r = |x_ij|, grad_i W_ij = F x_ij (kernel.f90), so with
 !> n_ij = -x_ij/r, n_ij . grad_i W_ij = -F r; V = m/rho; the aux fields of parameters.f90.
 !>
-!> A new term is a new function here, called in the walk behind its flag bit
-!> (parameters.f90), which the compiler unswitches out of the loop when the bit is off.
+!> A new term is a new function here, called behind its flag bit (parameters.f90): in the
+!> walk of sweep.f90's fluid_rates if most scenes run it, else in a walk of its own
+!> (viscous_rates), since every switch inside the shared walk slows it for all scenes.
 module weirsph_pair_terms
   use weirsph_kinds, only: dp
   implicit none

@@ -5,7 +5,9 @@
 !>   3. pressure of the dummy walls (METHOD §4) and of the inflow buffer (METHOD §5), by
 !>      extrapolation from the fluid of step 2: boundary_pressure.f90
 !>   4. fluid rates (METHOD §3-4): fluid_rates, one neighbour walk over the pair terms of
-!>      pair_terms.f90
+!>      pair_terms.f90 that every scene runs (continuity, pressure gradient, repulsion)
+!>   5. optional terms that most scenes leave off, each its own walk behind its flag:
+!>      viscous_rates (the laminar viscosity)
 !>
 !> prepare_call is the check and set-up that every api.f90 routine taking the store does
 !> before it calls in here.
@@ -85,6 +87,8 @@ contains
     call fluid_eos(cap, n, state, m, kind, aux, prm)
     call boundary_pressure(cap, n, state, m, kind, face, aux, prm, plates, grid, cell_of, cell_start, order)
     call fluid_rates(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order)
+    if (flag_on(prm, flag_laminar_viscosity)) &
+      call viscous_rates(cap, n, state, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order)
   end subroutine force_sweep
 
   !> Right-hand sides of the fluid particles (the terms: pair_terms.f90): one gather loop
@@ -96,7 +100,9 @@ contains
   !>
   !> A term's lines here are its use: its switch (flag_on) and record entries read before
   !> the loop, its pair function summed in the walk behind the switch, its sum added to the
-  !> rates after the walk (and its locals in the OpenMP lists).
+  !> rates after the walk (and its locals in the OpenMP lists). A term most scenes leave
+  !> off walks apart instead (viscous_rates): each switch in this loop costs the scenes
+  !> without the term a few per cent.
   subroutine fluid_rates(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order)
     integer(ik), intent(in) :: cap, n
     real(dp), intent(in) :: state(cap, *), m(*), aux(naux, *)
@@ -111,8 +117,8 @@ contains
     real(dp) :: xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, voli, phii
     real(dp) :: xij, zij, r2, rij, f, volj, rhoj, div, diff
     real(dp) :: sdiv, sdiff, sfx, sfz, srx, srz, fm, frep
-    real(dp) :: dx, fac, inv_d2, r2max, r02, gx, gz, repulsion_d, nu, eta2, svx, svz, fv
-    logical :: corrected, repulsion, viscous, near
+    real(dp) :: dx, fac, inv_d2, r2max, r02, gx, gz, repulsion_d
+    logical :: corrected, repulsion, near
 
     dx = prm%v(par_dx)
     fac = -2.0_dp*kernel_norm(dx)/(dx*dx)
@@ -126,17 +132,13 @@ contains
     ! not pay for it
     corrected = flag_on(prm, flag_hydrostatic_correction)
     repulsion = flag_on(prm, flag_wall_repulsion)
-    viscous = flag_on(prm, flag_laminar_viscosity)
-    nu = 0.0_dp
-    if (viscous) nu = prm%v(par_nu)
-    eta2 = 0.01_dp*dx*dx
 
     !$omp parallel do schedule(dynamic, 256) default(none) &
     !$omp shared(n, state, m, kind, face, aux, rates, plates, grid, cell_of, cell_start, order) &
-    !$omp shared(fac, inv_d2, r2max, r02, gx, gz, repulsion_d, corrected, repulsion, viscous, nu, eta2) &
+    !$omp shared(fac, inv_d2, r2max, r02, gx, gz, repulsion_d) &
+    !$omp firstprivate(corrected, repulsion) &
     !$omp private(i, j, k, r, kfirst, klast, xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, voli, phii) &
-    !$omp private(xij, zij, r2, rij, f, volj, rhoj, div, diff, sdiv, sdiff, sfx, sfz, srx, srz, fm, frep, near) &
-    !$omp private(svx, svz, fv)
+    !$omp private(xij, zij, r2, rij, f, volj, rhoj, div, diff, sdiv, sdiff, sfx, sfz, srx, srz, fm, frep, near)
     do i = 1, n
       if (kind(i) /= kind_fluid) then
         if (kind(i) == kind_inflow .or. kind(i) == kind_outflow) then
@@ -171,8 +173,6 @@ contains
       sfz = 0.0_dp
       srx = 0.0_dp
       srz = 0.0_dp
-      svx = 0.0_dp
-      svz = 0.0_dp
       call candidate_ranges(cell_of(i), grid, cell_start, kfirst, klast)
       do r = 1, 3
         do k = kfirst(r), klast(r)
@@ -195,12 +195,7 @@ contains
           fm = pressure_pair(vi2, volj, pi, aux(ip, j), rhoi, rhoj, f)
           sfx = sfx + fm*xij
           sfz = sfz + fm*zij
-          if (viscous) then
-            fv = viscous_pair(volj, rhoi, rhoj, f, r2, eta2)
-            svx = svx + fv*(ui - state(j, iu))
-            svz = svz + fv*(wi - state(j, iw))
-          end if
-          if (kind(j) == kind_wall_first .and. r2 < r02) then
+          if (repulsion .and. kind(j) == kind_wall_first .and. r2 < r02) then
             frep = wall_repulsion_pair(r2, r02)
             srx = srx + frep*xij
             srz = srz + frep*zij
@@ -212,10 +207,6 @@ contains
       rates(i, irho) = rhoi*sdiv + sdiff
       rates(i, iu) = -sfx/m(i) + gx
       rates(i, iw) = -sfz/m(i) + gz
-      if (viscous) then
-        rates(i, iu) = rates(i, iu) + nu*svx/rhoi
-        rates(i, iw) = rates(i, iw) + nu*svz/rhoi
-      end if
       if (repulsion) then
         rates(i, iu) = rates(i, iu) + repulsion_d*srx
         rates(i, iw) = rates(i, iw) + repulsion_d*srz
@@ -223,4 +214,66 @@ contains
     end do
     !$omp end parallel do
   end subroutine fluid_rates
+
+  !> The laminar viscosity (pair_terms.f90: viscous_pair) added to the fluid's du/dt, dw/dt:
+  !> the same neighbour walk as fluid_rates, in a loop of its own. A term that most scenes
+  !> leave off walks apart so that the walk every scene runs carries no switch for it: one
+  !> more switch inside fluid_rates made the sweep 2 to 4 % slower with the term off
+  !> (benchmarks/README.md). The dummies carry the no-slip velocity (boundary_pressure.f90).
+  subroutine viscous_rates(cap, n, state, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order)
+    integer(ik), intent(in) :: cap, n
+    real(dp), intent(in) :: state(cap, *), aux(naux, *)
+    integer(ik), intent(in) :: kind(*), face(*)
+    real(dp), intent(inout) :: rates(cap, *)
+    type(physics), intent(in) :: prm
+    type(plate_set), intent(in) :: plates
+    type(cell_grid), intent(in) :: grid
+    integer(ik), intent(in) :: cell_of(*), cell_start(*), order(*)
+    integer(ik) :: i, j, k, r, kfirst(3), klast(3)
+    real(dp) :: xi, zi, ui, wi, rhoi, xij, zij, r2, f, fv, svx, svz
+    real(dp) :: dx, fac, inv_d2, r2max, nu, eta2
+    logical :: near
+
+    dx = prm%v(par_dx)
+    fac = -2.0_dp*kernel_norm(dx)/(dx*dx)
+    inv_d2 = 1.0_dp/(dx*dx)
+    r2max = support_radius2(dx)
+    nu = prm%v(par_nu)
+    eta2 = 0.01_dp*dx*dx
+    !$omp parallel do schedule(dynamic, 256) default(none) &
+    !$omp shared(n, state, kind, face, aux, rates, plates, grid, cell_of, cell_start, order, fac, inv_d2, r2max, nu, eta2) &
+    !$omp private(i, j, k, r, kfirst, klast, xi, zi, ui, wi, rhoi, xij, zij, r2, f, fv, svx, svz, near)
+    do i = 1, n
+      if (kind(i) /= kind_fluid) cycle
+      xi = state(i, ix)
+      zi = state(i, iz)
+      ui = state(i, iu)
+      wi = state(i, iw)
+      rhoi = state(i, irho)
+      near = plates%n_plates > 0
+      if (near) near = plate_near(plates, xi, zi)
+      svx = 0.0_dp
+      svz = 0.0_dp
+      call candidate_ranges(cell_of(i), grid, cell_start, kfirst, klast)
+      do r = 1, 3
+        do k = kfirst(r), klast(r)
+          j = order(k)
+          xij = xi - state(j, ix)
+          zij = zi - state(j, iz)
+          r2 = xij*xij + zij*zij
+          if (r2 >= r2max .or. j == i) cycle
+          if (near) then
+            if (.not. pair_visible(plates, xi, zi, state(j, ix), state(j, iz), face(j))) cycle
+          end if
+          f = fac*gauss_exp(r2*inv_d2)
+          fv = viscous_pair(aux(ivol, j), rhoi, state(j, irho), f, r2, eta2)
+          svx = svx + fv*(ui - state(j, iu))
+          svz = svz + fv*(wi - state(j, iw))
+        end do
+      end do
+      rates(i, iu) = rates(i, iu) + nu*svx/rhoi
+      rates(i, iw) = rates(i, iw) + nu*svz/rhoi
+    end do
+    !$omp end parallel do
+  end subroutine viscous_rates
 end module weirsph_sweep

@@ -233,3 +233,28 @@ FOUNTAIN = textwrap.dedent("""
     x = [1.0, 1.2]
     z = [-0.2, 0.7]
 """)
+
+
+#: the tiny 2 x 2 sweep of the runs tests: the tank at H/dx = 10 and 12, correction on and off, 0.05 s
+TINY_SWEEP = {
+    "name": "tiny",
+    "scene": "hydrostatic_tank",
+    "set": {"t_end": 0.05, "output_interval": 0.025},
+    "axes": {"resolution": [10, 12], "hydrostatic_correction": [True, False]},
+}
+#: columns that differ between two runs of the same scene (wall-clock time) or say how a row was had
+VOLATILE = ("wall_s", "resumed")
+
+
+def same_rows(rows_a, rows_b):
+    """Two sweeps' summary rows agree in every column but the volatile ones (NaN = NaN)."""
+    assert [r["run"] for r in rows_a] == [r["run"] for r in rows_b]
+    for a, b in zip(rows_a, rows_b):
+        ka = {k: v for k, v in a.items() if k not in VOLATILE}
+        kb = {k: v for k, v in b.items() if k not in VOLATILE}
+        assert ka.keys() == kb.keys()
+        for k in ka:
+            if isinstance(ka[k], float) and math.isnan(ka[k]):
+                assert math.isnan(kb[k]), k
+            else:
+                assert ka[k] == kb[k], (a["run"], k, ka[k], kb[k])

@@ -15,45 +15,15 @@ import numpy as np
 import pytest
 
 import weirsph
-from helpers import ENV, run_cli
+from helpers import ENV, TINY_SWEEP, run_cli, same_rows
 from weirsph import runs as S
-
-#: the tiny 2 x 2 sweep: the tank at H/dx = 10 and 12, correction on and off, 0.05 s
-TINY = {
-    "name": "tiny",
-    "scene": "hydrostatic_tank",
-    "set": {"t_end": 0.05, "output_interval": 0.025},
-    "axes": {"resolution": [10, 12], "hydrostatic_correction": [True, False]},
-}
-#: columns that differ between two runs of the same scene (wall-clock time) or say how a row was had
-VOLATILE = ("wall_s", "resumed")
-
-
-def _same(rows_a, rows_b):
-    assert [r["run"] for r in rows_a] == [r["run"] for r in rows_b]
-    for a, b in zip(rows_a, rows_b):
-        ka = {k: v for k, v in a.items() if k not in VOLATILE}
-        kb = {k: v for k, v in b.items() if k not in VOLATILE}
-        assert ka.keys() == kb.keys()
-        for k in ka:
-            if isinstance(ka[k], float) and math.isnan(ka[k]):
-                assert math.isnan(kb[k]), k
-            else:
-                assert ka[k] == kb[k], (a["run"], k, ka[k], kb[k])
-
-
-@pytest.fixture(scope="module")
-def serial_sweep(tmp_path_factory):
-    out = tmp_path_factory.mktemp("serial")
-    return S.run_sweep(TINY, out, serial=True, progress=False)
-
 
 def test_two_workers_give_the_same_results_as_one_run_after_another(serial_sweep, tmp_path):
     pytest.importorskip("distributed")
-    res = S.run_sweep(TINY, tmp_path, workers=2, progress=False)
+    res = S.run_sweep(TINY_SWEEP, tmp_path, workers=2, progress=False)
     assert len(res.rows) == 4 and not res.failed
     assert all(not r["resumed"] for r in res.rows)
-    _same(res.rows, serial_sweep.rows)
+    same_rows(res.rows, serial_sweep.rows)
     # the runs themselves agree to the last bit, every series and the last frame
     for r in res.rows:
         a = weirsph.Result(tmp_path / r["run"])
@@ -96,14 +66,14 @@ def test_restarted_sweep_skips_finished_runs(serial_sweep, tmp_path):
     shutil.rmtree(gone)
     stamps = {r["run"]: (out / r["run"] / "run.h5").stat().st_mtime_ns
               for r in serial_sweep.rows if (out / r["run"]).exists()}
-    res = S.run_sweep(TINY, out, serial=True, progress=False)
+    res = S.run_sweep(TINY_SWEEP, out, serial=True, progress=False)
     resumed = {r["run"]: r["resumed"] for r in res.rows}
     assert resumed == {r["run"]: r["run"] != gone.name for r in serial_sweep.rows}
     for name, stamp in stamps.items():
         assert (out / name / "run.h5").stat().st_mtime_ns == stamp  # not touched
-    _same(res.rows, serial_sweep.rows)
+    same_rows(res.rows, serial_sweep.rows)
     # a changed scene is a different run: it runs again
-    changed = {**TINY, "set": {**TINY["set"], "t_end": 0.04}}
+    changed = {**TINY_SWEEP, "set": {**TINY_SWEEP["set"], "t_end": 0.04}}
     res = S.run_sweep(changed, out, serial=True, progress=False)
     assert not any(r["resumed"] for r in res.rows)
     assert all(abs(r["time_s"] - 0.04) < 1e-9 for r in res.rows)
@@ -158,7 +128,7 @@ def test_rows_carry_the_run_files_numbers(serial_sweep):
         assert (row["particles"], row["steps"], row["wall_s"]) == (r.particles, r.steps, r.wall_seconds)
         assert row["time_s"] == pytest.approx(0.05) and math.isnan(row["steady_time_s"])
         assert row["status"] == "complete" and row["error"] == "" and row["resumed"] is False
-    again = S.run_task(S.sweep_from_dict(TINY).tasks(serial_sweep.out)[0])
+    again = S.run_task(S.sweep_from_dict(TINY_SWEEP).tasks(serial_sweep.out)[0])
     assert again["resumed"] is True
     assert {k: v for k, v in again.items() if k != "resumed"} == \
         {k: v for k, v in serial_sweep.rows[0].items() if k != "resumed"}
@@ -171,7 +141,7 @@ def _measure_twice_the_drift(result):
 def test_a_task_carries_its_own_measure(serial_sweep, tmp_path):
     import dataclasses
 
-    task = S.sweep_from_dict(TINY).tasks(serial_sweep.out)[0]
+    task = S.sweep_from_dict(TINY_SWEEP).tasks(serial_sweep.out)[0]
     row = S.run_task(dataclasses.replace(task, measure=_measure_twice_the_drift))
     drift = float(weirsph.Result(serial_sweep.out / row["run"]).energy_drift()[-1])
     assert row["twice"] == 2.0 * drift and "drift_percent" not in row

@@ -5,43 +5,13 @@ written, and the summary table and figure of a tiny 2 x 2 sweep."""
 from __future__ import annotations
 
 import csv
-import math
 import textwrap
 
 import pytest
 
 import weirsph
-from helpers import PNG_MAGIC, run_cli
+from helpers import PNG_MAGIC, TINY_SWEEP, run_cli
 from weirsph import runs as S
-
-#: the tiny 2 x 2 sweep: the tank at H/dx = 10 and 12, correction on and off, 0.05 s
-TINY = {
-    "name": "tiny",
-    "scene": "hydrostatic_tank",
-    "set": {"t_end": 0.05, "output_interval": 0.025},
-    "axes": {"resolution": [10, 12], "hydrostatic_correction": [True, False]},
-}
-#: columns that differ between two runs of the same scene (wall-clock time) or say how a row was had
-VOLATILE = ("wall_s", "resumed")
-
-
-def _same(rows_a, rows_b):
-    assert [r["run"] for r in rows_a] == [r["run"] for r in rows_b]
-    for a, b in zip(rows_a, rows_b):
-        ka = {k: v for k, v in a.items() if k not in VOLATILE}
-        kb = {k: v for k, v in b.items() if k not in VOLATILE}
-        assert ka.keys() == kb.keys()
-        for k in ka:
-            if isinstance(ka[k], float) and math.isnan(ka[k]):
-                assert math.isnan(kb[k]), k
-            else:
-                assert ka[k] == kb[k], (a["run"], k, ka[k], kb[k])
-
-
-@pytest.fixture(scope="module")
-def serial_sweep(tmp_path_factory):
-    out = tmp_path_factory.mktemp("serial")
-    return S.run_sweep(TINY, out, serial=True, progress=False)
 
 
 def test_summary_table_and_plot(serial_sweep):
