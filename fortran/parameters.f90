@@ -1,6 +1,6 @@
 !> What passes between Python and the core, named once: the parameter record's indices, the
 !> flag word's bits, the store's column layout and the thin-plate limit. api.f90 exports all
-!> of it (core_layout), python/weirsph/core.py builds its calls from that export by name, and
+!> of it (core_sizes, core_names), python/weirsph/core.py builds its calls from that export by name, and
 !> tests/test_wrappers.py checks that Python's view agrees.
 !>
 !> The record is a real(c_double) array of n_par entries, the flag word an integer whose bit

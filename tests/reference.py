@@ -3,7 +3,7 @@
 Everything here is brute force: the neighbour pairs come from the full N x N distance
 matrix (no cell list), and every formula is written as METHOD states it (sections 1-4),
 not as the Fortran core arranges it for speed.  It is meant to be read next to METHOD and
-to be an independent check of ``weirsph._core.force_sweep``; keep it slow and obvious.
+to be an independent check of ``weirsph.core.force_sweep``; keep it slow and obvious.
 
 Particle kinds (the integer tags of ``fortran/particle_kinds.f90``, restated here on
 purpose; ``tests/test_wrappers.py`` checks that they agree with the core):

@@ -1,5 +1,5 @@
 """Probes (weirsph.effects.probes): the series a scene's probes declare and their samples
-(the estimators themselves: tests/test_probes.py)."""
+(the estimators themselves: tests/test_analysis_estimators.py)."""
 
 import numpy as np
 

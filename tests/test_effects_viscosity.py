@@ -64,9 +64,10 @@ def test_shear_mode_decays_as_the_exact_solution():
     assert abs(amp30 - 1) < abs(amp20 - 1)
 
 
-def test_viscosity_is_off_by_default_and_costs_nothing_then():
+def test_viscosity_is_off_by_default():
     """nu = 0 (the default) compiles no viscous term: the flag is off and no record entry is
-    needed; nu > 0 switches it on with its value in the record."""
+    needed (the sweep then runs no viscous walk: fortran/sweep.f90); nu > 0 switches it on
+    with its value in the record."""
     off = weirsph.Simulation(weirsph.compile_scene(weirsph.load_scene("hydrostatic_tank", resolution=10)))
     assert "laminar_viscosity" not in off.c.effects and not off.physics.on("laminar_viscosity")
     on = weirsph.Simulation(weirsph.compile_scene(weirsph.load_scene(shear_box(10))))

@@ -171,12 +171,20 @@ def test_store_layout_agrees():
 
 
 def test_constants_agree():
-    """kappa and the thin-plate limit, mirrored by other modules, are the core's."""
+    """kappa and the thin-plate limit are the core's: the package reads them from core.py
+    and restates neither (a literal would drift from fortran/kernel.f90 unnoticed); only the
+    NumPy reference restates kappa, on purpose, and must agree."""
+    import re
+    from pathlib import Path
+
     assert core.KAPPA == 3.0
-    assert compile.KAPPA == core.KAPPA and interpolate.KAPPA == core.KAPPA and KAPPA == core.KAPPA
-    assert ref.KAPPA == core.KAPPA  # the reference restates it on purpose; it must agree
-    assert compile.MAX_THIN_PLATES == core.MAX_THIN_PLATES
+    assert ref.KAPPA == core.KAPPA
     assert core.no_plates()[1].shape == (4, core.MAX_THIN_PLATES)
+    package = Path(core.__file__).parent
+    literal = re.compile(r"^\s*(KAPPA|MAX_THIN_PLATES)\s*(:[^=]*)?=\s*[0-9]", re.MULTILINE)
+    restated = [str(p.relative_to(package)) for p in package.rglob("*.py") if literal.search(p.read_text())]
+    assert restated == [], restated
+    assert compile.KAPPA is core.KAPPA and interpolate.KAPPA is core.KAPPA
 
 
 def test_step_work_agrees():

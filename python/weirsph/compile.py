@@ -21,7 +21,7 @@ import numpy as np
 from .core import KAPPA, MAX_THIN_PLATES
 from .particles import FLUID, WALL, WALL_FIRST, ParticleStore
 from .scene import INTEGRATORS, Scene, SceneError, reference_depth, required_c0
-from .scene.geometry import FluidReach, FluidShape, Rect, _dilate, backing, lattice_axes
+from .scene.geometry import FluidReach, FluidShape, Rect, dilate, backing, lattice_axes
 
 
 @dataclass(frozen=True)
@@ -93,7 +93,6 @@ class Compiled:
             "repulsion_d": self.repulsion_d,
             "hydrostatic_correction": bool(s.effects["hydrostatic_correction"]),
             "wall_repulsion": bool(s.effects["wall_repulsion"]),
-            "nu": float(s["nu"]),
             "datum_z": float(s["datum_z"]),
             "wall_layers": int(s["wall_layers"]),
             "n_fluid": self.n_initial.get("fluid", 0),
@@ -165,7 +164,7 @@ def wall_dummies(scene: Scene, t: float = 0.0):
     near = ~solid & inner
     layer = np.zeros(X.shape, dtype=np.int32)
     for k in range(1, layers + 1):
-        grown = _dilate(near)
+        grown = dilate(near)
         layer[grown & ~near] = k
         near = grown
     dummy = solid & (layer > 0)
@@ -302,6 +301,11 @@ def compile_scene(scene: Scene, capacity: int | None = None) -> Compiled:
         effects.append("wall_repulsion")
     if scene["nu"] > 0:
         effects.append("laminar_viscosity")
+    # the compiled scene is the run's starting point, never its state: a simulation copies
+    # the store and the plate geometry, so these arrays are made read-only
+    for name in store.ARRAYS:
+        getattr(store, name).flags.writeable = False
+    plates[1].flags.writeable = False
     return Compiled(
         scene=scene,
         dx=dx,

@@ -1,6 +1,6 @@
 """The particle store: one Fortran-ordered block per field group, owned by Python.
 
-The Fortran core (``fortran/sph_types.f90``) reads the first ``n`` rows of blocks of shape
+The Fortran core (``fortran/parameters.f90``) reads the first ``n`` rows of blocks of shape
 ``(capacity, k)``; the column layout below mirrors it.  Capacity grows by doubling, so
 adding particles inside the time loop reallocates at most log2(N) times.
 """
@@ -105,7 +105,7 @@ class ParticleStore:
         self.m[s] = m
         self.kind[s] = kind
         self.face[s] = face
-        self.aux[s, 2] = self.m[s] / self.state[s, 4]  # V = m/rho until the next sweep
+        self.aux[s, AUX_FIELDS.index("vol")] = self.m[s] / self.state[s, STATE_FIELDS.index("rho")]  # V = m/rho until the next sweep
         self.n += k
         return s
 

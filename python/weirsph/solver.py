@@ -77,7 +77,7 @@ class Simulation:
     def __init__(self, compiled: Compiled):
         self.c = compiled
         self.store = _copy_store(compiled.store)
-        self.plates = compiled.plates
+        self.plates = (compiled.plates[0], compiled.plates[1].copy(order="F"))
         self.cell_start = np.zeros(compiled.grid.ncell + 1, dtype=np.int32)  # cell-list work array
         self.t = 0.0
         self.steps = 0

@@ -139,8 +139,8 @@ class InflowBuffer(Effect):
                 xs = self.x_in - (np.arange(self.layers) + 0.5) * dx
             self._add_rows(s, np.array(missing), xs)
         buf = s.kinds == INFLOW
-        s.state[: s.n, 2][buf] = self.velocity_now  # prescribed velocity
-        s.state[: s.n, 3][buf] = 0.0
+        s.u[buf] = self.velocity_now  # prescribed velocity
+        s.w[buf] = 0.0
 
     def sample(self, sim) -> dict:
         return {

@@ -69,7 +69,7 @@ class Probes(Effect):
         s = sim.store
         dx = self.c.dx
         x, z, k = s.x, s.z, s.kinds
-        vol = s.aux[: s.n, 2]
+        vol = s.field("vol")
         out = {}
         for p in self.specs:
             name = p["name"]

@@ -199,7 +199,7 @@ def lattice_axes(domain: Rect, dx: float, pad: int = 0) -> tuple[np.ndarray, np.
     return (np.arange(i0, i1) + 0.5) * dx, (np.arange(k0, k1) + 0.5) * dx
 
 
-def _dilate(mask: np.ndarray) -> np.ndarray:
+def dilate(mask: np.ndarray) -> np.ndarray:
     """One step of 8-neighbour (Chebyshev) dilation."""
     p = np.pad(mask, 1)
     out = np.zeros_like(mask)
@@ -247,7 +247,7 @@ class FluidReach:
             passable = ~barrier
             reach = seed & passable
             while True:
-                grown = _dilate(reach & ~sink) & passable
+                grown = dilate(reach & ~sink) & passable
                 grown |= reach
                 if np.array_equal(grown, reach):
                     break

@@ -120,7 +120,7 @@ def _interval(v):
     return None
 
 
-def _vector2(v):
+def vector2(v):
     if len(v) != 2 or not all(isinstance(a, NUMBER) and not isinstance(a, bool) for a in v):
         return "must be a pair of numbers"
     return None
@@ -154,7 +154,7 @@ TOP = {
               doc="reference sound speed [m/s] or \"auto\": 10 max(|u|max, sqrt(2 g H_ref)), H_ref the "
                   "reference depth (required_c0)"),
     "rho0": Key(NUMBER, 1000.0, check=_positive),
-    "gravity": Key((list,), [0.0, -9.81], check=_vector2),
+    "gravity": Key((list,), [0.0, -9.81], check=vector2),
     "datum_z": Key(NUMBER, 0.0),
     "wall_layers": Key((int,), 4, check=_layers,
                        doc="dummy layers behind each wetted wall face [-]; a thinner wall gets the rest "
@@ -188,7 +188,7 @@ FLUID = {
     "x": Key((list,), None, check=_interval),
     "z": Key((list,), None, check=_interval),
     "points": Key((list,), None),
-    "velocity": Key((list,), [0.0, 0.0], check=_vector2),
+    "velocity": Key((list,), [0.0, 0.0], check=vector2),
     "pressure": Key((str,), "hydrostatic", choices=("hydrostatic", "zero")),
     "surface": Key(NUMBER, None),
     "start": Key((str,), "given", choices=("given", "rehbock", "still")),
@@ -205,14 +205,14 @@ def _buffer_layers(v):
     return None if v >= 3 else "must be >= 3: the buffer must be at least kappa d = 3 dx wide (METHOD §5)"
 
 
-def _time_table(v):
+def time_table(v):
     """A constant (number) or a table [[t, value], ...] with increasing t."""
     if isinstance(v, (int, float)) and not isinstance(v, bool):
         return None
     if (
         not isinstance(v, list)
         or len(v) < 1
-        or any(_vector2(row) if isinstance(row, list) else True for row in v)
+        or any(vector2(row) if isinstance(row, list) else True for row in v)
     ):
         return "must be a number or a table [[t, value], ...]"
     ts = [row[0] for row in v]
@@ -237,8 +237,8 @@ INFLOW = {
     "x": Key(NUMBER, required=True),
     "bed": Key(NUMBER, required=True),
     "layers": Key((int,), 4, check=_buffer_layers),
-    "discharge": Key(NUMBER + (list,), None, check=_time_table),
-    "velocity": Key(NUMBER + (list,), None, check=_time_table),
+    "discharge": Key(NUMBER + (list,), None, check=time_table),
+    "velocity": Key(NUMBER + (list,), None, check=time_table),
     "depth": Key(NUMBER + (list, str), required=True),
     "level_x": Key(NUMBER, None),
     "level_time": Key(NUMBER, 0.1, check=_positive),

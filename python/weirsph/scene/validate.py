@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from .geometry import FluidReach, FluidShape, Rect, Solid, backing, polygon_area, solids_of
 from .overrides import set_key
 from .schema import (DOMAIN, EFFECTS, FIGURES, FLUID, INFLOW, INTEGRATORS, OUTFLOW, PLATE, PROBE, RESERVED_SERIES,
-                     SINK, STABILITY, STEADY, TOP, WALL, WEIR, SceneError, _time_table, _vector2, check_table,
+                     SINK, STABILITY, STEADY, TOP, WALL, WEIR, SceneError, time_table, vector2, check_table,
                      required_c0, table_max, table_value)
 from .toml import dumps_toml
 
@@ -181,7 +181,7 @@ def _check_polygons(data: dict) -> None:
                 or b["x"] is not None
                 or b["z"] is not None
                 or len(pts) < 3
-                or any(_vector2(p) if isinstance(p, list) else True for p in pts)
+                or any(vector2(p) if isinstance(p, list) else True for p in pts)
             ):
                 raise SceneError(f"{label}: a polygon needs 'points' = [[x, z], ...] with at least 3 points")
             if abs(polygon_area(pts)) <= 0:
@@ -244,7 +244,7 @@ def _check_open_boundaries(top: dict) -> None:
             if not has_q:
                 raise SceneError("inflow.depth = \"measured\" needs a 'discharge' (the level follows, the discharge is imposed)")
         else:
-            msg = _time_table(d)
+            msg = time_table(d)
             if msg:
                 raise SceneError(f"key 'inflow.depth' = {d!r}: {msg}")
             if table_max(d) <= 0 or (isinstance(d, list) and min(r[1] for r in d) < 0):

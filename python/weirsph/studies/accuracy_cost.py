@@ -168,7 +168,7 @@ def drain_figures(result) -> dict:
 
     The averaging of Gamma's convex h(t) biases both errors a little: a run that followed Gamma
     exactly would show a time error of +0.6 % and an RMS of 0.5 mm (L = 1 m, delta = 0.1 m;
-    tests/test_study.py), the floor of what these errors can resolve.
+    tests/test_studies_accuracy_cost.py), the floor of what these errors can resolve.
 
     Returns
     -------
