@@ -10,8 +10,8 @@ import math
 
 import numpy as np
 
-from ..hydraulics import rehbock_head
 from ..io.output import RunFileError
+from ..scene import nappe_h0 as scene_nappe_h0
 from ..scene import plate_rect, table_value
 
 __all__ = ["gravity", "probes", "weir", "need_weir", "inflow_discharge", "nappe_h0", "gate_geometry", "plates_at",
@@ -81,16 +81,16 @@ def inflow_discharge(result, t):
 
 
 def nappe_h0(result, probe: dict | None = None) -> float:
-    """h0 of the nappe units [m]: the probe's own h0, else the Rehbock head of the inflow discharge."""
+    """h0 of the nappe units [m]: the probe's own h0, else the Rehbock head of the inflow
+    discharge (:func:`weirsph.scene.nappe_h0`, as the probe computed it during the run)."""
     if probe is not None and probe["h0"] is not None:
         return float(probe["h0"])
-    w = need_weir(result, "nappe units")
+    need_weir(result, "nappe units")
     inflow = result.scene["inflow"]
     if not inflow or inflow["discharge"] is None:
         raise RunFileError(f"{result.path}: no h0 for the nappe units: the scene has no inflow discharge "
                            "and the nappe probe gives no h0")
-    q = table_value(inflow["discharge"], 0.0)
-    return float(rehbock_head(q, w["height"], gravity(result)))
+    return scene_nappe_h0(result.scene.data, {"h0": None})
 
 
 def gate_geometry(result) -> dict | None:

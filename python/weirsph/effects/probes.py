@@ -17,8 +17,7 @@ from types import MappingProxyType
 import numpy as np
 
 from ..analysis import estimators as P
-from ..hydraulics import rehbock_head
-from ..scene import table_value
+from ..scene import nappe_h0
 from .base import Effect
 
 
@@ -40,12 +39,7 @@ class Probes(Effect):
             if p["type"] in ("gauge", "discharge"):
                 names.append(p["name"])
             elif p["type"] == "nappe":
-                h0 = p["h0"]
-                if h0 is None:
-                    q = table_value(sc["inflow"]["discharge"], 0.0) if sc["inflow"] and sc["inflow"]["discharge"] is not None else None
-                    if q is None:
-                        raise ValueError(f"probe '{p['name']}': give h0 (no inflow discharge to derive it from)")
-                    h0 = float(rehbock_head(q, weir["height"], compiled.g))
+                h0 = nappe_h0(sc.data, p)
                 p["_h0"] = h0
                 X0, X1 = p["X"]
                 nb = max(2, int(round((X1 - X0) * h0 / dx)))

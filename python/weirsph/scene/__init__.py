@@ -15,7 +15,7 @@ from .geometry import Rect, RectSolid, Solid, backing, plate_rect, solids_of
 from .load import apply_overrides, builtin_scenes, load_scene
 from .overrides import parse_value, set_key
 from .schema import (DOMAIN, EFFECTS, FIGURES, FLUID, INFLOW, INTEGRATORS, OUTFLOW, PLATE, PROBE, RESERVED_SERIES,
-                     SINK, STABILITY, STEADY, TOP, WALL, WEIR, Integrator, Key, SceneError, reference_depth,
+                     SINK, STABILITY, STEADY, TOP, WALL, WEIR, Integrator, Key, SceneError, nappe_h0, reference_depth,
                      required_c0, table_max, table_value)
 from .toml import dumps_toml
 from .validate import Scene, validate

@@ -345,6 +345,18 @@ def table_max(v) -> float:
     return float(v) if isinstance(v, (int, float)) else float(max(row[1] for row in v))
 
 
+def nappe_h0(data: dict, probe: dict) -> float:
+    """The head h0 [m] of a nappe probe's units X = x/h0, Z = z/h0: the probe's own ``h0``,
+    else the Rehbock head of the inflow discharge at t = 0 over the weir (validation has made
+    sure one of the two exists)."""
+    if probe["h0"] is not None:
+        return float(probe["h0"])
+    from ..hydraulics import rehbock_head
+
+    q = table_value(data["inflow"]["discharge"], 0.0)
+    return float(rehbock_head(q, data["weir"]["height"], math.hypot(*data["gravity"])))
+
+
 def reference_depth(data: dict) -> float:
     """The reference depth H_ref [m]: the larger of the key ``depth`` and the tallest fluid block.
 

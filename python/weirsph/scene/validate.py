@@ -280,11 +280,10 @@ def _check_open_boundaries(top: dict) -> None:
         clash = taken & (reserved | {n + s for n in names if n != p["name"] for s in ("", "_upper", "_lower")})
         if clash:
             raise SceneError(f"probe[{k}]: name {p['name']!r} clashes with the series {', '.join(sorted(clash))}")
-    if inflow is not None and top["probe"] and any(pp["type"] == "nappe" and pp["h0"] is None for pp in top["probe"]) \
-            and inflow["discharge"] is None:
-        raise SceneError("a nappe probe without 'h0' needs an inflow 'discharge' to derive h0 from")
-    if inflow is None and any(pp["type"] == "nappe" and pp["h0"] is None for pp in top["probe"]):
-        raise SceneError("a nappe probe without 'h0' needs an [inflow] with a 'discharge' to derive h0 from")
+    if any(pp["type"] == "nappe" and pp["h0"] is None for pp in top["probe"]) \
+            and (inflow is None or inflow["discharge"] is None):
+        raise SceneError("a nappe probe without 'h0' needs an inflow 'discharge' ([inflow] discharge = q) "
+                         "to derive h0 from")
     for k, p in enumerate(top["probe"]):
         if p["type"] in ("gauge", "discharge", "profile") and p["x"] is None:
             raise SceneError(f"probe[{k}] ('{p['name']}'): a {p['type']} probe needs 'x' [m]")
