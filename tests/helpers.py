@@ -94,15 +94,6 @@ class Physics:
         )
 
 
-def copy_store(store: ParticleStore) -> ParticleStore:
-    """An independent copy of a store (same capacity, same rows)."""
-    new = ParticleStore(store.capacity)
-    for name in ParticleStore.ARRAYS:
-        getattr(new, name)[...] = getattr(store, name)
-    new.n = store.n
-    return new
-
-
 def sweep(store: ParticleStore, phys: Physics, grid: Grid | None = None):
     """Call core.force_sweep on the store's own arrays; returns (status, cell_start)."""
     if grid is None:

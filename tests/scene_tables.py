@@ -37,3 +37,17 @@ def delete_key(key):
         del d[key]
 
     return modify
+
+
+def assert_refused(data: dict, fragments) -> None:
+    """validate(data) raises one SceneError whose one-line message holds every fragment."""
+    import pytest
+
+    from weirsph.scene import SceneError, validate
+
+    with pytest.raises(SceneError) as err:
+        validate(data)
+    msg = str(err.value)
+    for frag in fragments:
+        assert frag in msg, f"{frag!r} missing from: {msg}"
+    assert "\n" not in msg

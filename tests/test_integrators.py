@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import weirsph
-from helpers import KAPPA, Physics, copy_store, grid_around, random_scene
+from helpers import KAPPA, Physics, grid_around, random_scene
 from weirsph import SceneError, core
 from weirsph.particles import FLUID, INFLOW, OUTFLOW, WALL, WALL_FIRST, ParticleStore
 from weirsph.scene import INTEGRATORS
@@ -183,7 +183,7 @@ def test_symplectic_threads_bitwise_identical(threads):
     results = []
     for k in (1, 2, 1):
         assert core.threads(k) == k
-        s = copy_store(base)
+        s = base.copy()
         cell_start = np.zeros(grid.ncell + 1, dtype=np.int32)
         dts = []
         for _ in range(10):
@@ -215,7 +215,7 @@ def test_boundary_kinds_as_rk4():
     dt_ask = 1e-4  # below the CFL step of both (0.4 dx/c0 = 4e-4 s)
     ends = {}
     for name in INTEGRATORS:
-        s = copy_store(base)
+        s = base.copy()
         cell_start = np.zeros(grid.ncell + 1, dtype=np.int32)
         dt, status, bad = step(name, s, phys, grid, cell_start, 0.4, dt_ask)
         assert status == 0 and dt == dt_ask

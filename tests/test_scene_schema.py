@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from scene_tables import delete_key, set_path, tank
+from scene_tables import assert_refused, delete_key, set_path, tank
 
 from weirsph import compile_scene, load_scene
 from weirsph.scene import TOP, SceneError, reference_depth, required_c0, validate
@@ -51,12 +51,7 @@ BAD = [
 def test_bad_scene_message(modify, fragments):
     data = tank()
     modify(data)
-    with pytest.raises(SceneError) as err:
-        validate(data)
-    msg = str(err.value)
-    for frag in fragments:
-        assert frag in msg, f"{frag!r} missing from: {msg}"
-    assert "\n" not in msg
+    assert_refused(data, fragments)
 
 
 def test_defaults_filled_in():

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import pytest
-from scene_tables import builtin_table, set_path, tank
+from scene_tables import assert_refused, builtin_table, set_path, tank
 
 from weirsph import load_scene
 from weirsph.scene import SceneError, validate
@@ -51,12 +51,7 @@ BAD = [
 def test_bad_geometry_message(modify, fragments):
     data = tank()
     modify(data)
-    with pytest.raises(SceneError) as err:
-        validate(data)
-    msg = str(err.value)
-    for frag in fragments:
-        assert frag in msg, f"{frag!r} missing from: {msg}"
-    assert "\n" not in msg
+    assert_refused(data, fragments)
 
 
 # probe checks: these once sat after a `raise` and never ran (a gauge without x gave an

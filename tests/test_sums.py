@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import reference as ref
-from helpers import KAPPA, Physics, copy_store, grid_around, hydrostatic_block, random_scene, sweep
+from helpers import KAPPA, Physics, grid_around, hydrostatic_block, random_scene, sweep
 from weirsph import core
 from weirsph.particles import FLUID, INFLOW, OUTFLOW, WALL, WALL_FIRST
 
@@ -141,7 +141,7 @@ def test_repulsion_only_on_fluid_near_first_layer():
     closer than dx, and leaves every other rate and every other particle bitwise alone."""
     phys = Physics()
     on = random_scene(np.random.default_rng(8), phys)
-    off = copy_store(on)
+    off = on.copy()
     assert sweep(on, phys)[0] == 0
     assert sweep(off, Physics(wall_repulsion=0))[0] == 0
     n = on.n
@@ -164,7 +164,7 @@ def test_independent_of_particle_order_and_grid(cell_factor):
     store = random_scene(np.random.default_rng(9), phys)
     n = store.n
     perm = np.random.default_rng(10).permutation(n)
-    shuffled = copy_store(store)
+    shuffled = store.copy()
     for name in ("state", "m", "kind"):
         getattr(shuffled, name)[:n] = getattr(store, name)[:n][perm]
     assert sweep(store, phys)[0] == 0
@@ -182,7 +182,7 @@ def test_threads_bitwise_identical(threads):
     for k in (1, 2, 1):
         got = core.threads(k)
         assert got == k
-        store = copy_store(base)
+        store = base.copy()
         status, cell_start = sweep(store, phys)
         assert status == 0
         results.append((store, cell_start))

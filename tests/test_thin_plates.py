@@ -9,7 +9,7 @@ import pytest
 
 import reference as ref
 import weirsph
-from helpers import Physics, copy_store, sweep
+from helpers import Physics, sweep
 from weirsph.compile import compile_scene
 from weirsph.particles import FLUID, WALL, WALL_FIRST
 from weirsph.scene import SceneError
@@ -80,7 +80,7 @@ def test_sweep_matches_reference_across_a_thin_plate(layers, correction):
     """The Fortran sums with thin-plate visibility against the brute-force NumPy reference,
     on jittered water on both sides of the plate and over its crest."""
     c = compile_scene(divided_tank(layers, crest=0.2, over=True))
-    s = copy_store(c.store)  # the compiled store is read-only: a writable copy to jitter
+    s = c.store.copy()  # the compiled store is read-only: a writable copy to jitter
     rng = np.random.default_rng(layers)
     fl = np.flatnonzero(s.kinds == FLUID)
     s.state[fl, 0] += rng.uniform(-0.25, 0.25, fl.size) * DX

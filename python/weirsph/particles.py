@@ -84,6 +84,15 @@ class ParticleStore:
         self.__dict__.update(new)
         self.capacity = capacity
 
+    def copy(self) -> "ParticleStore":
+        """An independent store of the same capacity holding the same particles (every
+        array, every row)."""
+        out = ParticleStore(self.capacity)
+        for name in self.ARRAYS:
+            getattr(out, name)[...] = getattr(self, name)
+        out.n = self.n
+        return out
+
     def reserve(self, capacity: int) -> None:
         """Make room for at least ``capacity`` particles (doubling)."""
         if capacity > self.capacity:

@@ -30,7 +30,7 @@ from .io import checkpoint
 from .compile import Compiled, compile_scene, wall_dummies
 from .io.output import RunFileError, RunWriter
 from .effects import build_effects
-from .particles import FLUID, INFLOW, OUTFLOW, WALL, WALL_FIRST, ParticleStore
+from .particles import FLUID, INFLOW, OUTFLOW, WALL, WALL_FIRST
 from .progress import ProgressBar
 from .scene import INTEGRATORS, RESERVED_SERIES, Scene
 
@@ -76,7 +76,7 @@ class Simulation:
 
     def __init__(self, compiled: Compiled):
         self.c = compiled
-        self.store = _copy_store(compiled.store)
+        self.store = compiled.store.copy()
         self.plates = (compiled.plates[0], compiled.plates[1].copy(order="F"))
         self.cell_start = np.zeros(compiled.grid.ncell + 1, dtype=np.int32)  # cell-list work array
         self.t = 0.0
@@ -375,15 +375,6 @@ class Simulation:
                     f"passed through a wall",
                     self.t, "position", i,
                 )
-
-
-def _copy_store(store: ParticleStore) -> ParticleStore:
-    """A store of the same capacity holding the same particles (every array, every row)."""
-    out = ParticleStore(store.capacity)
-    for name in ParticleStore.ARRAYS:
-        getattr(out, name)[...] = getattr(store, name)
-    out.n = store.n
-    return out
 
 
 @dataclass
