@@ -73,7 +73,7 @@ end subroutine omp_threads
 subroutine neighbour_pairs(n, x, z, support, xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, &
                            max_pairs, pair_i, pair_j, npairs, status)
   use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
-  use weirsph_cell_list, only: cell_grid, make_grid, build_cell_list, neighbours_of
+  use weirsph_cell_list, only: cell_grid, grid_and_cell_list, neighbours_of
   use weirsph_kernel, only: kappa, support_radius2
   implicit none
   integer(c_int32_t), intent(in) :: n, ncx, ncz, ncell1, max_pairs
@@ -85,9 +85,7 @@ subroutine neighbour_pairs(n, x, z, support, xmin, zmin, cell_size, ncx, ncz, nc
   real(c_double) :: r2max
   type(cell_grid) :: grid
   npairs = 0
-  call make_grid(ncell1, xmin, zmin, cell_size, ncx, ncz, grid, status)
-  if (status /= 0) return
-  call build_cell_list(n, x, z, grid, cell_of, cell_start, order, status)
+  call grid_and_cell_list(ncell1, xmin, zmin, cell_size, ncx, ncz, n, x, z, cell_of, cell_start, order, grid, status)
   if (status /= 0) return
   r2max = support_radius2(support/kappa)
   do i = 1, n
@@ -102,16 +100,14 @@ end subroutine neighbour_pairs
 !> search's share of a step, for benchmarks/profile_step.py. status as force_sweep.
 subroutine cell_list(n, x, z, xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, status)
   use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
-  use weirsph_cell_list, only: cell_grid, make_grid, build_cell_list
+  use weirsph_cell_list, only: cell_grid, grid_and_cell_list
   implicit none
   integer(c_int32_t), intent(in) :: n, ncx, ncz, ncell1
   real(c_double), intent(in) :: x(n), z(n), xmin, zmin, cell_size
   integer(c_int32_t), intent(inout) :: cell_of(n), cell_start(ncell1), order(n)
   integer(c_int32_t), intent(out) :: status
   type(cell_grid) :: grid
-  call make_grid(ncell1, xmin, zmin, cell_size, ncx, ncz, grid, status)
-  if (status /= 0) return
-  call build_cell_list(n, x, z, grid, cell_of, cell_start, order, status)
+  call grid_and_cell_list(ncell1, xmin, zmin, cell_size, ncx, ncz, n, x, z, cell_of, cell_start, order, grid, status)
 end subroutine cell_list
 
 !> counts(i) = the number of particles j /= i with squared distance below support**2
@@ -120,7 +116,7 @@ end subroutine cell_list
 subroutine neighbour_counts(n, x, z, support, xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, &
                             counts, status)
   use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
-  use weirsph_cell_list, only: cell_grid, make_grid, build_cell_list, neighbours_of
+  use weirsph_cell_list, only: cell_grid, grid_and_cell_list, neighbours_of
   use weirsph_kernel, only: kappa, support_radius2
   implicit none
   integer(c_int32_t), intent(in) :: n, ncx, ncz, ncell1
@@ -130,9 +126,7 @@ subroutine neighbour_counts(n, x, z, support, xmin, zmin, cell_size, ncx, ncz, n
   integer(c_int32_t) :: i, none(0)
   real(c_double) :: r2max
   type(cell_grid) :: grid
-  call make_grid(ncell1, xmin, zmin, cell_size, ncx, ncz, grid, status)
-  if (status /= 0) return
-  call build_cell_list(n, x, z, grid, cell_of, cell_start, order, status)
+  call grid_and_cell_list(ncell1, xmin, zmin, cell_size, ncx, ncz, n, x, z, cell_of, cell_start, order, grid, status)
   if (status /= 0) return
   r2max = support_radius2(support/kappa)
   !$omp parallel do schedule(dynamic, 256) default(none) shared(n, x, z, grid, cell_of, cell_start, order, counts, r2max) &

@@ -21,7 +21,7 @@ module weirsph_cell_list
   use weirsph_kinds, only: dp, ik
   implicit none
   private
-  public :: cell_grid, make_grid, build_cell_list, candidate_ranges, neighbours_of
+  public :: cell_grid, make_grid, build_cell_list, grid_and_cell_list, candidate_ranges, neighbours_of
 
   !> Uniform cell grid covering the domain.
   type :: cell_grid
@@ -42,6 +42,20 @@ contains
     status = 0
     if (ncell1 < ncx*ncz + 1) status = -1
   end subroutine make_grid
+
+  !> make_grid then build_cell_list, as every api.f90 routine that takes a bare grid does:
+  !> status -1 (cell_start too short), the index of a particle outside the grid, or 0.
+  subroutine grid_and_cell_list(ncell1, xmin, zmin, cell_size, ncx, ncz, n, x, z, cell_of, cell_start, order, &
+                                grid, status)
+    integer(ik), intent(in) :: ncell1, ncx, ncz, n
+    real(dp), intent(in) :: xmin, zmin, cell_size, x(*), z(*)
+    integer(ik), intent(out) :: cell_of(*), cell_start(*), order(*)
+    type(cell_grid), intent(out) :: grid
+    integer(ik), intent(out) :: status
+    call make_grid(ncell1, xmin, zmin, cell_size, ncx, ncz, grid, status)
+    if (status /= 0) return
+    call build_cell_list(n, x, z, grid, cell_of, cell_start, order, status)
+  end subroutine grid_and_cell_list
 
   !> Bin n particles into the grid and sort them by cell.
   !>
