@@ -78,3 +78,25 @@ def test_a_run_file_without_the_attributes_reads_as_unknown(tank, tmp_path):
     assert r.steps is None and r.sweeps is None and r.particles is None
     assert math.isnan(r.wall_seconds) and math.isnan(r.cpu_seconds) and math.isnan(r.steady_time)
     np.testing.assert_array_equal(r.series["E_pot"], tank.series["E_pot"])
+
+
+def test_the_two_depths_are_recorded_apart(tmp_path):
+    """The run file records the key depth (it set dx) and the reference depth (it scales t*)
+    under their own names; a file from before the split, whose "depth" was the reference
+    depth, reads the same."""
+    import shutil
+
+    scene = weirsph.load_scene("hydrostatic_tank", resolution=10, t_end=0.01, output_interval=0.01, depth=0.25)
+    r = weirsph.run(scene, out=tmp_path / "run", quiet=True, threads=1)
+    assert r.parameters["depth"] == 0.25 and r.parameters["dx"] == pytest.approx(0.025)
+    assert r.reference_depth == r.parameters["reference_depth"] == pytest.approx(0.5)  # the 0.5 m water block
+    g = math.hypot(r.parameters["gx"], r.parameters["gz"])
+    np.testing.assert_allclose(r.t_star, r.series["time"] * math.sqrt(g / 0.5), rtol=1e-15)
+    old = tmp_path / "old.h5"
+    shutil.copy(r.path, old)
+    with h5py.File(old, "a") as f:
+        prm = f["parameters"].attrs
+        prm["depth"] = prm["reference_depth"]
+        del prm["reference_depth"]
+    assert weirsph.Result(old).reference_depth == r.reference_depth
+    np.testing.assert_array_equal(weirsph.Result(old).t_star, r.t_star)

@@ -43,7 +43,7 @@ class Result:
         vertical profiles of the probes
     series_attrs : dict of name -> array: constants of the series, e.g. ``nappe_X`` (bin centres
         of the nappe envelopes) and ``<profile>_z`` (elevations of a profile's points [m])
-    parameters : dict of resolved parameters (dx, c0, depth, ...)
+    parameters : dict of resolved parameters (dx, c0, depth, reference_depth, ...)
     status : 'complete', 'interrupted', 'unstable' or 'running' (killed)
     message : why the run stopped early (the instability or the interruption), else ''
     summary : the run's one-line summary as printed at its end ('' if it never ended)
@@ -113,10 +113,18 @@ class Result:
             return Frame(time=float(g.attrs["time"]), step=int(g.attrs["step"]), **data)
 
     @property
+    def reference_depth(self) -> float:
+        """H_ref [m], the depth that scales t*, c0 = "auto" and the repulsion: the larger of
+        the scene's depth and its tallest fluid block (files written before the parameter
+        had its own name store it as "depth")."""
+        prm = self.parameters
+        return float(prm["reference_depth"] if "reference_depth" in prm else prm["depth"])
+
+    @property
     def t_star(self) -> np.ndarray:
-        """Dimensionless time t* = t sqrt(g/H) of the series."""
+        """Dimensionless time t* = t sqrt(g/H_ref) of the series."""
         g = math.hypot(self.parameters["gx"], self.parameters["gz"])
-        return self.series["time"] * math.sqrt(g / self.parameters["depth"])
+        return self.series["time"] * math.sqrt(g / self.reference_depth)
 
     def energy_drift(self) -> np.ndarray:
         """[E_pot(t) - E_pot(0)] / E_pot(0) of the series (fraction, not %)."""

@@ -50,7 +50,7 @@ def animate(result, out: str | os.PathLike | None = None, fps: int = 10, every: 
     path.parent.mkdir(parents=True, exist_ok=True)
     prm = result.parameters
     dx = float(prm["dx"])
-    H = float(prm["depth"])
+    H = result.reference_depth
     g = geo.gravity(result)
     scale, clabel = pressure_scale(result)
     ks = list(range(0, len(result), every))

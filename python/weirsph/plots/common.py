@@ -47,7 +47,7 @@ def time_tag(t: float) -> str:
 def pressure_scale(result):
     """(scale, colour-bar label) of the pressure colouring: p/(rho0 g H), or plain p without gravity."""
     prm = result.parameters
-    scale = float(prm["rho0"]) * geo.gravity(result) * float(prm["depth"])
+    scale = float(prm["rho0"]) * geo.gravity(result) * result.reference_depth
     if scale > 0:
         return scale, r"$p\,/\,(\rho_0\, g\, H)$"
     return 1.0, "p [Pa]"

@@ -52,7 +52,7 @@ def _draw_snapshot(result, k: int, path: Path) -> Path:
     prm = result.parameters
     fr = result.frame(k)
     dx = float(prm["dx"])
-    H = float(prm["depth"])
+    H = result.reference_depth
     g = geo.gravity(result)
     scale, clabel = pressure_scale(result)
     pstar = fr.p / scale
