@@ -15,8 +15,9 @@
 !>   dummy wall     weights W_bf; V_b = dx^2; velocity zero (walls at rest), or with the
 !>                  laminar viscosity the no-slip velocity u_b = -sum_f u_f W_bf / sum_f W_bf
 !>                  (Adami, Hu & Adams 2012, eq. 22 for a wall at rest: the fluid's velocity
-!>                  mirrored, so that it vanishes at the wall face); a dummy with no source in
-!>                  reach has p = 0, rho = rho0, u = 0
+!>                  mirrored, so that it vanishes at the wall face; every term reads it, the
+!>                  continuity equation's velocity divergence too); a dummy with no source
+!>                  in reach has p = 0, rho = rho0, u = 0
 !>   inflow buffer  weights W_bf V_f; V_b = m_b/rho_b; velocity prescribed (untouched); a
 !>                  buffer particle with no source in reach keeps the state Python gave it
 !>                  (hydrostatic in the imposed depth) and the aux fields of the EOS

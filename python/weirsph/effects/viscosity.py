@@ -2,8 +2,9 @@
 kinematic viscosity ``nu`` > 0 [m^2/s].
 
 The term itself is ``viscous_pair`` in ``fortran/pair_terms.f90``; with it the dummy walls
-carry the no-slip velocity (``fortran/boundary_pressure.f90``) and the step obeys
-dt <= 0.125 d^2/nu (``fortran/time_stages.f90``).  Off by default (nu = 0): a scene without
+carry the no-slip velocity (``fortran/boundary_pressure.f90``; it is their velocity in
+every term, so the continuity equation's velocity divergence next to a wall sees it too)
+and the step obeys dt <= 0.125 d^2/nu (``fortran/time_stages.f90``).  Off by default (nu = 0): a scene without
 it runs none of it.
 """
 
