@@ -68,3 +68,45 @@ def test_inflow_imposes_q_exactly_when_depth_is_off_lattice():
     rows = inflow.n_rows(0.21)
     assert rows == 10
     assert abs(inflow.velocity(0.0) * rows * scene.dx - 0.1) < 1e-12
+
+
+def test_fluid_flowing_back_over_the_threshold_leaves_the_domain():
+    """Fluid back over x_in (a reflected wave at the inflow) is deleted there and counted;
+    it does not stay in the buffer, where it would decompress and clump."""
+    import numpy as np
+
+    from weirsph.particles import FLUID
+
+    sim = Simulation(compile_scene(weirsph.load_scene("open_channel", resolution=10)))
+    inflow = inflow_of(sim)
+    for _ in range(5):
+        sim.step(1.0)
+    s = sim.store
+    first = np.flatnonzero((s.kinds == FLUID) & (s.x < inflow.x_in + inflow.dx))
+    assert first.size >= 8
+    moved = first[::2]  # every other particle of the first column, back over the threshold
+    s.x[moved] = inflow.x_in - 0.3 * inflow.dx
+    s.u[moved] = -0.5
+    deleted = inflow.deleted
+    sim.step(1.0)
+    assert not np.any((s.kinds == FLUID) & (s.x < inflow.x_in))
+    assert inflow.returned == moved.size
+    assert inflow.deleted - deleted == moved.size  # a constant depth deletes no buffer row
+    assert sim.sample(sim.last_dt)["inflow_returned"] == moved.size
+    sim.check_bookkeeping()
+    for _ in range(20):
+        sim.step(1.0)
+    assert inflow.returned == moved.size  # no further fluid flows back
+    sim.check_bookkeeping()
+
+
+def test_checkpoint_state_without_returned_loads():
+    """A checkpoint written before the ``returned`` count (no fluid flowed back then) loads."""
+    sim = Simulation(compile_scene(weirsph.load_scene("open_channel", resolution=10)))
+    inflow = inflow_of(sim)
+    state = inflow.state_dict()
+    assert state["returned"] == 0
+    del state["returned"]
+    inflow.returned = 7
+    inflow.load_state_dict(state)
+    assert inflow.returned == 0

@@ -41,15 +41,17 @@ CASES = {
 #: sharp_crested_weir updated when the nappe probe moved to the free-surface estimator
 #: (analysis/free_surface.py), gained its pool probe and averaged q_up and q_out over reaches,
 #: and stopped counting a solid as water under the lower nappe: its store and every other
-#: series are bitwise those of before
+#: series are bitwise those of before; open_channel and sharp_crested_weir updated when the
+#: inflow buffer gained its ``inflow_returned`` series (fluid flowing back over the threshold
+#: is deleted): no particle flows back in these cases, their stores are bitwise unchanged
 DIGESTS = {
     "dam_break": "f1e781d031bd42a3",
     "dam_break_symplectic": "9c6fac0ef407dceb",
     "draining_tank": "7a9d7fe0b34389c2",
     "hydrostatic_tank": "a275c7d3f6a13908",
     "hydrostatic_tank_uncorrected": "07af8b76fa557cad",
-    "open_channel": "9f978122845bb009",
-    "sharp_crested_weir": "64b7b5672443034f",
+    "open_channel": "01a4fb943056ee8d",
+    "sharp_crested_weir": "bc4507a44cb3351a",
     "tank_with_step": "29ae36c078997da7",
     "weir_gate": "66a846b018170ab8",
 }

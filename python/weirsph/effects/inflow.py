@@ -30,15 +30,22 @@ class InflowBuffer(Effect):
     measured at level_x inside the domain (relaxed over level_time), so the discharge is
     imposed and the upstream level is a result.  The right-hand side extrapolates the
     buffer's pressure from the fluid next to it (the ``inflow_pressure`` term).
+
+    Fluid that flows back over the threshold (x < x_in: a transient's reflected wave at the
+    inflow) leaves the domain there and is deleted (``returned``, also in ``deleted``).  Left
+    in the buffer, such a particle is pushed by the buffer's pressure towards the void at its
+    upstream end, where it decompresses below the reference density; several of them then
+    attract one another (tensile instability), collapse into one point and leave the domain
+    upstream (seen at H/dx = 80 on the weir, t = 4.6 s).
     """
 
     name = "inflow_buffer"
     terms = frozenset({"inflow_pressure"})
     adds_energy = True
-    series_names = ("inflow_depth", "inflow_velocity", "inflow_buffer_count")
+    series_names = ("inflow_depth", "inflow_velocity", "inflow_buffer_count", "inflow_returned")
     # the rows' phases are the buffer particles' positions (in the store); H carries the
     # relaxation state of a measured depth
-    state_keys = ("H", "velocity_now", "injected", "deleted")
+    state_keys = ("H", "velocity_now", "injected", "deleted", "returned")
 
     def __init__(self, compiled):
         super().__init__(compiled)
@@ -57,6 +64,7 @@ class InflowBuffer(Effect):
         self.H = math.nan if self.measured else table_value(spec["depth"], 0.0)
         self.injected = 0
         self.deleted = 0
+        self.returned = 0
         self.velocity_now = math.nan
 
     def start(self, sim) -> None:
@@ -111,6 +119,13 @@ class InflowBuffer(Effect):
             self.H = table_value(self.spec["depth"], t)
         self.velocity_now = self.velocity(t)
         kind = s.kinds
+        # fluid back over the threshold leaves through the inflow section
+        back = np.flatnonzero((kind == FLUID) & (s.x < self.x_in))
+        if back.size:
+            n_back = s.delete(back)
+            self.returned += n_back
+            self.deleted += n_back
+            kind = s.kinds
         buf = kind == INFLOW
         # buffer particles past the threshold become fluid; their rows get a new particle
         crossed = np.flatnonzero(buf & (s.x >= self.x_in))
@@ -147,4 +162,9 @@ class InflowBuffer(Effect):
             "inflow_depth": self.H,
             "inflow_velocity": self.velocity(sim.t),
             "inflow_buffer_count": float(sim.store.count(INFLOW)),
+            "inflow_returned": float(self.returned),
         }
+
+    def load_state_dict(self, state: dict) -> None:
+        # checkpoints written before fluid flowing back was deleted hold no ``returned``
+        super().load_state_dict({"returned": 0, **state})

@@ -57,7 +57,8 @@ __all__ = ["SceneError", "Key", "Integrator", "INTEGRATORS", "RESERVED_SERIES", 
 #: series every run writes (solver.SERIES) and those of the built-in effects: probe names must differ
 RESERVED_SERIES = (
     "time", "step", "dt", "E_pot", "E_kin", "max_drho", "n_fluid", "n_total", "n_present", "n_injected",
-    "n_deleted", "inflow_depth", "inflow_velocity", "inflow_buffer_count", "outflow_buffer_count",
+    "n_deleted", "inflow_depth", "inflow_velocity", "inflow_buffer_count", "inflow_returned",
+    "outflow_buffer_count",
 )
 
 
