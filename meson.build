@@ -80,6 +80,7 @@ py.install_sources(
   'python/weirsph/io/__init__.py',
   'python/weirsph/io/output.py',
   'python/weirsph/io/checkpoint.py',
+  'python/weirsph/io/rundir.py',
   subdir: 'weirsph/io',
 )
 py.install_sources(

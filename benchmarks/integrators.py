@@ -36,7 +36,7 @@ def one_run(integrator: str, resolution: float, t_star: float, courant: float | 
     start = time.perf_counter()
     event = ""
     try:
-        weirsph.run(scene, out=tag, threads=threads, quiet=True)
+        weirsph.run(scene, out=tag, threads=threads, quiet=True, overwrite=True)
     except weirsph.InstabilityError as e:
         event = str(e)
     wall = time.perf_counter() - start

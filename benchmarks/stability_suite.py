@@ -52,7 +52,7 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|")
     for name, make in cases.items():
         t0 = time.perf_counter()
-        r = weirsph.run(make(), out=f"{a.out}/{name}", quiet=True)
+        r = weirsph.run(make(), out=f"{a.out}/{name}", quiet=True, overwrite=True)
         wall = time.perf_counter() - t0
         try:
             assert_stable(r)
@@ -65,7 +65,7 @@ def main() -> None:
     for name, make in MEANT_TO_FAIL.items():
         t0 = time.perf_counter()
         try:
-            weirsph.run(make(None if a.long else 6.0), out=f"{a.out}/{name}", quiet=True)
+            weirsph.run(make(None if a.long else 6.0), out=f"{a.out}/{name}", quiet=True, overwrite=True)
             verdict = "not stopped"
         except weirsph.InstabilityError as e:
             verdict = f"stopped: {e}".split("; frames")[0]

@@ -33,7 +33,7 @@ def one_run(resolution: float, correction: bool, t_star: float, out: str, thread
     start = time.perf_counter()
     event = ""
     try:
-        weirsph.run(scene, out=tag, threads=threads)
+        weirsph.run(scene, out=tag, threads=threads, overwrite=True)
     except weirsph.InstabilityError as e:
         event = str(e)
     wall = time.perf_counter() - start

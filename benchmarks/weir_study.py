@@ -40,7 +40,7 @@ def weir(resolution, start, out, threads, t_end, integrator=None, plate_layers=N
     t0 = time.perf_counter()
     tag = f"weir_res{resolution:g}_{start}" + (f"_{integrator}" if integrator else "")
     tag += f"_plate{plate_layers}" if plate_layers is not None else ""
-    r = weirsph.run(scene, out=f"{out}/{tag}", threads=threads)
+    r = weirsph.run(scene, out=f"{out}/{tag}", threads=threads, overwrite=True)
     row = weir_row(r, time.perf_counter() - t0)
     print(json.dumps(row), flush=True)
     return row
@@ -100,7 +100,7 @@ def bins_table(r, every=5, from_frames=False):
 def drain(resolution, correction, out, threads):
     scene = weirsph.load_scene("draining_tank", resolution=resolution, t_end=8.0, hydrostatic_correction=correction)
     t0 = time.perf_counter()
-    r = weirsph.run(scene, out=f"{out}/drain_res{resolution:g}_{'corr' if correction else 'nocorr'}", threads=threads)
+    r = weirsph.run(scene, out=f"{out}/drain_res{resolution:g}_{'corr' if correction else 'nocorr'}", threads=threads, overwrite=True)
     wall = time.perf_counter() - t0
     # Gamma assumes a horizontal surface; the release starts the tank sloshing, so the head is
     # averaged over one period of the first sloshing mode (weirsph.studies.accuracy_cost.drain_figures)
@@ -120,7 +120,7 @@ def cost(resolution, out, threads):
         for corr in (True, False, True, False):
             scene = weirsph.load_scene(name, hydrostatic_correction=corr, **kw)
             t0 = time.perf_counter()
-            r = weirsph.run(scene, out=f"{out}/cost_{name}_{corr}", threads=threads, quiet=True)
+            r = weirsph.run(scene, out=f"{out}/cost_{name}_{corr}", threads=threads, quiet=True, overwrite=True)
             wall = time.perf_counter() - t0
             # the two runs differ in steps and particles (the physics differs), so the cost of
             # the term itself is the time per particle-step

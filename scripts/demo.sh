@@ -7,15 +7,15 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 export PATH="$PWD/.venv/bin:$PATH"
-weirsph run hydrostatic_tank --out runs/hydrostatic_tank
+weirsph run hydrostatic_tank --out runs/hydrostatic_tank --overwrite
 # Without the correction (Ferrari's original diffusion) the tank swells spuriously; the
 # instability detector would stop it at t* = 25 (2 % energy growth), so its energy check is
 # switched off here to show the swelling over the whole run.
-weirsph run hydrostatic_tank --out runs/hydrostatic_tank_uncorrected --set hydrostatic_correction=false \
+weirsph run hydrostatic_tank --out runs/hydrostatic_tank_uncorrected --overwrite --set hydrostatic_correction=false \
         --set stability.max_energy_growth=0
 weirsph plot runs/hydrostatic_tank/run.h5 runs/hydrostatic_tank_uncorrected/run.h5 --out runs/hydrostatic_tank
 ls runs/hydrostatic_tank/*.png
-weirsph run sharp_crested_weir --out runs/sharp_crested_weir --set resolution=20
+weirsph run sharp_crested_weir --out runs/sharp_crested_weir --overwrite --set resolution=20
 weirsph plot runs/sharp_crested_weir/run.h5 --out runs/sharp_crested_weir
 python benchmarks/weir_study.py analyse runs/sharp_crested_weir/run.h5
 ls runs/sharp_crested_weir/*.png

@@ -195,7 +195,8 @@ def test_python_api_driver_script(tmp_path):
     proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, env=ENV, timeout=120)
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.strip().splitlines()
-    assert SUMMARY.match(lines[0])  # weirsph.run prints the same summary line as the CLI
+    # weirsph.run prints the same lines as the CLI: the problem's size, then the summary
+    assert lines[0].startswith("weirsph: hydrostatic_tank: about ") and SUMMARY.match(lines[1])
     tag, n, e0, drift_pc, frames, status = lines[-1].split()
     assert tag == "RESULT" and status == "complete" and int(frames) == 3
     assert int(n) >= 3

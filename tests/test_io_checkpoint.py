@@ -597,7 +597,7 @@ def test_resume_refuses_a_run_that_is_still_going(tmp_path):
         proc.kill()
         proc.communicate()
     assert again.returncode == 2, again.stderr
-    assert f"{out / 'run.h5'}: cannot be opened for appending; is its run still going?" in again.stderr
+    assert f"a run is in progress in {out} (pid {proc.pid})" in again.stderr
 
 
 def test_checkpoint_every_must_be_a_number_of_seconds(tmp_path):
@@ -614,7 +614,7 @@ def test_a_new_run_discards_the_checkpoint_of_the_run_it_replaces(resumable):
     out = resumable
     assert (out / checkpoint.NAME).is_file()
     proc = run_cli("run", "hydrostatic_tank", "--set", "resolution=10", "--set", "t_end=0.01", "--threads", "1",
-                   "--no-progress", "--out", out)
+                   "--no-progress", "--out", out, "--overwrite")
     assert proc.returncode == 0, proc.stderr
     assert not (out / checkpoint.NAME).exists()
 

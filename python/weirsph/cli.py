@@ -3,7 +3,7 @@
 ::
 
     weirsph run SCENE --out DIR [--set KEY=VALUE ...] [--threads N] [--checkpoint-every SECONDS]
-                [--progress | --no-progress]
+                [--progress | --no-progress] [--overwrite]
     weirsph resume DIR [--t-end T] [--threads N] [--checkpoint-every SECONDS] [--progress | --no-progress]
     weirsph scenes
     weirsph plot DIR/run.h5 [MORE_RUNS ...] [--out DIR] [--time T]
@@ -18,7 +18,9 @@
 SCENE is a built-in scene name (``weirsph scenes`` lists them) or a TOML file.  ``--set``
 overrides any scene value, e.g. ``--set resolution=30 --set t_end=2.5
 --set hydrostatic_correction=false`` (resolution means H/dx, t_end is in seconds).
-``run`` writes DIR/run.h5 and DIR/run.xdmf and ends with one summary line; with
+``run`` claims DIR (a second run into it while one is going is refused, and so is a run into
+a DIR that holds one already, unless ``--overwrite``), prints the problem's size (particles,
+memory, frames, output), writes DIR/run.h5 and DIR/run.xdmf and ends with one summary line; with
 ``--checkpoint-every`` it also keeps DIR/checkpoint.h5 (the whole state, rewritten
 atomically that many wall-clock seconds apart and at the end), from which ``resume``
 continues the run after a kill or a crash, appending to DIR/run.h5.  An unstable run leaves
@@ -35,10 +37,12 @@ and integrator and writes the error against CPU time with its Pareto front, DIR/
 study.md and study.png (:mod:`weirsph.studies.accuracy_cost`).
 
 Errors print one line ``weirsph: error: ...`` on stderr, never a traceback, and exit with
-2 (bad scene, bad option or unreadable run file), 3 (the run went unstable), 4 (a sweep
+2 (bad scene, bad option, unreadable run file, a DIR in use or holding a run, a problem too
+large for the machine), 3 (the run went unstable), 4 (a sweep
 finished but some of its runs failed; the table names their errors), 130 (interrupted by
 Ctrl-C or SIGTERM; the frames written so far are kept) or 1 (the operating system refused,
-e.g. the output directory cannot be written).
+e.g. the output directory cannot be written, or the disk filled: the run file is then closed
+with status 'failed' and the last good state checkpointed where space allows).
 """
 
 from __future__ import annotations
@@ -110,6 +114,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "(0: after every step)")
     r.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="show a progress bar on stderr (default: only when stderr is a terminal)")
+    r.add_argument("--overwrite", action="store_true",
+                   help="replace a run already in DIR (without it such a run is kept and the new one refused); "
+                        "its files are removed only once the new run has been built")
 
     rs = sub.add_parser("resume", help="continue a run from DIR/checkpoint.h5",
                         description="Continue the run in DIR from DIR/checkpoint.h5, appending to DIR/run.h5. "
@@ -294,7 +301,7 @@ def _cmd_run(args) -> int:
     if args.assignments:
         scene = apply_overrides(scene, args.assignments)
     run(scene, args.out, progress=args.progress, threads=args.threads,
-        checkpoint_every=args.checkpoint_every)  # prints the summary line
+        checkpoint_every=args.checkpoint_every, overwrite=args.overwrite)  # prints the summary line
     return EXIT_OK
 
 
@@ -440,6 +447,13 @@ def _run_dir(args) -> str:
     return {"run": getattr(args, "out", ""), "resume": getattr(args, "dir", "")}.get(args.command, "")
 
 
+def _ignore_interrupts() -> None:
+    import signal
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)
+
+
 def _fail(message: str, code: int) -> int:
     message = " ".join(str(message).split())  # one line, whatever the exception text holds
     print(f"weirsph: error: {message}", file=sys.stderr, flush=True)
@@ -460,7 +474,8 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_INPUT
 
     # imported here so that `weirsph --help` does not load the compiled core
-    from .io.output import RunFileError
+    from .io.output import RunFileError, WriteFailed
+    from .io.rundir import RunDirectoryError
     from .scene import SceneError
     from .solver import InstabilityError, RunInterrupted
 
@@ -468,8 +483,16 @@ def main(argv: list[str] | None = None) -> int:
         return COMMANDS[args.command](args)
     except SceneError as e:
         return _fail(e, EXIT_INPUT)
-    except RunFileError as e:
+    except (RunFileError, RunDirectoryError) as e:
         return _fail(e, EXIT_INPUT)
+    except WriteFailed as e:
+        out = _run_dir(args)
+        where = ""
+        if out:
+            where = f"; {Path(out) / 'run.h5'} keeps the frames written before it (status failed)"
+            if (Path(out) / "checkpoint.h5").is_file():
+                where += f", the last good state is in {Path(out) / 'checkpoint.h5'}"
+        return _fail(f"{e}{where}", EXIT_OS)
     except InstabilityError as e:
         out = _run_dir(args)
         where = f"; frames written before it are kept in {out}" if out else ""
@@ -477,12 +500,14 @@ def main(argv: list[str] | None = None) -> int:
             where += f", the last good state in {Path(out) / 'checkpoint.h5'}"
         return _fail(f"{e}{where}", EXIT_UNSTABLE)
     except RunInterrupted as e:
+        _ignore_interrupts()  # the run's files are closed: a further Ctrl-C must not end us by signal
         out = _run_dir(args)
         where = f" in {out}" if out else ""
         if out and (Path(out) / "checkpoint.h5").is_file():
             where += f"; 'weirsph resume {out}' continues it"
         return _fail(f"{e}{where}", EXIT_INTERRUPT)
     except KeyboardInterrupt:
+        _ignore_interrupts()
         return _fail("interrupted", EXIT_INTERRUPT)
     except BrokenPipeError:  # e.g. `weirsph scenes | head -1`: the reader went away
         import os

@@ -103,6 +103,76 @@ class Compiled:
         }
 
 
+#: peak bytes of compile_scene per cell of its padded lattice (coordinates, masks and the
+#: solids' tests: 94 to 237 B measured over the built-in scenes with tracemalloc)
+BYTES_PER_LATTICE_CELL = 250
+#: bytes per particle of a running simulation (the store at up to twice its particles, the
+#: effects' masks: 730 to 911 B measured over the built-in scenes)
+BYTES_PER_PARTICLE = 1000
+#: bytes per particle of an output frame: x, z, u, w, rho, p (float64), kind (int32) and
+#: the (n, 2) positions of the XDMF geometry (weirsph.io.output)
+FRAME_BYTES_PER_PARTICLE = 6 * 8 + 4 + 2 * 8
+
+
+@dataclass(frozen=True)
+class ProblemSize:
+    """What a scene will ask of the machine, estimated from its geometry alone, before
+    anything is allocated (:func:`estimate_problem`)."""
+
+    dx: float
+    lattice_cells: int  #: cells of the lattice compile_scene builds (the domain, padded)
+    particles: int      #: fluid, wall dummies and buffers at the start, about
+    frames: int         #: output frames up to t_end
+    memory_bytes: int   #: peak memory, about
+    output_bytes: int   #: the run file up to t_end, about (less if a steady stop ends it)
+
+    def line(self) -> str:
+        return (f"about {self.particles:,} particles (dx = {self.dx:.4g} m), {_size(self.memory_bytes)} of memory; "
+                f"{self.frames:,} frames, about {_size(self.output_bytes)} of output")
+
+
+def _size(n: float) -> str:
+    for unit, k in (("TiB", 40), ("GiB", 30), ("MiB", 20), ("KiB", 10)):
+        if n >= 2**k:
+            return f"{n / 2**k:.3g} {unit}"
+    return f"{n:.0f} B"
+
+
+def estimate_problem(scene: Scene) -> ProblemSize:
+    """The problem size of a validated scene from its geometry: fluid blocks' areas over
+    dx^2, ``wall_layers`` dummies along each solid's perimeter inside the domain, the
+    buffers' columns; memory from the larger of compile_scene's lattice and the running
+    store.  Cheap whatever dx (no array is built), so that a scene too large for the
+    machine is refused before it is allocated."""
+    dx = scene.dx
+    (x0, x1), (z0, z1) = scene["domain"]["x"], scene["domain"]["z"]
+    domain = Rect(x0, x1, z0, z1)
+    pad = int(scene["wall_layers"]) + 1
+    cells = (math.ceil((x1 - x0) / dx) + 2 * pad) * (math.ceil((z1 - z0) / dx) + 2 * pad)
+    shapes = [FluidShape(b) for b in scene["fluid"]]
+    solids = scene.solids(0.0)
+    fluid = sum(max(f.bounds().overlap_area(domain) - sum(f.overlap_area(s) for s in solids), 0.0) for f in shapes)
+    fluid /= dx * dx
+    layers = int(scene["wall_layers"])
+    walls = 0.0
+    for s in solids:  # wall_layers dummies behind each face inside the domain
+        b = s.bounds()
+        w = max(min(b.x1, x1) - max(b.x0, x0), 0.0)
+        h = max(min(b.z1, z1) - max(b.z0, z0), 0.0)
+        inner = [x0 + dx / 2 < b.x0, b.x1 < x1 - dx / 2, z0 + dx / 2 < b.z0, b.z1 < z1 - dx / 2]
+        walls += (h * (inner[0] + inner[1]) + w * (inner[2] + inner[3])) * layers / dx
+    buffers = 0.0
+    for key in ("inflow", "outflow"):
+        spec = scene[key]
+        if spec is not None:
+            buffers += int(spec["layers"]) * (z1 - z0) / dx
+    particles = int(fluid + walls + buffers) + 1
+    frames = int(math.ceil(float(scene["t_end"]) / float(scene["output_interval"]) - 1e-9)) + 1  # and t = 0
+    memory = max(BYTES_PER_LATTICE_CELL * cells, BYTES_PER_PARTICLE * particles)
+    return ProblemSize(dx=dx, lattice_cells=cells, particles=particles, frames=frames, memory_bytes=int(memory),
+                       output_bytes=int(frames * particles * FRAME_BYTES_PER_PARTICLE))
+
+
 def lattice(scene: Scene, pad: int = 0):
     """Cell centres (xc, zc, 2-D arrays indexed [i, k]) of the scene's lattice, ``pad`` cells
     beyond the domain on every side.

@@ -27,8 +27,9 @@ import numpy as np
 
 from . import core
 from .io import checkpoint
-from .compile import Compiled, compile_scene, wall_dummies
-from .io.output import RunFileError, RunWriter
+from .compile import Compiled, ProblemSize, compile_scene, estimate_problem, wall_dummies
+from .io.output import RunFileError, RunWriter, WriteFailed
+from .io.rundir import RunDirectory
 from .effects import build_effects
 from .particles import FLUID, INFLOW, OUTFLOW, WALL, WALL_FIRST
 from .progress import ProgressBar
@@ -438,8 +439,74 @@ def _check_scene_round_trip(scene: Scene) -> None:
                          f"({again.get(key)!r}), so a checkpoint could not restore it")
 
 
+def available_memory() -> int:
+    """Bytes of memory this process may still take: MemAvailable, or less under a cgroup limit."""
+    avail = math.inf
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    avail = int(line.split()[1]) * 1024
+                    break
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        limit = Path("/sys/fs/cgroup/memory.max").read_text().strip()
+        if limit != "max":
+            used = int(Path("/sys/fs/cgroup/memory.current").read_text())
+            avail = min(avail, int(limit) - used)
+    except (OSError, ValueError):
+        pass
+    if avail is math.inf:  # not Linux: no refusal on memory
+        return 2**62
+    return int(avail)
+
+
+def check_problem_size(scene: Scene, out: str | os.PathLike | None = None, memory: int | None = None) -> ProblemSize:
+    """The scene's :class:`weirsph.compile.ProblemSize`; a :class:`weirsph.scene.SceneError`
+    naming the numbers and the key to change if it needs more memory than is available
+    (``memory`` [bytes], default :func:`available_memory`) or more disk than ``out``'s file
+    system has free."""
+    from .compile import _size
+    from .scene import SceneError
+
+    size = estimate_problem(scene)
+    memory = available_memory() if memory is None else memory
+    if size.memory_bytes > memory:
+        (x0, x1), (z0, z1) = scene["domain"]["x"], scene["domain"]["z"]
+        raise SceneError(
+            f"resolution = {scene['resolution']:g}, depth = {scene['depth']:g} m, domain {x1 - x0:.3g} x "
+            f"{z1 - z0:.3g} m: the run needs about {_size(size.memory_bytes)} of memory ({size.lattice_cells:.3g} "
+            f"lattice cells at dx = depth/resolution = {size.dx:.3g} m, about {size.particles:.3g} particles), "
+            f"more than the {_size(memory)} available; lower 'resolution' or shrink 'domain'"
+        )
+    if out is not None:
+        import shutil
+
+        probe = Path(out)
+        while not probe.exists() and probe != probe.parent:
+            probe = probe.parent
+        try:
+            free = shutil.disk_usage(probe).free
+        except OSError:
+            free = None
+        if free is not None and size.output_bytes > free:
+            raise SceneError(
+                f"output_interval = {scene['output_interval']:g} s: {size.frames:,} frames of about "
+                f"{size.particles:,} particles need about {_size(size.output_bytes)} in {out}, more than the "
+                f"{_size(free)} free there; raise 'output_interval', shorten 't_end' or write elsewhere"
+            )
+    return size
+
+
+def _reserve_bytes(size: ProblemSize) -> int:
+    """Space set aside for closing a run whose disk filled: a checkpoint of the last good
+    state (about 250 B a particle, twice for growth) and 1 MiB for the run file's close."""
+    return int(min(max(4 << 20, (1 << 20) + 2 * 250 * size.particles), 256 << 20))
+
+
 def run(scene: Scene, out: str | os.PathLike, progress: bool | None = None, threads: int | None = None,
-        quiet: bool = False, checkpoint_every: float | None = None, on_progress=None):
+        quiet: bool = False, checkpoint_every: float | None = None, on_progress=None, overwrite: bool = False):
     """Run a scene to its t_end, writing ``out/run.h5`` and ``out/run.xdmf``.
 
     ``on_progress(t, steps)``, if given, is called after every step with the time [s] and
@@ -453,21 +520,36 @@ def run(scene: Scene, out: str | os.PathLike, progress: bool | None = None, thre
     last good state: that of the last /series sample, which passed every check) and
     :class:`RunInterrupted` on Ctrl-C or SIGTERM (status 'interrupted'; with checkpoints,
     ``out/checkpoint.h5`` holds the state of the last sample).
+
+    The directory is claimed first (:class:`weirsph.io.rundir.RunDirectory`): a run in
+    progress there, or (without ``overwrite``) a run there already, raises
+    :class:`weirsph.io.rundir.RunDirectoryError` and nothing is touched; the problem size is
+    checked before anything is allocated (:func:`check_problem_size`).  A write that fails
+    (disk full, quota) raises :class:`weirsph.io.output.WriteFailed` after closing the run
+    file with status 'failed' and checkpointing the last good state where space allows.
     """
     every = _checkpoint_interval(checkpoint_every)
     if every is not None:
         _check_scene_round_trip(scene)
-    compiled = compile_scene(scene)
-    previous_threads = _use_threads(threads, compiled.store.n)
+    size = check_problem_size(scene, out)  # before anything is allocated or written
+    claim = RunDirectory.claim(out, overwrite=overwrite, reserve_bytes=_reserve_bytes(size))
     try:
-        sim = Simulation(compiled)
-        writer = RunWriter(out, compiled, sim.series_names, sim.series_widths, sim.series_constants)
-    except BaseException:
-        set_threads(previous_threads)
-        raise
-    checkpoint.discard(writer.dir)  # it belonged to the run file just replaced
-    loop = _Loop(sim, writer, every, next_series=float(compiled.scene["series_interval"]), on_progress=on_progress)
-    return loop.execute(fresh=True, progress=progress, quiet=quiet, previous_threads=previous_threads)
+        compiled = compile_scene(scene)
+        previous_threads = _use_threads(threads, compiled.store.n)
+        try:
+            sim = Simulation(compiled)
+            claim.clear_previous()  # the run built: only now is the run it replaces removed
+            writer = RunWriter(out, compiled, sim.series_names, sim.series_widths, sim.series_constants)
+        except BaseException:
+            set_threads(previous_threads)
+            raise
+        if not quiet:
+            print(f"weirsph: {scene.name}: {size.line()} in {claim.path}", flush=True)
+        loop = _Loop(sim, writer, every, next_series=float(compiled.scene["series_interval"]),
+                     on_progress=on_progress, claim=claim)
+        return loop.execute(fresh=True, progress=progress, quiet=quiet, previous_threads=previous_threads)
+    finally:
+        claim.release()
 
 
 def resume(directory: str | os.PathLike, t_end: float | None = None, progress: bool | None = None,
@@ -498,35 +580,46 @@ def resume(directory: str | os.PathLike, t_end: float | None = None, progress: b
             f"give a later end time (--t-end T) to continue the run"
         )
     every = _checkpoint_interval(checkpoint_every) if checkpoint_every is not None else ckpt.checkpoint_every
-    compiled = compile_scene(scene)
-    previous_threads = _use_threads(threads, compiled.store.n)  # the default of the run's start
+    size = check_problem_size(scene)
+    claim = RunDirectory.claim(directory, resume=True, reserve_bytes=_reserve_bytes(size))
     try:
-        sim = Simulation(compiled)
-        checkpoint.restore(ckpt, sim)
-        if ckpt.reason == "end" and sim.stop_requested():
-            if t_end is None:
-                raise RunFileError(
-                    f"{ckpt.path}: the run stopped at steady state at t = {ckpt.t:.6g} s; give a later end "
-                    "time (--t-end T) to run on and average longer"
-                )
-            for e in sim.effects:  # run on past the steady stop, which stays recorded
-                e.release_stop()
-        checkpoint.check_run_file(directory, ckpt, sim.series_names, sim.series_widths)
-        writer = RunWriter.append_to(directory, compiled, ckpt.run_id, ckpt.loop["n_frames"], ckpt.loop["n_series"])
-    except BaseException:
-        set_threads(previous_threads)
-        raise
-    checkpoint.discard_temporary(directory)
-    loop = _Loop(sim, writer, every, next_series=ckpt.loop["next_series"], wall_before=ckpt.wall_seconds)
-    return loop.execute(fresh=False, progress=progress, quiet=quiet, previous_threads=previous_threads)
+        compiled = compile_scene(scene)
+        previous_threads = _use_threads(threads, compiled.store.n)  # the default of the run's start
+        try:
+            sim = Simulation(compiled)
+            checkpoint.restore(ckpt, sim)
+            if ckpt.reason == "end" and sim.stop_requested():
+                if t_end is None:
+                    raise RunFileError(
+                        f"{ckpt.path}: the run stopped at steady state at t = {ckpt.t:.6g} s; give a later end "
+                        "time (--t-end T) to run on and average longer"
+                    )
+                for e in sim.effects:  # run on past the steady stop, which stays recorded
+                    e.release_stop()
+            checkpoint.check_run_file(directory, ckpt, sim.series_names, sim.series_widths)
+            writer = RunWriter.append_to(directory, compiled, ckpt.run_id, ckpt.loop["n_frames"],
+                                         ckpt.loop["n_series"])
+        except BaseException:
+            set_threads(previous_threads)
+            raise
+        checkpoint.discard_temporary(directory)
+        loop = _Loop(sim, writer, every, next_series=ckpt.loop["next_series"], wall_before=ckpt.wall_seconds,
+                     claim=claim)
+        return loop.execute(fresh=False, progress=progress, quiet=quiet, previous_threads=previous_threads)
+    finally:
+        claim.release()
 
 
 class _Loop:
     """The time loop of one run segment (a fresh run, or a resumed one), its output and checkpoints."""
 
     def __init__(self, sim: Simulation, writer: RunWriter, checkpoint_every: float | None, next_series: float,
-                 wall_before: float = 0.0, on_progress=None):
+                 wall_before: float = 0.0, on_progress=None, claim: RunDirectory | None = None):
         self.sim = sim
+        self.claim = claim
+        self.write_failed = False
+        if claim is not None:
+            writer.on_write_failure = claim.free_reserve
         self.on_progress = on_progress
         self.writer = writer
         self.every = checkpoint_every
@@ -550,7 +643,11 @@ class _Loop:
 
     def save(self, ckpt) -> None:
         self.writer.sync()  # the rows the checkpoint counts are on disk before it is
-        checkpoint.save(self.writer.dir, ckpt)
+        try:
+            checkpoint.save(self.writer.dir, ckpt)
+        except OSError as e:
+            checkpoint.discard_temporary(self.writer.dir)
+            raise WriteFailed(f"{self.writer.dir}: writing checkpoint.h5 failed: {e.strerror or e}") from e
         self.last_checkpoint = time.monotonic()
 
     def checkpoint_due(self) -> bool:
@@ -636,28 +733,42 @@ class _Loop:
             status = "interrupted"
             message = "run interrupted; frames written so far are kept"
             raise RunInterrupted(message) from None
+        except WriteFailed as e:
+            status = "failed"
+            message = str(e)
+            self.write_failed = True
+            raise
         except BaseException as e:
             status = "failed"
             message = f"{type(e).__name__}: {e}"
             raise
         finally:
+            guard.fired = True  # from here on a signal is held back: the files are closed first
             wall = self.wall()
             bar.close()
             summary = RunSummary(sim.store.n, sim.store.count(FLUID), sim.steps, wall, status, sim.sweeps)
             try:
                 with guard.writing(raise_pending=False):  # a second signal must not cut the close short
+                    if self.write_failed or writer.broken:  # the reserve makes room to close the files
+                        if self.claim is not None:
+                            self.claim.free_reserve()
+                        writer.recover()
                     try:
                         n_rows = min(len(v) for v in rows.values())  # a sample cut short by a signal is dropped
                         if n_rows:
                             writer.append_series({k: v[:n_rows] for k, v in rows.items()})
-                        self._final_checkpoint(status, message, good)
-                    finally:
-                        # CPU seconds of this process over the time loop (all its threads); a
-                        # resumed run's earlier part is not known here: NaN
-                        cpu = time.process_time() - cpu_start if fresh else float("nan")
-                        extra = {"steps": sim.steps, "sweeps": sim.sweeps, "cpu_seconds": cpu,
-                                 "particles": summary.particles, "wall_seconds": wall} | sim.run_attributes()
+                    except WriteFailed:
+                        writer.recover()  # the rows since the last frame are lost, not the file
+                    self._final_checkpoint(status, message, good)
+                    # CPU seconds of this process over the time loop (all its threads); a
+                    # resumed run's earlier part is not known here: NaN
+                    cpu = time.process_time() - cpu_start if fresh else float("nan")
+                    extra = {"steps": sim.steps, "sweeps": sim.sweeps, "cpu_seconds": cpu,
+                             "particles": summary.particles, "wall_seconds": wall} | sim.run_attributes()
+                    try:
                         writer.close(status, summary.line(), extra, message=message)
+                    except WriteFailed as e:
+                        print(f"weirsph: warning: {e}", file=sys.stderr, flush=True)
             finally:
                 guard.restore()
                 set_threads(previous_threads)
@@ -676,10 +787,12 @@ class _Loop:
             if keep:
                 self.save(self.capture(0, reason="end"))
             return
-        if good is None or status not in ("unstable", "interrupted"):
+        if good is None or status not in ("unstable", "interrupted", "failed"):
             return
         if status == "interrupted" and not keep:
             return
+        if status == "failed" and not self.write_failed:
+            return  # an internal error, not a write: nothing says the last sample's state is good
         good.reason, good.message = status, message
         try:
             self.save(good)
@@ -691,18 +804,23 @@ class _SignalGuard:
     """SIGTERM (and a default SIGINT) raise KeyboardInterrupt in the time loop, never inside a write.
 
     A signal that arrives while a frame or series block is being written is held back until
-    the write is complete, so an interrupted run file never holds a half-written frame.
+    the write is complete, so an interrupted run file never holds a half-written frame.  Only
+    the first signal interrupts: from then on signals are held back for good, so that a
+    second Ctrl-C (however soon) cannot cut short the closing of the run file and the
+    checkpoint of its last good state.
     """
 
     def __init__(self):
         self.critical = False
         self.pending = False
+        self.fired = False  #: the first signal has interrupted the loop
         self.old: dict = {}
 
     def _handler(self, signum, frame):
-        if self.critical:
+        if self.critical or self.fired:
             self.pending = True
         else:
+            self.fired = True
             raise KeyboardInterrupt
 
     def install(self) -> None:
@@ -724,8 +842,9 @@ class _SignalGuard:
             yield
         finally:
             self.critical = False
-        if self.pending and raise_pending:
+        if self.pending and raise_pending and not self.fired:
             self.pending = False
+            self.fired = True
             raise KeyboardInterrupt
 
 

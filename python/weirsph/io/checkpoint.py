@@ -4,7 +4,7 @@ A checkpoint holds everything the time loop needs to continue a run exactly as i
 never stopped (bitwise, on the same thread count):
 
     /                 attrs: format="weirsph-checkpoint", version, run_id (that of DIR/run.h5),
-                      reason (periodic|end|unstable|interrupted), message, time, step,
+                      reason (periodic|end|unstable|interrupted|failed), message, time, step,
                       wall_seconds, checkpoint_every (NaN: none)
     /scene            attrs: toml (as given), resolved_toml (as run), origin
     /loop             attrs: n_frames and n_series (frames and /series rows of run.h5 that
@@ -42,7 +42,7 @@ from ..particles import ParticleStore
 FORMAT = "weirsph-checkpoint"
 VERSION = 1
 NAME = "checkpoint.h5"
-REASONS = ("periodic", "end", "unstable", "interrupted")
+REASONS = ("periodic", "end", "unstable", "interrupted", "failed")  # failed: a write failed (disk full)
 
 
 class CheckpointError(RunFileError):

@@ -23,7 +23,9 @@ frames and series rows of its checkpoint.
 
 from __future__ import annotations
 
+import contextlib
 import os
+import re
 import uuid
 from pathlib import Path
 
@@ -35,6 +37,10 @@ from ..particles import output_kinds
 FORMAT = "weirsph-run"
 VERSION = 1
 FRAME_FIELDS = ("x", "z", "u", "w", "rho", "p", "kind")
+#: bytes a frame takes per particle: the fields (float64, kind int32) and the (n, 2) positions
+FRAME_BYTES = 6 * 8 + 4 + 2 * 8
+#: room kept free beyond a write's data for HDF5's metadata and the XDMF index
+ROOM_MARGIN = 256 << 10
 
 
 class RunWriter:
@@ -48,7 +54,15 @@ class RunWriter:
         self.xdmf_path = self.dir / "run.xdmf"
         self.run_id = uuid.uuid4().hex
         self.n_series = 0  #: rows of every /series dataset
-        self.file = h5py.File(self.path, "w")
+        self.broken = False  #: a write failed (disk full, quota): see recover()
+        #: called at once when a write fails (frees the run directory's reserved space)
+        self.on_write_failure = None
+        try:
+            # "w-": never truncate a file already there (the caller has claimed the directory
+            # and removed an old run only when told to overwrite it)
+            self.file = h5py.File(self.path, "w-")
+        except FileExistsError:
+            raise RunFileError(f"{self.path}: exists already; a run file is never overwritten in place") from None
         _metadata_to_disk_on_flush_only(self.file)
         f = self.file
         f.attrs["format"] = FORMAT
@@ -87,6 +101,8 @@ class RunWriter:
         self.path = self.dir / "run.h5"
         self.xdmf_path = self.dir / "run.xdmf"
         self.run_id = run_id
+        self.broken = False
+        self.on_write_failure = None
         try:
             # locked: a run still writing this file keeps it locked, and is not resumed under it
             self.file = h5py.File(self.path, "a", locking=True)
@@ -115,7 +131,42 @@ class RunWriter:
         self._write_xdmf()
         return self
 
+    @contextlib.contextmanager
+    def _writing(self, what: str):
+        """A failed write (disk full, quota, I/O error) becomes :class:`WriteFailed` naming
+        the file and the cause; the writer is then ``broken`` until :meth:`recover`."""
+        try:
+            yield
+        except (OSError, RuntimeError) as e:
+            self.broken = True
+            # make room at once: HDF5 writes again when the objects of the failed write are
+            # released, and a library that cannot write then is left in a state that crashes
+            if self.on_write_failure is not None:
+                self.on_write_failure()
+            raise WriteFailed(f"{self.dir}: writing {what} failed: {_cause(e)}") from e
+
+    def _room(self, nbytes: int, what: str) -> None:
+        """Refuse a write the file system has no room for before HDF5 starts it: HDF5 left
+        half-way by a full disk may crash the process when its objects are released."""
+        try:
+            free = os.statvfs(self.dir)
+        except OSError:
+            return
+        avail = free.f_bavail * free.f_frsize
+        if avail < nbytes + ROOM_MARGIN:
+            self.broken = True
+            if self.on_write_failure is not None:
+                self.on_write_failure()
+            raise WriteFailed(f"{self.dir}: writing {what} failed: No space left on device ({avail} bytes free, "
+                              f"{nbytes + ROOM_MARGIN} needed)")
+
     def write_frame(self, t: float, step: int, store) -> None:
+        what = f"frame {len(self.frames)} of run.h5"
+        self._room(store.n * FRAME_BYTES, what)
+        with self._writing(what):
+            self._write_frame(t, step, store)
+
+    def _write_frame(self, t: float, step: int, store) -> None:
         name = f"{len(self.frames):06d}"
         g = self.file["frames"].create_group(name)
         g.attrs["time"] = t
@@ -130,6 +181,13 @@ class RunWriter:
         self._write_xdmf()
 
     def append_series(self, rows: dict[str, list]) -> None:
+        n_rows = len(next(iter(rows.values()), []))
+        self._room(8 * n_rows * sum(max(1, len(v[0]) if n_rows and np.ndim(v[0]) else 1) for v in rows.values()),
+                   "the series of run.h5")
+        with self._writing("the series of run.h5"):
+            self._append_series(rows)
+
+    def _append_series(self, rows: dict[str, list]) -> None:
         ser = self.file["series"]
         for name, values in rows.items():
             if not len(values):  # nothing sampled since the last flush (a checkpoint just after a frame)
@@ -146,23 +204,55 @@ class RunWriter:
 
     def sync(self) -> None:
         """Flush and fsync the run file (before a checkpoint that counts its rows is written)."""
-        self.file.flush()
-        os.fsync(self.file.id.get_vfd_handle())
+        with self._writing("run.h5"):
+            self.file.flush()
+            os.fsync(self.file.id.get_vfd_handle())
 
     @property
     def last_frame_time(self) -> float:
         return self.frames[-1][1] if self.frames else float("nan")
 
     def close(self, status: str, summary: str = "", attrs: dict | None = None, message: str = "") -> None:
+        """Set the run's status and close the file; a close that fails raises
+        :class:`WriteFailed` (the file is closed as far as HDF5 can)."""
         if self.file is None:
             return
-        for k, v in (attrs or {}).items():
-            self.file.attrs[k] = v
-        self.file.attrs["status"] = status
-        self.file.attrs["message"] = message
-        self.file.attrs["summary"] = summary
-        self.file.close()
-        self.file = None
+        f, self.file = self.file, None
+        try:
+            for k, v in (attrs or {}).items():
+                f.attrs[k] = v
+            f.attrs["status"] = status
+            f.attrs["message"] = message
+            f.attrs["summary"] = summary
+            f.close()
+        except (OSError, RuntimeError) as e:
+            with contextlib.suppress(Exception):
+                f.close()
+            raise WriteFailed(f"{self.path}: closing failed: {_cause(e)}") from e
+
+    def recover(self) -> bool:
+        """After a failed write (space freed since): remove the frame and the series rows it
+        left half-written, rewrite the XDMF index of the frames kept, flush. Whether the
+        file could be flushed."""
+        if self.file is None:
+            return False
+        f = self.file
+        try:
+            kept = {name for name, _, _ in self.frames}
+            frames = f["frames"]
+            for name in list(frames):
+                if name not in kept:
+                    del frames[name]
+            for ds in f["series"].values():
+                if ds.shape[0] != self.n_series:
+                    ds.resize(self.n_series, axis=0)
+            f.flush()
+        except (OSError, RuntimeError, KeyError):
+            return False
+        with contextlib.suppress(OSError):
+            self._write_xdmf()
+        self.broken = False
+        return True
 
     def _write_xdmf(self) -> None:
         """Rewrite the small XDMF index atomically (write, then rename)."""
@@ -223,6 +313,28 @@ def _write_scene(f: h5py.File, compiled) -> None:
 
 class RunFileError(ValueError):
     """A file that is not a readable weirsph run."""
+
+
+class WriteFailed(OSError):
+    """Writing a run's files failed (disk full, quota, I/O error); the message names the
+    file and the cause."""
+
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else "write failed"
+
+
+def _cause(e: BaseException) -> str:
+    """The operating system's reason inside an h5py or OS error, e.g. 'No space left on device'."""
+    if isinstance(e, OSError) and e.errno:
+        return os.strerror(e.errno)
+    text = str(e)
+    m = re.search(r"error message = '([^']*)'", text)
+    if m:
+        return m.group(1)
+    m = re.search(r"errno = (\d+)", text)
+    if m:
+        return os.strerror(int(m.group(1)))
+    return text.splitlines()[0] if text else type(e).__name__
 
 
 def open_run(path: str | os.PathLike) -> h5py.File:

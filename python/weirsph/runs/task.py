@@ -157,7 +157,8 @@ def run_task(task: Task, report: Callable | None = None) -> dict:
         if not resumed:
             threads = task.threads or _auto_threads(scene, task.omp)
             hook = _throttled(report, task.name, float(scene["t_end"])) if report is not None else None
-            run(scene, out, progress=False, threads=threads, quiet=True, on_progress=hook)
+            # not finished (absent, failed, killed): the sweep runs it again in its place
+            run(scene, out, progress=False, threads=threads, quiet=True, on_progress=hook, overwrite=True)
     except InstabilityError as e:
         row.update(_facts_if_any(out), status="unstable", error=str(e), resumed=False)
         row.setdefault("wall_s", time.perf_counter() - start)

@@ -1,0 +1,333 @@
+"""Nothing lost, nothing crashes: a run directory claimed by one run at a time, a finished
+run kept unless overwritten, a full disk that ends the run with its cause and a readable
+file, a problem too large for the machine refused before it is allocated, a second Ctrl-C
+that cannot cut the closing short (weirsph.io.rundir, weirsph.solver)."""
+
+from __future__ import annotations
+
+import errno
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import h5py
+import pytest
+
+import weirsph
+from helpers import ENV, run_cli, start_cli, weirsph_cmd
+from weirsph import cli, solver
+from weirsph.compile import compile_scene, estimate_problem
+from weirsph.io import checkpoint
+from weirsph.io.output import RunWriter, WriteFailed
+from weirsph.io.rundir import LOCK, RESERVE, RunDirectory, RunDirectoryError
+
+TANK = ("hydrostatic_tank", "--set", "resolution=10", "--threads", "1", "--no-progress")
+
+
+def status_of(directory: Path) -> str:
+    with h5py.File(directory / "run.h5", "r", locking=False) as f:
+        return str(f.attrs["status"])
+
+
+def frames_of(directory: Path) -> int:
+    with h5py.File(directory / "run.h5", "r", locking=False) as f:
+        return len(f["frames"])
+
+
+def wait_for_frames(directory: Path, k: int, proc, timeout: float = 60.0) -> None:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        assert proc.poll() is None, proc.communicate()
+        try:
+            if (directory / "run.xdmf").is_file() and frames_of(directory) >= k:
+                return
+        except (OSError, KeyError):
+            pass
+        time.sleep(0.02)
+    raise AssertionError(f"no {k} frames in {directory} after {timeout} s")
+
+
+# ---------------------------------------------------------------------------- one run at a time
+def test_a_second_run_into_a_running_runs_directory_is_refused_and_loses_nothing(tmp_path):
+    """The second run is refused naming the first's pid, and does not touch its files: the
+    first run completes with every frame (before, the second truncated run.h5 to zero bytes
+    when HDF5 opened it for writing, and the first lost every frame)."""
+    out = tmp_path / "D"
+    first = start_cli("run", *TANK, "--set", "t_end=0.6", "--set", "output_interval=0.05", "--out", out)
+    try:
+        wait_for_frames(out, 2, first)
+        size = (out / "run.h5").stat().st_size
+        second = run_cli("run", *TANK, "--set", "t_end=0.05", "--out", out)
+        assert second.returncode == 2, second.stderr
+        assert f"a run is in progress in {out} (pid {first.pid})" in second.stderr
+        assert second.stderr.count("\n") == 1 and "Traceback" not in second.stderr
+        assert (out / "run.h5").stat().st_size >= size
+        again = run_cli("resume", out)  # a resume is refused too (here for want of a checkpoint, first)
+        assert again.returncode == 2
+    finally:
+        stdout, stderr = first.communicate(timeout=300)
+    assert first.returncode == 0, stderr
+    assert status_of(out) == "complete" and frames_of(out) == 13
+    assert not (out / LOCK).exists() and not (out / RESERVE).exists()
+
+
+def test_a_stale_lock_is_taken_over(tmp_path):
+    """A lock whose process is gone (a run killed with SIGKILL) does not block the directory."""
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    pid = int(dead.stdout)
+    tmp_path.joinpath(LOCK).write_text(f"pid={pid}\nhost={os.uname().nodename}\n")
+    claim = RunDirectory.claim(tmp_path)
+    assert f"pid={os.getpid()}" in (tmp_path / LOCK).read_text()
+    claim.release()
+    assert not (tmp_path / LOCK).exists()
+
+
+def test_a_live_lock_of_this_process_is_refused(tmp_path):
+    with RunDirectory.claim(tmp_path):
+        with pytest.raises(RunDirectoryError, match=rf"a run is in progress in {tmp_path} \(pid {os.getpid()}\)"):
+            RunDirectory.claim(tmp_path)
+    RunDirectory.claim(tmp_path).release()  # released: free again
+
+
+def test_concurrent_claims_one_wins(tmp_path):
+    """Of many threads claiming one directory at once, exactly one gets it."""
+    won, refused = [], []
+    barrier = threading.Barrier(8)
+
+    def claim():
+        barrier.wait()
+        try:
+            won.append(RunDirectory.claim(tmp_path, reserve_bytes=0))
+        except RunDirectoryError:
+            refused.append(1)
+
+    threads = [threading.Thread(target=claim) for _ in range(8)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len(won) == 1 and len(refused) == 7
+    won[0].release()
+
+
+# ---------------------------------------------------------------------------- a finished run is kept
+def test_a_finished_run_is_kept_unless_overwrite(tmp_path):
+    out = tmp_path / "D"
+    assert run_cli("run", *TANK, "--set", "t_end=0.02", "--out", out, "--checkpoint-every", "100").returncode == 0
+    before = (out / "run.h5").read_bytes()
+    proc = run_cli("run", *TANK, "--set", "t_end=0.02", "--out", out)
+    assert proc.returncode == 2
+    assert f"{out} holds a run already (status complete, scene hydrostatic_tank)" in proc.stderr
+    assert "--overwrite" in proc.stderr
+    assert (out / "run.h5").read_bytes() == before and (out / "checkpoint.h5").is_file()
+    # a start that fails (the scene compiles to no particle) with --overwrite loses nothing either
+    bad = run_cli("run", *TANK, "--set", "t_end=0.02", "--set", "resolution=0.5", "--out", out, "--overwrite")
+    assert bad.returncode == 2 and "Traceback" not in bad.stderr
+    assert (out / "run.h5").read_bytes() == before and (out / "checkpoint.h5").is_file()
+    ok = run_cli("run", *TANK, "--set", "t_end=0.04", "--out", out, "--overwrite")
+    assert ok.returncode == 0, ok.stderr
+    assert weirsph.Result(out).series["time"][-1] == pytest.approx(0.04)
+    assert not (out / "checkpoint.h5").exists()  # it belonged to the run replaced
+
+
+def test_an_empty_out_is_refused(tmp_path):
+    proc = subprocess.run(weirsph_cmd() + ["run", *TANK, "--set", "t_end=0.02", "--out", ""], cwd=tmp_path,
+                          capture_output=True, text=True, env=ENV)
+    assert proc.returncode == 2 and "--out '': give an output directory" in proc.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_api_keeps_a_finished_run_too(tmp_path):
+    scene = weirsph.load_scene("hydrostatic_tank", resolution=10, t_end=0.02)
+    weirsph.run(scene, tmp_path, quiet=True)
+    with pytest.raises(RunDirectoryError, match="holds a run already"):
+        weirsph.run(scene, tmp_path, quiet=True)
+    weirsph.run(scene, tmp_path, quiet=True, overwrite=True)
+    assert weirsph.Result(tmp_path).status == "complete"
+
+
+# ---------------------------------------------------------------------------- write failures
+def test_a_write_error_ends_the_run_with_its_cause_and_a_readable_file(tmp_path, monkeypatch):
+    """A simulated ENOSPC at the 4th frame: WriteFailed naming the cause, run.h5 readable with
+    status 'failed' and the 3 frames before it, the last good state checkpointed, and a
+    resume (space back) continues the run to its end."""
+    real = RunWriter._write_frame
+    calls = []
+
+    def failing(self, t, step, store):
+        calls.append(t)
+        if len(calls) == 4:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        real(self, t, step, store)
+
+    monkeypatch.setattr(RunWriter, "_write_frame", failing)
+    scene = weirsph.load_scene("hydrostatic_tank", resolution=10, t_end=0.1, output_interval=0.01)
+    with pytest.raises(WriteFailed, match=r"writing frame 3 of run.h5 failed: No space left on device"):
+        weirsph.run(scene, tmp_path, quiet=True)
+    r = weirsph.Result(tmp_path)
+    assert r.status == "failed" and "No space left on device" in r.message
+    assert len(r) == 3 and r.frame(-1).time == pytest.approx(0.02)
+    ckpt = checkpoint.load(tmp_path)
+    assert ckpt.reason == "failed" and ckpt.t >= 0.02
+    assert not (tmp_path / LOCK).exists() and not (tmp_path / RESERVE).exists()
+    monkeypatch.setattr(RunWriter, "_write_frame", real)
+    weirsph.resume(tmp_path, quiet=True)
+    r = weirsph.Result(tmp_path)
+    assert r.status == "complete" and len(r) == 11
+
+
+def _tmpfs(path: Path, size: str) -> bool:
+    path.mkdir()
+    try:
+        done = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)],
+                              capture_output=True, timeout=10)
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+    return done.returncode == 0
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    disk = tmp_path / "disk"
+    if not _tmpfs(disk, "16m"):
+        pytest.skip("cannot mount a tmpfs here (needs root)")
+    yield disk
+    subprocess.run(["umount", "-l", str(disk)], capture_output=True)
+
+
+def test_a_full_disk_ends_the_run_with_its_cause(small_disk):
+    """A disk that fills while the run writes (a file takes all but 128 KiB after the first
+    frame): exit 1 with 'No space left on device' on one line, no traceback, no crash (before:
+    a segmentation fault after h5py tracebacks, run.h5 left 'running'); run.h5 readable with
+    status 'failed', the last good state checkpointed, and the run resumes once space is back."""
+    out = small_disk / "r"
+    proc = start_cli("run", *TANK, "--set", "t_end=0.5", "--set", "output_interval=0.005", "--out", out,
+                     "--checkpoint-every", "100")
+    wait_for_frames(out, 1, proc)
+    filler = small_disk / "filler"
+    fd = os.open(filler, os.O_CREAT | os.O_WRONLY)
+    try:
+        os.posix_fallocate(fd, 0, shutil.disk_usage(small_disk).free - (128 << 10))
+    finally:
+        os.close(fd)
+    stdout, stderr = proc.communicate(timeout=300)
+    assert proc.returncode == 1, stderr
+    assert "No space left on device" in stderr and "Traceback" not in stderr and stderr.count("\n") == 1
+    assert "keeps the frames written before it (status failed)" in stderr
+    r = weirsph.Result(out)
+    assert r.status == "failed" and len(r) >= 1
+    assert checkpoint.load(out).reason == "failed"
+    filler.unlink()
+    done = run_cli("resume", out, "--t-end", "0.05")
+    assert done.returncode == 0, done.stderr
+    assert weirsph.Result(out).status == "complete"
+
+
+def test_no_room_to_start_is_refused(small_disk):
+    filler = small_disk / "filler"
+    fd = os.open(filler, os.O_CREAT | os.O_WRONLY)
+    try:
+        os.posix_fallocate(fd, 0, shutil.disk_usage(small_disk).free - (1 << 20))
+    finally:
+        os.close(fd)
+    proc = run_cli("run", *TANK, "--set", "t_end=0.02", "--out", small_disk / "r")
+    assert proc.returncode == 2
+    assert "no space to start a run" in proc.stderr or "more than the" in proc.stderr
+
+
+# ---------------------------------------------------------------------------- the problem's size
+@pytest.mark.parametrize("assignment, key", [
+    ("resolution=1e9", "resolution = 1e+09"),
+    ("domain.x=[-0.2, 2e6]", "domain 2e+06 x"),
+    ("depth=1e-5", "depth = 1e-05 m"),
+])
+def test_a_problem_too_large_for_the_machine_is_refused_before_allocation(tmp_path, assignment, key):
+    """Refused in a second, naming the numbers and the key (before: a MemoryError traceback
+    asking for up to PiB, or the kernel's out-of-memory killer)."""
+    out = tmp_path / "D"
+    start = time.monotonic()
+    proc = run_cli("run", "hydrostatic_tank", "--set", assignment, "--out", out)
+    assert time.monotonic() - start < 30
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert key in proc.stderr and "of memory" in proc.stderr and "available" in proc.stderr
+    assert not out.exists()
+
+
+def test_the_memory_limit_is_the_machines(tmp_path):
+    """The same scene passes with room and is refused without."""
+    scene = weirsph.load_scene("hydrostatic_tank", resolution=20)
+    size = solver.check_problem_size(scene, memory=10 * 2**30)
+    with pytest.raises(weirsph.SceneError, match=r"resolution = 20, .* the run needs about .* lower 'resolution'"):
+        solver.check_problem_size(scene, memory=size.memory_bytes // 2)
+
+
+def test_output_larger_than_the_free_disk_is_refused(tmp_path, monkeypatch):
+    scene = weirsph.load_scene("hydrostatic_tank", resolution=20, output_interval=0.001)
+    size = estimate_problem(scene)
+    real = shutil.disk_usage
+    monkeypatch.setattr(shutil, "disk_usage", lambda p: real(p)._replace(free=size.output_bytes // 2))
+    with pytest.raises(weirsph.SceneError, match=r"output_interval = 0.001 s: .* frames .* raise 'output_interval'"):
+        solver.check_problem_size(scene, tmp_path)
+
+
+@pytest.mark.parametrize("name", sorted(weirsph.builtin_scenes()))
+@pytest.mark.parametrize("resolution", [20, 40])
+def test_the_particle_estimate_is_within_a_factor_of_the_count(name, resolution):
+    """The estimate (geometry only, no array) against the particles compile_scene makes."""
+    scene = weirsph.load_scene(name, resolution=resolution)
+    est = estimate_problem(scene)
+    n = compile_scene(scene).store.n
+    assert 0.6 < est.particles / n < 1.6, (est.particles, n)
+
+
+def test_the_size_is_printed_with_the_first_line(tmp_path):
+    proc = run_cli("run", *TANK, "--set", "t_end=0.02", "--out", tmp_path / "D")
+    assert proc.returncode == 0, proc.stderr
+    first = proc.stdout.splitlines()[0]
+    assert first.startswith("weirsph: hydrostatic_tank: about ") and "particles" in first
+    assert "of memory" in first and "frames" in first and "of output" in first
+
+
+# ---------------------------------------------------------------------------- two Ctrl-C
+def test_a_second_signal_never_interrupts():
+    """The first signal interrupts; every later one is held back (before, a second Ctrl-C
+    landing in the loop's clean-up left run.h5 'running' without its checkpoint)."""
+    guard = solver._SignalGuard()
+    with pytest.raises(KeyboardInterrupt):
+        guard._handler(signal.SIGINT, None)
+    guard._handler(signal.SIGINT, None)  # must not raise
+    guard._handler(signal.SIGTERM, None)
+    with guard.writing():
+        pass  # a held-back signal is not raised again after the first
+    assert guard.pending
+
+
+def test_a_signal_held_during_a_write_counts_as_the_first():
+    guard = solver._SignalGuard()
+    with pytest.raises(KeyboardInterrupt):
+        with guard.writing():
+            guard._handler(signal.SIGINT, None)
+    guard._handler(signal.SIGINT, None)  # the second: held back
+
+
+@pytest.mark.parametrize("gap", [0.0, 0.0003, 0.002, 0.02, 0.2])
+def test_two_quick_interrupts_leave_an_interrupted_run_and_its_checkpoint(tmp_path, gap):
+    out = tmp_path / "D"
+    proc = start_cli("run", *TANK, "--set", "t_end=5", "--set", "output_interval=0.01", "--out", out,
+                     "--checkpoint-every", "100")
+    wait_for_frames(out, 3, proc)
+    proc.send_signal(signal.SIGINT)
+    if gap:
+        time.sleep(gap)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr
+    assert status_of(out) == "interrupted"
+    assert checkpoint.load(out).reason == "interrupted"
+    assert not (out / LOCK).exists()
