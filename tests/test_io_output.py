@@ -155,8 +155,15 @@ def test_xdmf_index_matches_the_datasets(tank_run):
             n = frame["x"].shape[0]
             assert int(grid.find("Topology").get("NumberOfElements")) == n
             assert grid.find("Geometry").get("GeometryType") == "XY"
-            assert {a.get("Name") for a in grid.findall("Attribute")} >= {"u", "w", "rho", "p", "kind"}
+            assert {a.get("Name") for a in grid.findall("Attribute")} >= {"u", "w", "rho", "p", "kind", "velocity"}
+            velocity = next(a for a in grid.findall("Attribute") if a.get("Name") == "velocity")
+            assert velocity.get("AttributeType") == "Vector"
+            function = velocity.find("DataItem")
+            assert function.get("ItemType") == "Function" and function.get("Dimensions") == f"{n} 3"
+            assert [i.text.rsplit("/", 1)[1] for i in function.findall("DataItem")] == ["u", "w"]
             for item in grid.iter("DataItem"):
+                if item.get("ItemType") == "Function":  # its arguments are checked as HDF items
+                    continue
                 assert item.get("Format") == "HDF"
                 file_part, dataset = item.text.strip().split(":", 1)
                 assert (out / file_part).resolve() == (out / "run.h5").resolve()
@@ -166,7 +173,7 @@ def test_xdmf_index_matches_the_datasets(tank_run):
                 assert int(item.get("Precision")) == ds.dtype.itemsize
                 assert item.get("NumberType") == ("Float" if ds.dtype.kind == "f" else "Int")
                 seen += 1
-        assert seen == len(names) * 6  # geometry + u, w, rho, p, kind in every frame
+        assert seen == len(names) * 8  # geometry + u, w, rho, p, kind + velocity's u, w in every frame
 
 
 # ---------------------------------------------------------------------------- interruption

@@ -10,7 +10,8 @@ Layout of ``run.h5``::
     /scene            attrs: toml (scene as given), resolved_toml (after overrides)
     /parameters       attrs: every resolved parameter (dx, c0, ...)
     /frames/NNNNNN    attrs: time, step; datasets x, z, u, w, rho, p, kind (one row per particle)
-                      and position = [x, z] (n, 2), the geometry of the XDMF index; kind is
+                      and position = [x, z] (n, 2), the geometry of the XDMF index (whose
+                      vector velocity = [u, w, 0] is built from u and w, not stored); kind is
                       0 water, 1 wall, 2 first wall layer, 3 inflow, 4 outflow buffer, 5 ghost
                       dummy of a thin plate (seen only through the plate)
     /series/<name>    1-D time series sampled every series_interval (time, E_pot, E_kin, ...)
@@ -19,6 +20,35 @@ Frames are flushed as they are written, so an interrupted run keeps every frame 
 the interruption.  Particle counts may differ between frames (open boundaries).  A resumed
 run (:mod:`weirsph.io.checkpoint`) appends to the same file after cutting it back to the
 frames and series rows of its checkpoint.
+
+``run.xdmf`` (XDMF 2, read by ParaView's and VTK's ``vtkXdmfReader``) is a temporal
+collection with one ``<Grid>`` line per frame, between a fixed head and a fixed closing tail
+(:data:`XDMF_HEAD`, :data:`XDMF_TAIL`): Polyvertex topology, XY geometry from ``position``
+(x -> X, z -> Y), the node scalars u, w, rho, p, kind, and the node vector ``velocity`` =
+[u, w, 0], an XDMF ``Function`` (``JOIN($0, $1, 0*$0)``) of the u and w datasets, so it
+takes no space in ``run.h5``.  A frame is flushed to ``run.h5`` before the index names it.
+
+The index is written whole (to ``run.xdmf.tmp``, then renamed over ``run.xdmf``) once per
+writer: at a fresh run's first frame and when a resumed run reopens the file (from the frames
+kept).  Every later frame is added in place with one write, at end minus the tail, of the
+new grid and the tail: the cost per frame does not depend on the number of frames, and
+between frames the file is a whole document.  Before each such write the writer checks that
+the file still has the size and the tail it left; if not (deleted, truncated, written over),
+it rewrites the index whole.  What a crash leaves:
+
+- a kill or crash between the flush of a frame and its index write: an index one frame
+  short, still a valid document (the frame is in ``run.h5``);
+- a kill or a crash of the machine inside that write, or a write cut short (disk full):
+  an index that may end inside a ``<Grid>`` or without its closing tags, which VTK's
+  reader (ParaView's) refuses.  ``weirsph resume`` rewrites it from the frames in
+  ``run.h5`` before the run goes on, a new run into the directory rewrites it at its first
+  frame, and a failed write inside a running writer makes it rewrite the index whole at the
+  next frame;
+- a kill inside the whole rewrite: a stray ``run.xdmf.tmp``; ``run.xdmf`` is the old one,
+  whole.
+
+A reader that opens the index while a frame is being added may, in the microseconds of
+that one write, see part of it; read it again.
 """
 
 from __future__ import annotations
@@ -39,6 +69,10 @@ FRAME_FIELDS = ("x", "z", "u", "w", "rho", "p", "kind")
 
 class RunWriter:
     """Writes one run into ``directory/run.h5`` and ``directory/run.xdmf``."""
+
+    #: bytes of run.xdmf as this writer last wrote it; None: not written yet (or a write
+    #: failed), so the next frame rewrites the index whole
+    _xdmf_size: int | None = None
 
     def __init__(self, directory: str | os.PathLike, compiled, series_names: list[str],
                  series_widths: dict | None = None, constants: dict | None = None):
@@ -126,8 +160,8 @@ class RunWriter:
         # (n, 2) copy of x, z: the XY geometry ParaView reads through the XDMF index
         g.create_dataset("position", data=np.column_stack([store.x, store.z]))
         self.frames.append((name, t, store.n))
-        self.file.flush()
-        self._write_xdmf()
+        self.file.flush()  # the frame is on disk before the index names it
+        self._append_xdmf()
 
     def append_series(self, rows: dict[str, list]) -> None:
         ser = self.file["series"]
@@ -165,36 +199,82 @@ class RunWriter:
         self.file = None
 
     def _write_xdmf(self) -> None:
-        """Rewrite the small XDMF index atomically (write, then rename)."""
+        """Write the whole XDMF index from ``self.frames``, atomically (write, then rename).
+        Once a run (a fresh one at its first frame; a resumed one in :meth:`append_to`, after
+        the frames were cut back): it also repairs an index left torn by a crash."""
+        self._xdmf_size = None
         h5 = self.path.name
-        grids = []
-        for name, t, n in self.frames:
-            def item(field, dtype="Float", prec=8):
-                return (
-                    f'<DataItem Dimensions="{n}" NumberType="{dtype}" Precision="{prec}" Format="HDF">'
-                    f"{h5}:/frames/{name}/{field}</DataItem>"
-                )
-
-            attrs = "".join(
-                f'<Attribute Name="{fld}" AttributeType="Scalar" Center="Node">{item(fld)}</Attribute>'
-                for fld in ("u", "w", "rho", "p")
-            )
-            attrs += f'<Attribute Name="kind" AttributeType="Scalar" Center="Node">{item("kind", "Int", 4)}</Attribute>'
-            grids.append(
-                f'<Grid Name="frame{name}" GridType="Uniform"><Time Value="{t:.9g}"/>'
-                f'<Topology TopologyType="Polyvertex" NumberOfElements="{n}"/>'
-                f'<Geometry GeometryType="XY"><DataItem Dimensions="{n} 2" NumberType="Float" Precision="8" '
-                f'Format="HDF">{h5}:/frames/{name}/position</DataItem></Geometry>{attrs}</Grid>'
-            )
-        text = (
-            '<?xml version="1.0" ?>\n<!DOCTYPE Xdmf SYSTEM "Xdmf.dtd" []>\n<Xdmf Version="2.0">\n<Domain>\n'
-            '<Grid Name="particles" GridType="Collection" CollectionType="Temporal">\n'
-            + "\n".join(grids)
-            + "\n</Grid>\n</Domain>\n</Xdmf>\n"
-        )
+        text = XDMF_HEAD + "".join(_xdmf_grid(h5, name, t, n) for name, t, n in self.frames) + XDMF_TAIL
+        data = text.encode()
         tmp = self.xdmf_path.with_suffix(".xdmf.tmp")
-        tmp.write_text(text)
+        tmp.write_bytes(data)
         os.replace(tmp, self.xdmf_path)
+        self._xdmf_size = len(data)
+
+    def _append_xdmf(self) -> None:
+        """Add the last frame's ``<Grid>`` to the index in place: one write over the closing
+        tail, of the grid and the tail again, so the cost does not grow with the number of
+        frames. An index this writer has not written, or that is not as it left it (size or
+        tail changed: deleted, truncated, written over), is rewritten whole instead."""
+        size = self._xdmf_size
+        if size is None:
+            return self._write_xdmf()
+        name, t, n = self.frames[-1]
+        tail = XDMF_TAIL.encode()
+        data = _xdmf_grid(self.path.name, name, t, n).encode() + tail
+        try:
+            fd = os.open(self.xdmf_path, os.O_RDWR)
+        except FileNotFoundError:
+            fd = None
+        if fd is not None:
+            try:
+                if os.fstat(fd).st_size == size and os.pread(fd, len(tail), size - len(tail)) == tail:
+                    self._xdmf_size = None  # until the write is whole: a failed one is repaired next frame
+                    written = os.pwrite(fd, data, size - len(tail))  # one system call
+                    if written != len(data):
+                        raise OSError(f"{self.xdmf_path}: short write ({written} of {len(data)} bytes)")
+                    self._xdmf_size = size - len(tail) + len(data)
+                    return
+            finally:
+                os.close(fd)
+        self._write_xdmf()
+
+
+#: the index's fixed head and closing tail; between them one line (``<Grid>``) per frame
+XDMF_HEAD = (
+    '<?xml version="1.0" ?>\n<!DOCTYPE Xdmf SYSTEM "Xdmf.dtd" []>\n<Xdmf Version="2.0">\n<Domain>\n'
+    '<Grid Name="particles" GridType="Collection" CollectionType="Temporal">\n'
+)
+XDMF_TAIL = "</Grid>\n</Domain>\n</Xdmf>\n"
+
+
+def _xdmf_grid(h5: str, name: str, t: float, n: int) -> str:
+    """One frame of the index: its time, the XY geometry (``position``), the scalars u, w,
+    rho, p and kind, and the vector ``velocity`` = [u, w, 0] (x -> X, z -> Y as the geometry),
+    an XDMF function of the u and w datasets (JOIN), so it costs nothing in ``run.h5``."""
+    def item(field, dtype="Float", prec=8):
+        return (
+            f'<DataItem Dimensions="{n}" NumberType="{dtype}" Precision="{prec}" Format="HDF">'
+            f"{h5}:/frames/{name}/{field}</DataItem>"
+        )
+
+    attrs = "".join(
+        f'<Attribute Name="{fld}" AttributeType="Scalar" Center="Node">{item(fld)}</Attribute>'
+        for fld in ("u", "w", "rho", "p")
+    )
+    attrs += f'<Attribute Name="kind" AttributeType="Scalar" Center="Node">{item("kind", "Int", 4)}</Attribute>'
+    # three components (not two): a reader without VTK's padding of 2-D vectors gets them too
+    attrs += (
+        '<Attribute Name="velocity" AttributeType="Vector" Center="Node">'
+        f'<DataItem ItemType="Function" Function="JOIN($0, $1, 0*$0)" Dimensions="{n} 3">'
+        f'{item("u")}{item("w")}</DataItem></Attribute>'
+    )
+    return (
+        f'<Grid Name="frame{name}" GridType="Uniform"><Time Value="{t:.9g}"/>'
+        f'<Topology TopologyType="Polyvertex" NumberOfElements="{n}"/>'
+        f'<Geometry GeometryType="XY"><DataItem Dimensions="{n} 2" NumberType="Float" Precision="8" '
+        f'Format="HDF">{h5}:/frames/{name}/position</DataItem></Geometry>{attrs}</Grid>\n'
+    )
 
 
 def _metadata_to_disk_on_flush_only(f: h5py.File) -> None:
