@@ -5,6 +5,7 @@ of run.h5, by a resumed run, which also repairs an index torn by a crash."""
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import shutil
 import signal
@@ -28,6 +29,8 @@ from weirsph.io.output import RunWriter
 SCENE, VALUES = "open_channel", {"resolution": 10, "t_end": 0.3, "output_interval": 0.025}
 N_FRAMES = 13
 TAIL = b"</Grid>\n</Domain>\n</Xdmf>\n"
+HAVE_VTK = (importlib.util.find_spec("vtkmodules") is not None
+            and importlib.util.find_spec("vtkmodules.vtkIOXdmf2") is not None)
 
 
 @pytest.fixture(scope="module")
@@ -93,8 +96,9 @@ def assert_index_lists_the_run(out: Path) -> None:
     listed = index_frames(out)
     assert [name for name, _ in listed] == [fr["name"] for fr in frames]
     np.testing.assert_allclose([t for _, t in listed], [fr["time"] for fr in frames], rtol=1e-9, atol=1e-12)
-    steps, data = read_with_vtk(out / "run.xdmf", times=[])
-    np.testing.assert_allclose(steps, [fr["time"] for fr in frames], rtol=1e-9, atol=1e-12)
+    if HAVE_VTK:  # (where vtk is absent, the test of the index's XML still runs)
+        steps, _ = read_with_vtk(out / "run.xdmf", times=[])
+        np.testing.assert_allclose(steps, [fr["time"] for fr in frames], rtol=1e-9, atol=1e-12)
 
 
 # ---------------------------------------------------------------------------- read by VTK
@@ -196,6 +200,19 @@ def test_a_damaged_index_is_rewritten_whole_at_the_next_frame(tmp_path, monkeypa
         assert [name for name, _ in index_frames(tmp_path)] == [f"{k:06d}" for k in range(7)]
     finally:
         writer.file.close()
+
+
+def test_a_new_run_rewrites_a_torn_index_left_in_its_directory(tmp_path):
+    (tmp_path / "run.xdmf").write_bytes(b'<?xml version="1.0" ?>\n<Xdmf><Domain><Grid Name="frame0000')
+    compiled = compile_scene(weirsph.load_scene("hydrostatic_tank", resolution=10))
+    writer = RunWriter(tmp_path, compiled, ["time"])
+    try:
+        writer.write_frame(0.0, 0, compiled.store)
+        writer.write_frame(0.01, 1, compiled.store)
+    finally:
+        writer.file.close()
+    assert index_frames(tmp_path) == [("000000", 0.0), ("000001", 0.01)]
+    assert (tmp_path / "run.xdmf").read_bytes().endswith(TAIL)
 
 
 # ---------------------------------------------------------------------------- resumed runs
