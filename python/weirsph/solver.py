@@ -770,6 +770,8 @@ class _Loop:
                     except WriteFailed as e:
                         print(f"weirsph: warning: {e}", file=sys.stderr, flush=True)
             finally:
+                if self.claim is not None:  # before the handlers come back: a signal cannot skip it
+                    self.claim.release()
                 guard.restore()
                 set_threads(previous_threads)
                 if not quiet:
