@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import re
 
 import pytest
@@ -71,6 +72,12 @@ def test_derived_default_follows_its_key():
         ({"courant": 2.0}, "key 'courant' = 2.0"),
         ({"resolution": 2}, "thickness 0.2 m is smaller than"),  # re-checked geometry
         ({"c0": 5.0}, "below the weak-compressibility limit"),
+        # non-finite entries of arrays (issue 13), as --set gravity=[0,inf] writes them
+        ({"gravity": [0, math.inf]}, "key 'gravity' = [0, inf]: every entry must be finite"),
+        ({"domain.x": [-0.2, math.inf]}, "key 'domain.x' = [-0.2, inf]: every entry must be finite"),
+        ({"fluid[0].velocity": [math.nan, 0]}, "key 'fluid[0].velocity' = [nan, 0]: every entry must be finite"),
+        ({"gravity": [0, 0]}, "keys 'gravity' = [0, 0] and 'c0' = \"auto\""),
+        ({"output_interval": 1e-6, "t_end": 0.05}, "key 'output_interval' = 1e-06: t_end = 0.05 s asks for 50,000"),
     ],
 )
 def test_overrides_are_revalidated(values, fragment):

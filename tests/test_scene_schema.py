@@ -44,6 +44,36 @@ BAD = [
     ("stability-negative", set_path("stability.max_mach", -1.0), ["key 'stability.max_mach' = -1.0", "must be > 0"]),
     ("probe-type", lambda d: d.update(probe=[{"name": "a", "type": "thermometer", "x": 0.5}]),
      ["key 'probe[0].type' = 'thermometer'", "'gauge'"]),
+    # non-finite numbers inside arrays and tables (issue 13): once accepted, the run then
+    # reported an instability at t = 0 or raised an OverflowError
+    ("gravity-inf", set_path("gravity", [0, math.inf]), ["key 'gravity' = [0, inf]", "every entry must be finite"]),
+    ("gravity-nan", set_path("gravity", [math.nan, -9.81]), ["key 'gravity' = [nan, -9.81]", "finite"]),
+    ("domain-inf", set_path("domain.x", [-0.2, math.inf]), ["key 'domain.x' = [-0.2, inf]", "every entry must be finite"]),
+    ("domain-minus-inf", set_path("domain.z", [-math.inf, 1.0]), ["key 'domain.z' = [-inf, 1.0]", "finite"]),
+    ("velocity-nan", set_path("fluid[0].velocity", [math.nan, 0.0]),
+     ["key 'fluid[0].velocity' = [nan, 0.0]", "every entry must be finite"]),
+    ("fluid-z-inf", set_path("fluid[0].z", [0.0, math.inf]), ["key 'fluid[0].z' = [0.0, inf]", "finite"]),
+    ("wall-x-nan", set_path("wall[1].x", [math.nan, 0.0]), ["key 'wall[1].x' = [nan, 0.0]", "finite"]),
+    ("polygon-point-nan",
+     lambda d: d["fluid"][0].update(shape="polygon", points=[[0, 0], [1, 0], [0.5, math.nan]], x=None, z=None),
+     ["key 'fluid[0].points' = [[0, 0], [1, 0], [0.5, nan]]", "every entry must be finite"]),
+    ("plate-z-inf", lambda d: d.update(plate=[{"x": 0.5, "z": [0.0, math.inf]}]), ["key 'plate[0].z' = [0.0, inf]", "finite"]),
+    ("sink-x-nan", lambda d: d.update(sink=[{"x": [math.nan, 1.0], "z": [0.0, 0.1]}]), ["key 'sink[0].x'", "finite"]),
+    ("probe-X-inf", lambda d: d.update(probe=[{"name": "a", "type": "gauge", "x": 0.5, "X": [0.0, math.inf]}]),
+     ["key 'probe[0].X' = [0.0, inf]", "finite"]),
+    ("probe-x-nan", lambda d: d.update(probe=[{"name": "a", "type": "gauge", "x": math.nan}]),
+     ["key 'probe[0].x' = nan", "must be finite"]),
+    # physical consistency: c0 = "auto" is 10 sqrt(2 g H) for still water, 0 without gravity
+    ("gravity-zero-auto-c0", set_path("gravity", [0, 0]), ["'gravity' = [0, 0]", "'c0' = \"auto\"", "non-zero"]),
+    ("gravity-zero-float-auto-c0", set_path("gravity", [0.0, -0.0]), ["'gravity' = [0.0, -0.0]", "'c0'"]),
+    ("c0-negative", set_path("c0", -30.0), ["key 'c0' = -30.0", "must be > 0"]),
+    ("c0-zero-no-gravity", lambda d: d.update(gravity=[0, 0], c0=0), ["key 'c0' = 0", "must be > 0"]),
+    # an absurd cadence: 50,000 frames (the XDMF index alone grows as frames^2)
+    ("output-cadence", lambda d: d.update(output_interval=1e-6, t_end=0.05),
+     ["key 'output_interval' = 1e-06", "t_end = 0.05 s", "50,000 frames", "limit of 10,000"]),
+    ("series-cadence", set_path("series_interval", 1e-8),
+     ["key 'series_interval' = 1e-08", "t_end = ", "samples", "limit of 1,000,000"]),
+    ("cadence-from-t_end", set_path("t_end", 1e5), ["key 'output_interval' = 0.5", "t_end = 100000.0 s", "200,000 frames"]),
 ]
 
 
@@ -103,3 +133,19 @@ def test_short_t_end_keeps_the_scene_intervals():
     # --set t_end=0.05 alone must work: frames come at 0 and t_end whatever output_interval says
     s = load_scene("hydrostatic_tank", t_end=0.05)
     assert s["t_end"] == 0.05 and s["output_interval"] == 0.5
+
+
+def test_gravity_zero_with_a_given_c0_is_accepted():
+    # without gravity only c0 = "auto" is undefined: a given c0 (above 10 |u|max) runs
+    data = tank()
+    data.update(gravity=[0.0, 0.0], c0=20.0)
+    assert validate(data)["gravity"] == [0.0, 0.0]
+
+
+def test_cadence_at_the_limits_is_accepted():
+    from weirsph.scene.schema import MAX_FRAMES, MAX_SERIES_SAMPLES
+
+    data = tank()
+    data.update(t_end=1.0, output_interval=1.0 / MAX_FRAMES, series_interval=1.0 / MAX_SERIES_SAMPLES)
+    s = validate(data)
+    assert s["output_interval"] == 1e-4 and s["series_interval"] == 1e-6

@@ -101,3 +101,38 @@ def test_steady_stop_names_probes_of_the_right_type():
 def test_builtin_scenes_validate():
     for name in ("hydrostatic_tank", "open_channel", "sharp_crested_weir", "weir_gate", "draining_tank"):
         assert load_scene(name).name == name
+
+
+# inflow and outflow out of flow order (issue 13): once accepted, ending later in a particle
+# "leaving the domain"; the open channel has inflow.x = 0, outflow.x = 2, H/dx = 20, dx = 0.01 m
+BUFFERS_BAD = [
+    ("outflow-upstream-of-inflow", {"outflow.x": -0.2, "fluid[0].x": [0.0, 0.1]},
+     ["'inflow.x' = 0.0 and 'outflow.x' = -0.2", "the outflow must lie downstream of the inflow",
+      "inflow buffer x = [-0.04, 0] m", "outflow buffer x = [-0.2, -0.16] m"]),
+    ("buffers-overlap", {"outflow.x": -0.02, "fluid[0].x": [0.0, 0.1]},
+     ["'inflow.x' = 0.0 and 'outflow.x' = -0.02", "downstream of the inflow", "the buffers overlap"]),
+    ("outflow-at-inflow", {"outflow.x": 0.0, "fluid[0].x": [0.0, 0.1]},
+     ["'inflow.x' = 0.0 and 'outflow.x' = 0.0", "downstream of the inflow"]),
+    ("thresholds-closer-than-the-kernel", {"outflow.x": 0.02, "fluid[0].x": [0.0, 0.02]},
+     ["'inflow.x' = 0.0 and 'outflow.x' = 0.02", "0.02 m apart", "kernel support 3 dx = 0.03 m"]),
+    ("fluid-in-the-inflow-buffer", {"fluid[0].x": [-0.02, 2.0]},
+     ["key 'inflow.x' = 0.0", "fluid[0] starts at x = -0.02", "upstream of the inflow threshold", "inflow buffer"]),
+    ("polygon-in-the-inflow-buffer",
+     {"fluid": [{"shape": "polygon", "points": [[-0.1, 0.0], [1.0, 0.0], [1.0, 0.2]], "velocity": [0.5, 0.0]}]},
+     ["key 'inflow.x' = 0.0", "fluid[0] starts at x = -0.1"]),
+]
+
+
+@pytest.mark.parametrize("values, fragments", [b[1:] for b in BUFFERS_BAD], ids=[b[0] for b in BUFFERS_BAD])
+def test_buffers_in_flow_order_and_apart(values, fragments):
+    data = builtin_table("open_channel")
+    for key, value in values.items():
+        set_path(key, value)(data)
+    assert_refused(data, fragments)
+
+
+def test_buffers_just_apart_pass():
+    data = builtin_table("open_channel")
+    data["outflow"]["x"] = 0.03
+    data["fluid"][0]["x"] = [0.0, 0.03]
+    assert validate(data)["outflow"]["x"] == 0.03

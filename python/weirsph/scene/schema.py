@@ -11,12 +11,15 @@ Keys (units in brackets)::
     depth                      the depth that sets the resolution, H [m]: dx = depth/resolution
     resolution                 depth/dx [-]
     t_end                      end time [s]
-    output_interval            time between particle frames [s]
-    series_interval            time between /series samples [s] (default output_interval/20)
+    output_interval            time between particle frames [s]; at most MAX_FRAMES (10,000)
+                               frames: t_end/output_interval <= 10,000
+    series_interval            time between /series samples [s] (default output_interval/20);
+                               at most MAX_SERIES_SAMPLES (10^6): t_end/series_interval <= 10^6
     integrator                 time integrator: "rk4" (default) or "symplectic" (INTEGRATORS)
     courant                    acoustic Courant number Cr of dt = Cr dx/(c0 + |u|max) [-]
                                (default: the integrator's, INTEGRATORS)
-    c0                         reference sound speed [m/s] or "auto" (10 max(|u|, sqrt(2 g H_ref)))
+    c0                         reference sound speed [m/s] > 0 or "auto" (10 max(|u|, sqrt(2 g H_ref)),
+                               which needs a gravity other than [0, 0])
     rho0                       reference density [kg/m^3]
     gravity                    [gx, gz] [m/s^2]
     datum_z                    elevation of the potential-energy datum [m]
@@ -34,6 +37,11 @@ Keys (units in brackets)::
                                surface: free-surface elevation for the hydrostatic start [m]
     [[wall]]                   name, x, z: a solid rectangle [m]
 
+Every number is finite, inside arrays and tables too (gravity, velocities, intervals, polygon
+points, the [[t, value], ...] tables of the inflow).  An [inflow] and an [outflow] together lie
+in flow order, in +x: outflow.x downstream of inflow.x by at least the kernel support 3 dx, and
+no fluid starts upstream of inflow.x (in the inflow buffer) or downstream of outflow.x.
+
 Two depths, two meanings:
 
 - ``depth`` (the key) sets the particle spacing, dx = depth/resolution, and nothing else;
@@ -49,7 +57,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["SceneError", "Key", "Integrator", "INTEGRATORS", "RESERVED_SERIES", "FIGURES", "TOP", "DOMAIN",
+__all__ = ["SceneError", "Key", "MAX_FRAMES", "MAX_SERIES_SAMPLES", "Integrator", "INTEGRATORS", "RESERVED_SERIES", "FIGURES", "TOP", "DOMAIN",
            "EFFECTS", "FLUID", "WALL", "PLATE", "SINK", "INFLOW", "OUTFLOW", "WEIR", "PROBE", "STEADY",
            "STABILITY", "check_table", "table_value", "table_max", "reference_depth", "required_c0"]
 
@@ -60,6 +68,13 @@ RESERVED_SERIES = (
     "n_deleted", "inflow_depth", "inflow_velocity", "inflow_buffer_count", "inflow_returned",
     "outflow_buffer_count",
 )
+
+
+#: most particle frames a run may ask for (t_end/output_interval): each frame stores every
+#: particle (7 fields), and 10,000 frames of 10,000 particles are already about 5 GB
+MAX_FRAMES = 10_000
+#: most /series samples a run may ask for (t_end/series_interval)
+MAX_SERIES_SAMPLES = 1_000_000
 
 
 class SceneError(ValueError):
@@ -75,6 +90,10 @@ def _positive(v):
 
 def _nonnegative(v):
     return None if v >= 0 else "must be >= 0"
+
+
+def _sound_speed(v):
+    return None if isinstance(v, str) or v > 0 else "must be > 0 [m/s] (or \"auto\")"
 
 
 @dataclass(frozen=True)
@@ -151,7 +170,7 @@ TOP = {
     "series_interval": Key(NUMBER, None, check=_positive),
     "integrator": Key((str,), "rk4", choices=tuple(INTEGRATORS)),
     "courant": Key(NUMBER, None),  # range checked by _check_courant: it depends on the integrator
-    "c0": Key(NUMBER + (str,), "auto",
+    "c0": Key(NUMBER + (str,), "auto", check=_sound_speed,
               doc="reference sound speed [m/s] or \"auto\": 10 max(|u|max, sqrt(2 g H_ref)), H_ref the "
                   "reference depth (required_c0)"),
     "rho0": Key(NUMBER, 1000.0, check=_positive),
@@ -301,6 +320,16 @@ FIGURES = ("pressure_snapshot", "energy_drift", "head_history", "nappe_profiles"
            "discharges")
 
 
+def _all_finite(v) -> bool:
+    """No NaN or infinity anywhere in v, a number or an array (of arrays); the tables of an
+    array of tables ([[fluid]], ...) are checked one by one, each against its own schema."""
+    if isinstance(v, float):
+        return math.isfinite(v)
+    if isinstance(v, list):
+        return all(_all_finite(a) for a in v)
+    return True
+
+
 def _type_name(types):
     names = {int: "integer", float: "number", str: "string", bool: "true/false", list: "array", dict: "table"}
     return " or ".join(dict.fromkeys(names[t] for t in types))
@@ -331,6 +360,8 @@ def check_table(table: dict, schema: dict, where: str) -> dict:
             raise SceneError(f"key '{path}' = {v!r}: wrong type {type(v).__name__}, expected {_type_name(spec.types)}")
         if isinstance(v, float) and not math.isfinite(v):
             raise SceneError(f"key '{path}' = {v!r}: must be finite")
+        if isinstance(v, list) and not _all_finite(v):
+            raise SceneError(f"key '{path}' = {v!r}: every entry must be finite")
         if spec.choices and v not in spec.choices:
             raise SceneError(f"key '{path}' = {v!r}: must be one of {', '.join(map(repr, spec.choices))}")
         if spec.check is not None:

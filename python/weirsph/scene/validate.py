@@ -16,9 +16,9 @@ from dataclasses import dataclass
 
 from .geometry import FluidReach, FluidShape, Rect, Solid, backing, polygon_area, solids_of
 from .overrides import set_key
-from .schema import (DOMAIN, EFFECTS, FIGURES, FLUID, INFLOW, INTEGRATORS, OUTFLOW, PLATE, PROBE, RESERVED_SERIES,
-                     SINK, STABILITY, STEADY, TOP, WALL, WEIR, SceneError, time_table, vector2, check_table,
-                     required_c0, table_max, table_value)
+from .schema import (DOMAIN, EFFECTS, FIGURES, FLUID, INFLOW, INTEGRATORS, MAX_FRAMES, MAX_SERIES_SAMPLES, OUTFLOW,
+                     PLATE, PROBE, RESERVED_SERIES, SINK, STABILITY, STEADY, TOP, WALL, WEIR, SceneError, time_table,
+                     vector2, check_table, required_c0, table_max, table_value)
 from .toml import dumps_toml
 
 __all__ = ["Scene", "validate"]
@@ -158,6 +158,11 @@ def _check_geometry(data: dict) -> None:
             raise SceneError(f"key 'figures': unknown figure {f!r}; known: {', '.join(FIGURES)}")
     if isinstance(data["c0"], str) and data["c0"] != "auto":
         raise SceneError(f"key 'c0' = {data['c0']!r}: must be a number [m/s] or \"auto\"")
+    if data["c0"] == "auto" and gnorm == 0:
+        raise SceneError(
+            f"keys 'gravity' = {data['gravity']!r} and 'c0' = \"auto\": c0 = \"auto\" scales the sound speed with "
+            f"sqrt(2 |g| H_ref) and needs a gravity other than [0, 0]; give 'c0' [m/s] or a non-zero 'gravity'"
+        )
     if not isinstance(data["c0"], str):
         c_min = required_c0(data)
         if data["c0"] < c_min * (1 - 1e-9):
@@ -229,6 +234,45 @@ def _check_openings(data: dict, dx: float) -> None:
                     )
 
 
+def _x_extent(b: dict) -> tuple[float, float]:
+    """[x_min, x_max] of a fluid block; (inf, -inf) where its shape keys are not yet known
+    to be right (:func:`_check_polygons` reports those)."""
+    if b["shape"] == "rectangle" and b["x"] is not None:
+        return b["x"][0], b["x"][1]
+    pts = b["points"]
+    if b["shape"] == "polygon" and isinstance(pts, list) and pts and not any(
+            vector2(p) if isinstance(p, list) else True for p in pts):
+        return min(p[0] for p in pts), max(p[0] for p in pts)
+    return math.inf, -math.inf
+
+
+#: the kernel support kappa d in units of dx (core.KAPPA): the least gap between the
+#: thresholds of an inflow and an outflow, so that no buffer particle sees the other buffer
+KERNEL_SUPPORT = 3
+
+
+def _check_buffer_order(inflow: dict, outflow: dict, dx: float) -> None:
+    """The flow runs in +x from the inflow buffer (``layers`` dx upstream of inflow.x) to the
+    outflow buffer (``layers`` dx downstream of outflow.x): the outflow lies downstream of the
+    inflow, the two buffers apart by at least the kernel support."""
+    x_in, x_out = inflow["x"], outflow["x"]
+    both = f"'inflow.x' = {x_in} and 'outflow.x' = {x_out}"
+    if x_out <= x_in:
+        a0, b1 = x_in - inflow["layers"] * dx, x_out + outflow["layers"] * dx
+        overlap = " and the buffers overlap" if x_out < x_in and b1 > a0 else ""
+        raise SceneError(
+            f"keys {both}: the outflow must lie downstream of the inflow (outflow.x > inflow.x; the flow runs "
+            f"in +x from the inflow buffer x = [{a0:g}, {x_in:g}] m to the outflow buffer "
+            f"x = [{x_out:g}, {b1:g}] m){overlap}"
+        )
+    if x_out - x_in < KERNEL_SUPPORT * dx * (1 - 1e-9):
+        raise SceneError(
+            f"keys {both}: the thresholds are {x_out - x_in:g} m apart, less than the kernel support "
+            f"{KERNEL_SUPPORT} dx = {KERNEL_SUPPORT * dx:g} m, so the two buffers would interact; move them apart "
+            f"or refine the resolution (depth/resolution)"
+        )
+
+
 def _check_open_boundaries(top: dict) -> None:
     dx = top["depth"] / top["resolution"]
     dom = Rect(*top["domain"]["x"], *top["domain"]["z"])
@@ -257,13 +301,23 @@ def _check_open_boundaries(top: dict) -> None:
         x0 = inflow["x"] - inflow["layers"] * dx
         if not (dom.x0 <= x0 and inflow["x"] <= dom.x1):
             raise SceneError(f"inflow: the buffer x = [{x0:g}, {inflow['x']:g}] m lies outside the domain x = {top['domain']['x']}")
+        for k, b in enumerate(top["fluid"]):
+            bx0 = _x_extent(b)[0]
+            if bx0 < inflow["x"] - 1e-12:
+                raise SceneError(
+                    f"key 'inflow.x' = {inflow['x']}: fluid[{k}] starts at x = {bx0}, upstream of the inflow "
+                    f"threshold (inside the inflow buffer x = [{x0:g}, {inflow['x']:g}] m, where fluid is deleted); "
+                    f"start the fluid at or downstream of inflow.x"
+                )
     outflow = top["outflow"]
     if outflow is not None:
         x1 = outflow["x"] + outflow["layers"] * dx
         if not (dom.x0 <= outflow["x"] and x1 <= dom.x1):
             raise SceneError(f"outflow: the buffer x = [{outflow['x']:g}, {x1:g}] m lies outside the domain x = {top['domain']['x']}")
+        if inflow is not None:
+            _check_buffer_order(inflow, outflow, dx)
         for k, b in enumerate(top["fluid"]):
-            bx1 = b["x"][1] if b["shape"] == "rectangle" else max(p[0] for p in b["points"])
+            bx1 = _x_extent(b)[1]
             if bx1 > outflow["x"] + 1e-12:
                 raise SceneError(
                     f"key 'outflow.x' = {outflow['x']}: the outflow threshold lies inside the fluid "
@@ -315,6 +369,20 @@ def _check_open_boundaries(top: dict) -> None:
                 raise SceneError(f"fluid[{k}]: start = {b['start']!r} needs a [weir] table and an [inflow] with a discharge")
             if b["shape"] != "rectangle":
                 raise SceneError(f"fluid[{k}]: start = {b['start']!r} needs a rectangle block")
+
+
+def _check_cadence(top: dict) -> None:
+    """At most MAX_FRAMES particle frames and MAX_SERIES_SAMPLES /series samples: beyond them
+    the output interval is a slip (1e-6 for 1e-1) rather than a wish."""
+    t_end = top["t_end"]
+    for key, limit, what in (("output_interval", MAX_FRAMES, "frames"),
+                             ("series_interval", MAX_SERIES_SAMPLES, "samples")):
+        n = t_end / top[key]
+        if n > limit:
+            raise SceneError(
+                f"key '{key}' = {top[key]!r}: t_end = {t_end!r} s asks for {n:,.0f} {what}, more than the limit "
+                f"of {limit:,}; raise {key} or shorten t_end"
+            )
 
 
 def _resolve_start(top: dict) -> None:
@@ -369,6 +437,7 @@ def validate(data: dict, source: str = "", origin: str = "<python>") -> Scene:
     _resolve_start(top)
     if top["series_interval"] is None:
         top["series_interval"] = top["output_interval"] / 20.0
+    _check_cadence(top)
     # an output_interval longer than t_end is fine: the run always writes frames at t = 0 and
     # t = t_end, so `--set t_end=0.05` shortens a scene without touching its intervals
     _check_geometry(top)
