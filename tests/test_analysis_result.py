@@ -102,3 +102,26 @@ def test_the_two_depths_are_recorded_apart(tmp_path):
         del prm["reference_depth"]
     assert weirsph.Result(old).reference_depth == r.reference_depth
     np.testing.assert_array_equal(weirsph.Result(old).t_star, r.t_star)
+
+
+@pytest.mark.parametrize("stored, fragments", [
+    ('depth = = 0.5', ["the run's stored scene (/scene resolved_toml) is not valid TOML", "line 1"]),
+    ('name = "x"\ndepth = -1\n', ["the run's scene does not validate", "key 'depth' = -1"]),
+])
+def test_a_damaged_stored_scene_is_a_run_file_error(tank, tmp_path, stored, fragments):
+    """Not a raw TOMLDecodeError: a RunFileError naming the run file and the problem."""
+    import shutil
+
+    from weirsph.io.output import RunFileError
+
+    path = tmp_path / "run.h5"
+    shutil.copy(tank.path, path)
+    with h5py.File(path, "a") as f:
+        f["scene"].attrs["resolved_toml"] = stored
+    r = weirsph.Result(path)
+    with pytest.raises(RunFileError) as err:
+        r.scene
+    msg = str(err.value)
+    assert msg.startswith(f"{path}: ")
+    for frag in fragments:
+        assert frag in msg

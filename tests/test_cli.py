@@ -118,6 +118,21 @@ def test_unstable_run_exits_3(tmp_path):
         (["run", "hydrostatic_tank"], "--out"),
         (["frobnicate"], "invalid choice"),
         (["plot"], "RUN"),
+        # numbers inside arrays, cross-key checks and the output cadence (issue 13)
+        (["run", "hydrostatic_tank", "--out", "{d}", "--set", "gravity=[0,inf]"],
+         "key 'gravity' = [0, inf]: every entry must be finite"),
+        (["run", "hydrostatic_tank", "--out", "{d}", "--set", "domain.x=[-0.2,inf]"],
+         "key 'domain.x' = [-0.2, inf]: every entry must be finite"),
+        (["run", "hydrostatic_tank", "--out", "{d}", "--set", "fluid[0].velocity=[nan,0]"],
+         "key 'fluid[0].velocity' = [nan, 0]"),
+        (["run", "hydrostatic_tank", "--out", "{d}", "--set", "gravity=[0,0]"], "'gravity' = [0, 0] and 'c0' = \"auto\""),
+        (["run", "open_channel", "--out", "{d}", "--set", "outflow.x=-0.2", "--set", "fluid[0].x=[0,0.1]"],
+         "'inflow.x' = 0.0 and 'outflow.x' = -0.2"),
+        (["run", "hydrostatic_tank", "--out", "{d}", "--set", "t_end=0.05", "--set", "output_interval=1e-6"],
+         "key 'output_interval' = 1e-06: t_end = 0.05 s asks for 50,000 frames"),
+        (["plot", "{d}", "--time", "nan"], "argument --time/-t: expected a time in seconds (a finite number), got 'nan'"),
+        (["plot", "{d}", "--time", "inf"], "got 'inf'"),
+        (["plot", "{d}", "--time=-inf"], "got '-inf'"),
     ],
 )
 def test_bad_input_gives_one_error_line_and_exit_2(argv, fragment, tmp_path, capsys):
@@ -130,6 +145,47 @@ def test_bad_input_gives_one_error_line_and_exit_2(argv, fragment, tmp_path, cap
     assert fragment in lines[0]
     assert captured.out == ""
     assert not d.exists()  # nothing written for bad input
+
+
+@pytest.mark.parametrize("content, fragment", [
+    (lambda text: text.replace("still water", "eau calme, réservoir").encode("latin-1"), "not UTF-8 text"),
+    (lambda text: bytes(range(256)) * 4, "not UTF-8 text"),
+])
+def test_scene_file_not_utf8_gives_exit_2(content, fragment, tmp_path, capsys):
+    """A scene file in latin-1 or binary garbage: one line naming the file (issue 13; once a raw
+    UnicodeDecodeError without the file's name, exit 1)."""
+    path = tmp_path / "scene.toml"
+    path.write_bytes(content(weirsph.builtin_scenes()["hydrostatic_tank"].read_text()))
+    d = tmp_path / "never"
+    code = cli.main(["run", str(path), "--out", str(d)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1, err
+    assert err[0].startswith(f"weirsph: error: scene file {path}: {fragment}")
+    assert not d.exists()
+    # the same file as the scene of a sweep
+    code = cli.main(["sweep", str(path), "--axis", "resolution=10,12", "--out", str(d), "--serial"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and err[0].startswith(f"weirsph: error: scene file {path}: {fragment}"), err
+    assert not d.exists()
+
+
+def test_run_of_a_stored_scene_that_is_not_toml_gives_exit_2(two_runs, tmp_path, capsys):
+    """`weirsph plot` of a run whose stored scene is not TOML: a one-line error naming the run
+    file and the problem, exit 2."""
+    import shutil
+
+    import h5py
+
+    root, _ = two_runs
+    path = tmp_path / "run.h5"
+    shutil.copy(root / "on" / "run.h5", path)
+    with h5py.File(path, "a") as f:
+        f["scene"].attrs["resolved_toml"] = 'depth = = 0.5'
+    code = cli.main(["plot", str(path), "--out", str(tmp_path / "figs")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1, err
+    assert err[0].startswith(f"weirsph: error: {path}: the run's stored scene") and "not valid TOML" in err[0]
+    assert "line 1" in err[0]
 
 
 def test_console_script_exit_status(tmp_path):

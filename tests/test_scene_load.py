@@ -24,6 +24,29 @@ def test_bad_toml_syntax(tmp_path):
     assert str(path) in msg and "not valid TOML" in msg and "line 2" in msg
 
 
+def test_scene_file_with_a_byte_order_mark_is_read(tmp_path):
+    # editors on Windows start UTF-8 files with a BOM; tomllib alone says "Invalid statement"
+    path = tmp_path / "tank.toml"
+    path.write_bytes(b"\xef\xbb\xbf" + builtin_scenes()["hydrostatic_tank"].read_bytes())
+    s = load_scene(path)
+    assert s.data == load_scene("hydrostatic_tank").data
+    assert not s.source.startswith("\ufeff")
+
+
+@pytest.mark.parametrize("content, where", [
+    ('name = "réservoir"\ndepth = 0.5\n'.encode("latin-1"), "byte 0xe9 at line 1"),
+    (b"depth = 0.5\n\x00\xff\xfe\x80 binary", "byte 0xff at line 2"),
+    (bytes(range(128, 256)), "byte 0x80 at line 1, offset 0"),
+])
+def test_scene_file_not_utf8(content, where, tmp_path):
+    path = tmp_path / "scene.toml"
+    path.write_bytes(content)
+    with pytest.raises(SceneError) as err:
+        load_scene(path)
+    msg = str(err.value)
+    assert msg.startswith(f"scene file {path}: not UTF-8 text ({where}") and "\n" not in msg
+
+
 def test_unknown_scene_name():
     with pytest.raises(SceneError) as err:
         load_scene("no_such_scene")

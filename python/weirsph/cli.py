@@ -80,6 +80,7 @@ def _argument(convert, accept, expected: str):
 _positive_int = _argument(int, lambda n: n >= 1, "a whole number >= 1")
 _seconds = _argument(float, lambda v: v >= 0, "a number of seconds >= 0")
 _end_time = _argument(float, lambda v: v > 0, "an end time in seconds > 0")
+_time = _argument(float, math.isfinite, "a time in seconds (a finite number)")
 
 
 def _gif_path(text: str) -> str:
@@ -137,7 +138,7 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--out", "-o", metavar="DIR", default=None,
                     help="directory for the PNG files (default: next to each run file; "
                          "figures of several runs go next to the first)")
-    pl.add_argument("--time", "-t", metavar="T", type=float, default=None,
+    pl.add_argument("--time", "-t", metavar="T", type=_time, default=None,
                     help="also draw a pressure snapshot of the frame nearest to time T [s]")
 
     an = sub.add_parser("animate", help="write a GIF of a run's particles coloured by pressure",

@@ -97,8 +97,13 @@ class Result:
     def scene(self) -> Scene:
         """The resolved scene of the run, validated again: the scene the run ran."""
         try:
-            return validate(_upgrade(tomllib.loads(self.scene_toml)), source=self.scene_source, origin=self.scene_origin)
-        except (SceneError, tomllib.TOMLDecodeError) as e:
+            data = tomllib.loads(self.scene_toml)
+        except tomllib.TOMLDecodeError as e:
+            raise RunFileError(f"{self.path}: the run's stored scene (/scene resolved_toml) is not valid TOML "
+                               f"({e}); the file is damaged or was not written by weirsph") from None
+        try:
+            return validate(_upgrade(data), source=self.scene_source, origin=self.scene_origin)
+        except SceneError as e:
             raise RunFileError(f"{self.path}: the run's scene does not validate ({e})") from None
 
     def __len__(self) -> int:

@@ -53,6 +53,7 @@ from typing import Any
 import numpy as np
 
 from ..scene import EFFECTS, SceneError, TOP, set_key, builtin_scenes, parse_value, validate
+from ..scene.load import read_text
 from .executor import execute
 from .naming import fmt, run_name, unique
 from .table import columns, write_tables
@@ -177,8 +178,8 @@ def is_sweep_file(path: str | os.PathLike) -> bool:
     if not p.is_file() or p.suffix != ".toml":
         return False
     try:
-        table = tomllib.loads(p.read_text())
-    except (OSError, tomllib.TOMLDecodeError):
+        table = tomllib.loads(read_text(p))
+    except (OSError, SceneError, tomllib.TOMLDecodeError):
         return False
     return isinstance(table.get("scene"), str) and "fluid" not in table
 
@@ -187,7 +188,7 @@ def load_sweep(path: str | os.PathLike) -> Sweep:
     """Read a sweep TOML file (scene paths in it are relative to the file)."""
     p = Path(path)
     try:
-        table = tomllib.loads(p.read_text())
+        table = tomllib.loads(read_text(p, "sweep file"))
     except OSError as e:
         raise SceneError(f"sweep file {p}: {e.strerror or e}") from None
     except tomllib.TOMLDecodeError as e:
@@ -220,7 +221,7 @@ def scene_table(scene: str) -> tuple[dict, str, str]:
     if not path.is_file():
         raise SceneError(f"scene {scene!r}: no such file and no built-in scene of that name "
                          f"(built-in: {', '.join(sorted(builtins))})")
-    source = path.read_text()
+    source = read_text(path, "scene file")
     try:
         data = tomllib.loads(source)
     except tomllib.TOMLDecodeError as e:

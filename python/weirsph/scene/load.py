@@ -11,7 +11,25 @@ from .overrides import parse_value, set_key
 from .schema import SceneError
 from .validate import Scene, validate
 
-__all__ = ["apply_overrides", "builtin_scenes", "load_scene"]
+__all__ = ["apply_overrides", "builtin_scenes", "load_scene", "read_text"]
+
+_BOM = b"\xef\xbb\xbf"
+
+
+def read_text(path: str | Path, what: str = "scene file") -> str:
+    """The text of a TOML file: UTF-8 (as TOML requires), a leading byte-order mark dropped
+    (editors on Windows write one); anything else is a :class:`SceneError` naming the file."""
+    raw = Path(path).read_bytes()
+    if raw.startswith(_BOM):
+        raw = raw[len(_BOM):]
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        line = raw.count(b"\n", 0, e.start) + 1
+        raise SceneError(
+            f"{what} {path}: not UTF-8 text (byte 0x{raw[e.start]:02x} at line {line}, offset {e.start}); "
+            f"save it as UTF-8"
+        ) from None
 
 
 def builtin_scenes() -> dict[str, Path]:
@@ -37,7 +55,7 @@ def load_scene(scene: str | Path | dict | Scene, **values) -> Scene:
                 f"scene {str(scene)!r}: no such file and no built-in scene of that name "
                 f"(built-in: {', '.join(sorted(builtins))})"
             )
-        source = path.read_text()
+        source = read_text(path, "scene file")
         try:
             data = tomllib.loads(source)
         except tomllib.TOMLDecodeError as e:
