@@ -37,8 +37,8 @@ Keys (units in brackets)::
                                surface: free-surface elevation for the hydrostatic start [m]
     [[wall]]                   name, x, z: a solid rectangle [m]
 
-Every number is finite, inside arrays and tables too (gravity, velocities, intervals, polygon
-points, the [[t, value], ...] tables of the inflow).  An [inflow] and an [outflow] together lie
+Every number is finite and within +-MAX_MAGNITUDE (1e12), inside arrays and tables too
+(gravity, velocities, intervals, polygon points, the [[t, value], ...] tables of the inflow).  An [inflow] and an [outflow] together lie
 in flow order, in +x: outflow.x downstream of inflow.x by at least the kernel support 3 dx, and
 no fluid starts upstream of inflow.x (in the inflow buffer) or downstream of outflow.x.
 
@@ -57,7 +57,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["SceneError", "Key", "MAX_FRAMES", "MAX_SERIES_SAMPLES", "Integrator", "INTEGRATORS", "RESERVED_SERIES", "FIGURES", "TOP", "DOMAIN",
+__all__ = ["SceneError", "Key", "MAX_FRAMES", "MAX_SERIES_SAMPLES", "MAX_MAGNITUDE", "Integrator", "INTEGRATORS", "RESERVED_SERIES", "FIGURES", "TOP", "DOMAIN",
            "EFFECTS", "FLUID", "WALL", "PLATE", "SINK", "INFLOW", "OUTFLOW", "WEIR", "PROBE", "STEADY",
            "STABILITY", "check_table", "table_value", "table_max", "reference_depth", "required_c0"]
 
@@ -75,6 +75,9 @@ RESERVED_SERIES = (
 MAX_FRAMES = 10_000
 #: most /series samples a run may ask for (t_end/series_interval)
 MAX_SERIES_SAMPLES = 1_000_000
+#: largest magnitude of any number in a scene: squares and products of a few such numbers
+#: (c0^2, rho0 c0^2, a coordinate over dx) stay far from overflow
+MAX_MAGNITUDE = 1e12
 
 
 class SceneError(ValueError):
@@ -241,6 +244,17 @@ def time_table(v):
     return None
 
 
+def inflow_table(v):
+    """A time table of an inflow's discharge or velocity: values >= 0 (water comes in)."""
+    msg = time_table(v)
+    if msg:
+        return msg
+    rows = [v] if isinstance(v, (int, float)) else [row[1] for row in v]
+    if min(rows) < 0:
+        return "must be >= 0: an inflow brings water in (the flow runs in +x)"
+    return None
+
+
 PLATE = {
     "name": Key((str,), None),
     "x": Key(NUMBER, required=True),
@@ -257,8 +271,8 @@ INFLOW = {
     "x": Key(NUMBER, required=True),
     "bed": Key(NUMBER, required=True),
     "layers": Key((int,), 4, check=_buffer_layers),
-    "discharge": Key(NUMBER + (list,), None, check=time_table),
-    "velocity": Key(NUMBER + (list,), None, check=time_table),
+    "discharge": Key(NUMBER + (list,), None, check=inflow_table),
+    "velocity": Key(NUMBER + (list,), None, check=inflow_table),
     "depth": Key(NUMBER + (list, str), required=True),
     "level_x": Key(NUMBER, None),
     "level_time": Key(NUMBER, 0.1, check=_positive),
@@ -330,6 +344,15 @@ def _all_finite(v) -> bool:
     return True
 
 
+def _largest(v) -> float:
+    """The largest magnitude of a number or of the numbers in an array (of arrays); 0 for text."""
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        return abs(v)
+    if isinstance(v, list):
+        return max((_largest(a) for a in v), default=0.0)
+    return 0.0
+
+
 def _type_name(types):
     names = {int: "integer", float: "number", str: "string", bool: "true/false", list: "array", dict: "table"}
     return " or ".join(dict.fromkeys(names[t] for t in types))
@@ -362,6 +385,10 @@ def check_table(table: dict, schema: dict, where: str) -> dict:
             raise SceneError(f"key '{path}' = {v!r}: must be finite")
         if isinstance(v, list) and not _all_finite(v):
             raise SceneError(f"key '{path}' = {v!r}: every entry must be finite")
+        if _largest(v) > MAX_MAGNITUDE:
+            every = "every entry" if isinstance(v, list) else "it"
+            raise SceneError(f"key '{path}' = {v!r}: {every} must lie within +-{MAX_MAGNITUDE:g} (SI units: m, s, "
+                             f"m/s, kg/m^3); a number this large is a slip")
         if spec.choices and v not in spec.choices:
             raise SceneError(f"key '{path}' = {v!r}: must be one of {', '.join(map(repr, spec.choices))}")
         if spec.check is not None:

@@ -323,6 +323,18 @@ def _check_open_boundaries(top: dict) -> None:
                     f"key 'outflow.x' = {outflow['x']}: the outflow threshold lies inside the fluid "
                     f"(fluid[{k}] reaches x = {bx1}); place it downstream of the initial fluid"
                 )
+    weir = top["weir"]
+    if weir is not None:
+        if weir["height"] < dx * (1 - 1e-9):
+            raise SceneError(f"key 'weir.height' = {weir['height']!r}: smaller than the particle spacing dx = {dx:g} m "
+                             f"(depth/resolution = {top['depth']}/{top['resolution']})")
+        if not (dom.x0 <= weir["x"] <= dom.x1 and dom.z0 <= weir["bed"] and weir["bed"] + weir["height"] <= dom.z1):
+            raise SceneError(f"weir: the crest (x = {weir['x']!r}, bed = {weir['bed']!r} + height = {weir['height']!r}) "
+                             f"lies outside the domain x = {top['domain']['x']}, z = {top['domain']['z']}")
+    for k, p in enumerate(top["probe"]):
+        if p["x"] is not None and not dom.x0 <= p["x"] <= dom.x1:
+            raise SceneError(f"key 'probe[{k}].x' = {p['x']!r}: outside the domain x = {top['domain']['x']} "
+                             f"(probe '{p['name']}' would measure nothing)")
     names = [p["name"] for p in top["probe"]]
     reserved = set(RESERVED_SERIES)
     for k, p in enumerate(top["probe"]):
@@ -334,10 +346,16 @@ def _check_open_boundaries(top: dict) -> None:
         clash = taken & (reserved | {n + s for n in names if n != p["name"] for s in ("", "_upper", "_lower")})
         if clash:
             raise SceneError(f"probe[{k}]: name {p['name']!r} clashes with the series {', '.join(sorted(clash))}")
-    if any(pp["type"] == "nappe" and pp["h0"] is None for pp in top["probe"]) \
-            and (inflow is None or inflow["discharge"] is None):
-        raise SceneError("a nappe probe without 'h0' needs an inflow 'discharge' ([inflow] discharge = q) "
-                         "to derive h0 from")
+    if any(pp["type"] == "nappe" and pp["h0"] is None for pp in top["probe"]):
+        if inflow is None or inflow["discharge"] is None:
+            raise SceneError("a nappe probe without 'h0' needs an inflow 'discharge' ([inflow] discharge = q) "
+                             "to derive h0 from")
+        if table_value(inflow["discharge"], 0.0) <= 0 or math.hypot(*top["gravity"]) == 0:
+            raise SceneError(
+                f"a nappe probe without 'h0' takes h0 from the Rehbock formula, which needs 'inflow.discharge' > 0 "
+                f"at t = 0 (it is {inflow['discharge']!r}) and a gravity other than [0, 0] (it is "
+                f"{top['gravity']!r}); give the probe its 'h0' [m]"
+            )
     for k, p in enumerate(top["probe"]):
         if p["type"] == "pool" and p["bed"] is None:
             if top["weir"] is None:
@@ -369,6 +387,9 @@ def _check_open_boundaries(top: dict) -> None:
                 raise SceneError(f"fluid[{k}]: start = {b['start']!r} needs a [weir] table and an [inflow] with a discharge")
             if b["shape"] != "rectangle":
                 raise SceneError(f"fluid[{k}]: start = {b['start']!r} needs a rectangle block")
+            if math.hypot(*top["gravity"]) == 0:
+                raise SceneError(f"fluid[{k}]: start = {b['start']!r} needs a gravity other than 'gravity' = "
+                                 f"{top['gravity']!r} (the Rehbock head follows from q and g)")
 
 
 def _check_cadence(top: dict) -> None:
@@ -432,6 +453,12 @@ def validate(data: dict, source: str = "", origin: str = "<python>") -> Scene:
         if p["layers"] is None:
             p["layers"] = top["wall_layers"]
     derived = ("courant",) if top["courant"] is None else ()
+    dx = top["depth"] / top["resolution"]
+    if not (0 < dx < math.inf):  # both > 0 and finite, but their quotient under- or overflows
+        raise SceneError(
+            f"keys 'depth' = {top['depth']!r} and 'resolution' = {top['resolution']!r}: the particle spacing "
+            f"dx = depth/resolution = {dx!r} m is not a positive finite number"
+        )
     _check_courant(top)
     _check_open_boundaries(top)
     _resolve_start(top)
