@@ -193,13 +193,13 @@ def _mutated(case, prop):
     check_scene(prop, data, named)
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=1500, deadline=None)
 @given(mutations())
 def test_mutated_builtin_scenes_validate_or_are_refused_naming_a_key(case):
     _mutated(case, "mutated")
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=300, deadline=None)
 @given(name=st.sampled_from(BUILTINS), data=st.data())
 def test_nonfinite_anywhere_is_refused_by_its_key(name, data):
     """NaN or an infinity in place of any number, inside arrays and tables too."""
@@ -277,7 +277,7 @@ def generated_scenes(draw):
     return scene
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=1000, deadline=None)
 @given(generated_scenes())
 def test_generated_scenes_validate_or_are_refused_naming_a_key(data):
     check_scene("generated", data)
@@ -295,7 +295,7 @@ SET_TEXTS = ["nan", "inf", "-inf", "+inf", "[0,inf]", "[nan,1]", "[-0.2,inf]", "
 set_values = st.one_of(st.sampled_from(SET_TEXTS), st.text(max_size=8).filter(lambda t: "\n" not in t and "\r" not in t))
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=1000, deadline=None)
 @given(key=st.sampled_from(SET_KEYS), text=set_values)
 def test_set_values_validate_or_are_refused_naming_a_key(key, text):
     """apply_overrides (the --set of `weirsph run`) on the tank: accepted, or one SceneError."""
@@ -319,7 +319,7 @@ def _check_set(key, text):
             assert_names_a_key(str(e), None)
 
 
-@settings(max_examples=40, deadline=None,
+@settings(max_examples=200, deadline=None,
           suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.function_scoped_fixture])
 @given(scene=st.sampled_from(["hydrostatic_tank", "open_channel"]), key=st.sampled_from(SET_KEYS),
        text=set_values)

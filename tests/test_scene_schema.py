@@ -63,6 +63,15 @@ BAD = [
      ["key 'probe[0].X' = [0.0, inf]", "finite"]),
     ("probe-x-nan", lambda d: d.update(probe=[{"name": "a", "type": "gauge", "x": math.nan}]),
      ["key 'probe[0].x' = nan", "must be finite"]),
+    # beyond 1e12 squares overflow (c0^2 of a 1e300 m/s block: an OverflowError in compile)
+    ("velocity-huge", set_path("fluid[0].velocity", [1e300, 0.0]),
+     ["key 'fluid[0].velocity' = [1e+300, 0.0]", "every entry must lie within +-1e+12"]),
+    ("depth-huge", set_path("depth", 1e16), ["key 'depth' = 1e+16", "it must lie within +-1e+12"]),
+    ("layers-huge", set_path("wall_layers", 10**18), ["key 'wall_layers' = 1000000000000000000", "within"]),
+    ("domain-huge", set_path("domain.x", [-1e16, 1.4]), ["key 'domain.x' = [-1e+16, 1.4]", "within"]),
+    # a quotient of two fine numbers that underflows: dx = 0 once passed to compile (ZeroDivisionError)
+    ("dx-underflow", lambda d: d.update(depth=5e-324, resolution=30),
+     ["keys 'depth' = 5e-324 and 'resolution' = 30", "dx = depth/resolution = 0.0 m", "positive finite"]),
     # physical consistency: c0 = "auto" is 10 sqrt(2 g H) for still water, 0 without gravity
     ("gravity-zero-auto-c0", set_path("gravity", [0, 0]), ["'gravity' = [0, 0]", "'c0' = \"auto\"", "non-zero"]),
     ("gravity-zero-float-auto-c0", set_path("gravity", [0.0, -0.0]), ["'gravity' = [0.0, -0.0]", "'c0'"]),

@@ -136,3 +136,33 @@ def test_buffers_just_apart_pass():
     data["outflow"]["x"] = 0.03
     data["fluid"][0]["x"] = [0.0, 0.03]
     assert validate(data)["outflow"]["x"] == 0.03
+
+
+# found by tests/test_scene_properties.py: each once passed validation and then raised a
+# ValueError, a ZeroDivisionError or an overflow warning in compile or in the hydraulics
+WEIR_BAD = [
+    ("negative-discharge", set_path("inflow.discharge", -0.1),
+     ["key 'inflow.discharge' = -0.1", "must be >= 0: an inflow brings water in"]),
+    ("negative-discharge-in-a-table", set_path("inflow.discharge", [[0.0, 0.2], [1.0, -0.2]]),
+     ["key 'inflow.discharge' = [[0.0, 0.2], [1.0, -0.2]]", "must be >= 0"]),
+    ("rehbock-without-gravity",
+     lambda d: d.update(gravity=[0.0, 0.0], c0=40.0, probe=[p for p in d["probe"] if p["type"] != "nappe"]),
+     ["fluid[0]: start = 'rehbock' needs a gravity other than 'gravity' = [0.0, 0.0]"]),
+    ("nappe-h0-without-gravity",
+     lambda d: d.update(gravity=[0.0, 0.0], c0=40.0) or d["fluid"][0].update(start="given", velocity=[0.3, 0.0]),
+     ["a nappe probe without 'h0'", "a gravity other than [0, 0] (it is [0.0, 0.0])", "give the probe its 'h0'"]),
+    ("nappe-h0-without-discharge", lambda d: d["inflow"].update(discharge=0.0) or d["fluid"][0].update(start="still"),
+     ["a nappe probe without 'h0'", "'inflow.discharge' > 0 at t = 0 (it is 0.0)"]),
+    ("weir-lower-than-dx", set_path("weir.height", 1e-300),
+     ["key 'weir.height' = 1e-300: smaller than the particle spacing dx = 0.0065 m"]),
+    ("weir-outside-the-domain", set_path("weir.x", 9.0), ["weir: the crest (x = 9.0", "lies outside the domain"]),
+    ("probe-outside-the-domain", set_path("probe[0].x", -5.0),
+     ["key 'probe[0].x' = -5.0: outside the domain x = [-0.15, 3.0]", "probe 'q_up'"]),
+]
+
+
+@pytest.mark.parametrize("modify, fragments", [b[1:] for b in WEIR_BAD], ids=[b[0] for b in WEIR_BAD])
+def test_weir_scene_ranges(modify, fragments):
+    data = builtin_table("sharp_crested_weir")
+    modify(data)
+    assert_refused(data, fragments)

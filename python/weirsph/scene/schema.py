@@ -40,7 +40,9 @@ Keys (units in brackets)::
 Every number is finite and within +-MAX_MAGNITUDE (1e12), inside arrays and tables too
 (gravity, velocities, intervals, polygon points, the [[t, value], ...] tables of the inflow).  An [inflow] and an [outflow] together lie
 in flow order, in +x: outflow.x downstream of inflow.x by at least the kernel support 3 dx, and
-no fluid starts upstream of inflow.x (in the inflow buffer) or downstream of outflow.x.
+no fluid starts upstream of inflow.x (in the inflow buffer) or downstream of outflow.x; an
+inflow's discharge and velocity are >= 0.  A [weir] is at least dx high and inside the domain,
+as is the x of every probe.
 
 Two depths, two meanings:
 
