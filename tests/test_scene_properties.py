@@ -8,9 +8,11 @@ another exception.  A value made non-finite is named by its own key.  Through th
 line (in process), a refused ``--set`` exits 2 with one line ``weirsph: error: ...`` naming a
 key on stderr and writes nothing.
 
-Accepted scenes are compiled (particles at t = 0, the effects that run) but not run, and only
-while their lattice holds at most MAX_CELLS cells: a scene asking for more is the problem-size
-estimate's to refuse, not the validator's.
+Accepted scenes must survive their TOML form (as run files and checkpoints store them) and are
+compiled (particles at t = 0, the effects that run), while their lattice holds at most MAX_CELLS
+cells: a scene asking for more is the problem-size estimate's to refuse, not the validator's.
+The long profile also takes three time steps of each accepted scene of at most MAX_STEPPED
+particles (they end, go unstable or are refused by an effect's start; nothing else).
 
 The default suite runs a bounded number of examples (about 15 s); ``-m slow`` runs the long
 profile and prints the counts of examples tried, refused and accepted (``-s`` shows them).
@@ -150,17 +152,52 @@ def check_scene(prop: str, data, named: str | None = None) -> str:
         count(prop, "refused")
         return "refused"
     count(prop, "accepted")
+    assert_round_trip(scene)
     if not cells(scene) <= MAX_CELLS:
         count(prop, "accepted, too large to compile here")
         return "accepted"
     try:
-        compile_scene(scene)
+        compiled = compile_scene(scene)
     except SceneError as e:
         assert_names_a_key(str(e), None)
         count(prop, "accepted, refused by compile")
         return "refused"
     count(prop, "accepted and compiled")
+    if STEPS and compiled.store.n <= MAX_STEPPED:
+        take_steps(prop, compiled)
     return "accepted"
+
+
+#: steps taken from each accepted scene of at most MAX_STEPPED particles (the long profile sets it)
+STEPS = 0
+MAX_STEPPED = 5000
+
+
+def take_steps(prop: str, compiled) -> None:
+    """A few time steps: they end, go unstable (InstabilityError, exit 3 in a run) or are
+    refused by an effect's start (SceneError); nothing else."""
+    from weirsph.solver import InstabilityError, Simulation
+
+    try:
+        sim = Simulation(compiled)
+        for _ in range(STEPS):
+            sim.step(float(compiled.scene["series_interval"]))
+            sim.check_health(sim.sample(sim.last_dt))
+    except SceneError as e:
+        assert_names_a_key(str(e), None)
+        count(prop, "stepped, refused at the start")
+        return
+    except InstabilityError:
+        count(prop, "stepped, unstable")
+        return
+    count(prop, f"stepped {STEPS} steps")
+
+
+def assert_round_trip(scene) -> None:
+    """The scene as a run file and a checkpoint store it (TOML) reads back to the same table."""
+    import tomllib
+
+    assert validate(tomllib.loads(scene.to_toml())).data == scene.data
 
 
 def assert_names_a_key(msg: str, named: str | None) -> None:
@@ -312,6 +349,7 @@ def _check_set(key, text):
         count("set", "refused")
         return
     count("set", "accepted")
+    assert_round_trip(scene)
     if cells(scene) <= MAX_CELLS:
         try:
             compile_scene(scene)
@@ -361,7 +399,9 @@ LONG = 3000  #: examples of each property in the long profile (the command line'
 @pytest.mark.slow
 def test_long_profile_prints_its_counts(capsys):
     """The properties above with many more examples; prints what was tried (run with -s)."""
+    global STEPS
     COUNTS.clear()
+    STEPS = 3
     long = settings(max_examples=LONG, deadline=None, suppress_health_check=list(HealthCheck))
     long(given(mutations())(lambda case: _mutated(case, "mutated")))()
     long(given(name=st.sampled_from(BUILTINS), data=st.data())(
@@ -371,6 +411,7 @@ def test_long_profile_prints_its_counts(capsys):
     cli_long = settings(max_examples=LONG // 10, deadline=None, suppress_health_check=list(HealthCheck))
     cli_long(given(scene=st.sampled_from(["hydrostatic_tank", "open_channel"]), key=st.sampled_from(SET_KEYS),
                    text=set_values)(lambda scene, key, text: _check_cli(scene, key, text, capsys)))()
+    STEPS = 0
     lines = [f"scene properties, {prop}: " + ", ".join(f"{k} {v}" for k, v in c.items()) for prop, c in COUNTS.items()]
     with capsys.disabled():
         print("\n" + "\n".join(lines))

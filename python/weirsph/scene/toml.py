@@ -5,13 +5,22 @@ from __future__ import annotations
 __all__ = ["dumps_toml"]
 
 
+#: characters a TOML basic string writes escaped (TOML 1.0, "String")
+_ESCAPES = {"\\": "\\\\", '"': '\\"', "\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f", "\r": "\\r"}
+
+
+def _control(c: str) -> bool:
+    """A control character, which a TOML basic string may hold only as an escape."""
+    return ord(c) < 0x20 or ord(c) == 0x7F
+
+
 def _toml_value(v) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, (int, float)):
         return repr(v)
     if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        return '"' + "".join(_ESCAPES.get(c) or (f"\\u{ord(c):04x}" if _control(c) else c) for c in v) + '"'
     if isinstance(v, list):
         return "[" + ", ".join(_toml_value(a) for a in v) + "]"
     raise TypeError(v)
