@@ -11,12 +11,15 @@ Keys (units in brackets)::
     depth                      the depth that sets the resolution, H [m]: dx = depth/resolution
     resolution                 depth/dx [-]
     t_end                      end time [s]
-    output_interval            time between particle frames [s]
-    series_interval            time between /series samples [s] (default output_interval/20)
+    output_interval            time between particle frames [s]; at most MAX_FRAMES (10,000)
+                               frames: t_end/output_interval <= 10,000
+    series_interval            time between /series samples [s] (default output_interval/20);
+                               at most MAX_SERIES_SAMPLES (10^6): t_end/series_interval <= 10^6
     integrator                 time integrator: "rk4" (default) or "symplectic" (INTEGRATORS)
     courant                    acoustic Courant number Cr of dt = Cr dx/(c0 + |u|max) [-]
                                (default: the integrator's, INTEGRATORS)
-    c0                         reference sound speed [m/s] or "auto" (10 max(|u|, sqrt(2 g H_ref)))
+    c0                         reference sound speed [m/s] > 0 or "auto" (10 max(|u|, sqrt(2 g H_ref)),
+                               which needs a gravity other than [0, 0])
     rho0                       reference density [kg/m^3]
     gravity                    [gx, gz] [m/s^2]
     datum_z                    elevation of the potential-energy datum [m]
@@ -34,6 +37,13 @@ Keys (units in brackets)::
                                surface: free-surface elevation for the hydrostatic start [m]
     [[wall]]                   name, x, z: a solid rectangle [m]
 
+Every number is finite and within +-MAX_MAGNITUDE (1e12), inside arrays and tables too
+(gravity, velocities, intervals, polygon points, the [[t, value], ...] tables of the inflow).  An [inflow] and an [outflow] together lie
+in flow order, in +x: outflow.x downstream of inflow.x by at least the kernel support 3 dx, and
+no fluid starts upstream of inflow.x (in the inflow buffer) or downstream of outflow.x; an
+inflow's discharge and velocity are >= 0.  A [weir] is at least dx high and inside the domain,
+as is the x of every probe.
+
 Two depths, two meanings:
 
 - ``depth`` (the key) sets the particle spacing, dx = depth/resolution, and nothing else;
@@ -49,7 +59,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["SceneError", "Key", "Integrator", "INTEGRATORS", "RESERVED_SERIES", "FIGURES", "TOP", "DOMAIN",
+__all__ = ["SceneError", "Key", "MAX_FRAMES", "MAX_SERIES_SAMPLES", "MAX_MAGNITUDE", "Integrator", "INTEGRATORS", "RESERVED_SERIES", "FIGURES", "TOP", "DOMAIN",
            "EFFECTS", "FLUID", "WALL", "PLATE", "SINK", "INFLOW", "OUTFLOW", "WEIR", "PROBE", "STEADY",
            "STABILITY", "check_table", "table_value", "table_max", "reference_depth", "required_c0"]
 
@@ -60,6 +70,16 @@ RESERVED_SERIES = (
     "n_deleted", "inflow_depth", "inflow_velocity", "inflow_buffer_count", "inflow_returned",
     "outflow_buffer_count",
 )
+
+
+#: most particle frames a run may ask for (t_end/output_interval): each frame stores every
+#: particle (7 fields), and 10,000 frames of 10,000 particles are already about 5 GB
+MAX_FRAMES = 10_000
+#: most /series samples a run may ask for (t_end/series_interval)
+MAX_SERIES_SAMPLES = 1_000_000
+#: largest magnitude of any number in a scene: squares and products of a few such numbers
+#: (c0^2, rho0 c0^2, a coordinate over dx) stay far from overflow
+MAX_MAGNITUDE = 1e12
 
 
 class SceneError(ValueError):
@@ -75,6 +95,10 @@ def _positive(v):
 
 def _nonnegative(v):
     return None if v >= 0 else "must be >= 0"
+
+
+def _sound_speed(v):
+    return None if isinstance(v, str) or v > 0 else "must be > 0 [m/s] (or \"auto\")"
 
 
 @dataclass(frozen=True)
@@ -151,7 +175,7 @@ TOP = {
     "series_interval": Key(NUMBER, None, check=_positive),
     "integrator": Key((str,), "rk4", choices=tuple(INTEGRATORS)),
     "courant": Key(NUMBER, None),  # range checked by _check_courant: it depends on the integrator
-    "c0": Key(NUMBER + (str,), "auto",
+    "c0": Key(NUMBER + (str,), "auto", check=_sound_speed,
               doc="reference sound speed [m/s] or \"auto\": 10 max(|u|max, sqrt(2 g H_ref)), H_ref the "
                   "reference depth (required_c0)"),
     "rho0": Key(NUMBER, 1000.0, check=_positive),
@@ -222,6 +246,17 @@ def time_table(v):
     return None
 
 
+def inflow_table(v):
+    """A time table of an inflow's discharge or velocity: values >= 0 (water comes in)."""
+    msg = time_table(v)
+    if msg:
+        return msg
+    rows = [v] if isinstance(v, (int, float)) else [row[1] for row in v]
+    if min(rows) < 0:
+        return "must be >= 0: an inflow brings water in (the flow runs in +x)"
+    return None
+
+
 PLATE = {
     "name": Key((str,), None),
     "x": Key(NUMBER, required=True),
@@ -238,8 +273,8 @@ INFLOW = {
     "x": Key(NUMBER, required=True),
     "bed": Key(NUMBER, required=True),
     "layers": Key((int,), 4, check=_buffer_layers),
-    "discharge": Key(NUMBER + (list,), None, check=time_table),
-    "velocity": Key(NUMBER + (list,), None, check=time_table),
+    "discharge": Key(NUMBER + (list,), None, check=inflow_table),
+    "velocity": Key(NUMBER + (list,), None, check=inflow_table),
     "depth": Key(NUMBER + (list, str), required=True),
     "level_x": Key(NUMBER, None),
     "level_time": Key(NUMBER, 0.1, check=_positive),
@@ -301,6 +336,25 @@ FIGURES = ("pressure_snapshot", "energy_drift", "head_history", "nappe_profiles"
            "discharges")
 
 
+def _all_finite(v) -> bool:
+    """No NaN or infinity anywhere in v, a number or an array (of arrays); the tables of an
+    array of tables ([[fluid]], ...) are checked one by one, each against its own schema."""
+    if isinstance(v, float):
+        return math.isfinite(v)
+    if isinstance(v, list):
+        return all(_all_finite(a) for a in v)
+    return True
+
+
+def _largest(v) -> float:
+    """The largest magnitude of a number or of the numbers in an array (of arrays); 0 for text."""
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        return abs(v)
+    if isinstance(v, list):
+        return max((_largest(a) for a in v), default=0.0)
+    return 0.0
+
+
 def _type_name(types):
     names = {int: "integer", float: "number", str: "string", bool: "true/false", list: "array", dict: "table"}
     return " or ".join(dict.fromkeys(names[t] for t in types))
@@ -331,6 +385,12 @@ def check_table(table: dict, schema: dict, where: str) -> dict:
             raise SceneError(f"key '{path}' = {v!r}: wrong type {type(v).__name__}, expected {_type_name(spec.types)}")
         if isinstance(v, float) and not math.isfinite(v):
             raise SceneError(f"key '{path}' = {v!r}: must be finite")
+        if isinstance(v, list) and not _all_finite(v):
+            raise SceneError(f"key '{path}' = {v!r}: every entry must be finite")
+        if _largest(v) > MAX_MAGNITUDE:
+            every = "every entry" if isinstance(v, list) else "it"
+            raise SceneError(f"key '{path}' = {v!r}: {every} must lie within +-{MAX_MAGNITUDE:g} (SI units: m, s, "
+                             f"m/s, kg/m^3); a number this large is a slip")
         if spec.choices and v not in spec.choices:
             raise SceneError(f"key '{path}' = {v!r}: must be one of {', '.join(map(repr, spec.choices))}")
         if spec.check is not None:
