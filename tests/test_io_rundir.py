@@ -267,11 +267,11 @@ def test_the_memory_limit_is_the_machines(tmp_path):
 
 
 def test_output_larger_than_the_free_disk_is_refused(tmp_path, monkeypatch):
-    scene = weirsph.load_scene("hydrostatic_tank", resolution=20, output_interval=0.001)
+    scene = weirsph.load_scene("hydrostatic_tank", resolution=20, output_interval=0.01)
     size = estimate_problem(scene)
     real = shutil.disk_usage
     monkeypatch.setattr(shutil, "disk_usage", lambda p: real(p)._replace(free=size.output_bytes // 2))
-    with pytest.raises(weirsph.SceneError, match=r"output_interval = 0.001 s: .* frames .* raise 'output_interval'"):
+    with pytest.raises(weirsph.SceneError, match=r"output_interval = 0.01 s: .* frames .* raise 'output_interval'"):
         solver.check_problem_size(scene, tmp_path)
 
 
