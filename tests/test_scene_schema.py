@@ -69,6 +69,13 @@ BAD = [
     ("depth-huge", set_path("depth", 1e16), ["key 'depth' = 1e+16", "it must lie within +-1e+12"]),
     ("layers-huge", set_path("wall_layers", 10**18), ["key 'wall_layers' = 1000000000000000000", "within"]),
     ("domain-huge", set_path("domain.x", [-1e16, 1.4]), ["key 'domain.x' = [-1e+16, 1.4]", "within"]),
+    # counts that only cost memory (a pad of 10^6 dummy layers: a lattice of 10^9 cells)
+    ("layers-above-64", set_path("wall_layers", 65), ["key 'wall_layers' = 65", "must be <= 64"]),
+    ("plate-layers-above-64", lambda d: d.update(plate=[{"x": 0.5, "z": [0.0, 0.2], "layers": 1000}]),
+     ["key 'plate[0].layers' = 1000", "must be <= 64"]),
+    ("probe-points", lambda d: d.update(probe=[{"name": "u", "type": "profile", "x": 0.5, "z": [0.0, 0.4],
+                                                "points": 10**9}]),
+     ["key 'probe[0].points' = 1000000000", "must be <= 10,000"]),
     # a quotient of two fine numbers that underflows: dx = 0 once passed to compile (ZeroDivisionError)
     ("dx-underflow", lambda d: d.update(depth=5e-324, resolution=30),
      ["keys 'depth' = 5e-324 and 'resolution' = 30", "dx = depth/resolution = 0.0 m", "positive finite"]),

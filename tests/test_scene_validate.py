@@ -156,6 +156,12 @@ WEIR_BAD = [
     ("weir-lower-than-dx", set_path("weir.height", 1e-300),
      ["key 'weir.height' = 1e-300: smaller than the particle spacing dx = 0.0065 m"]),
     ("weir-outside-the-domain", set_path("weir.x", 9.0), ["weir: the crest (x = 9.0", "lies outside the domain"]),
+    # a gauge 88,000 km wide asked the probe for an array of 26 GiB at its first sample
+    ("probe-wider-than-the-domain", set_path("probe[0].width", 87955162),
+     ["key 'probe[0].width' = 87955162: wider than the domain x = [-0.15, 3.0]", "probe 'q_up'"]),
+    ("nappe-probe-wider-than-the-domain", lambda d: [p.update(X=[-1.0, 1e6]) for p in d["probe"] if p["type"] == "nappe"],
+     ["key 'probe[", "].X' = [-1.0, 1000000.0]: the nappe probe", "more than the domain x = [-0.15, 3.0]"]),
+    ("inflow-layers-above-64", set_path("inflow.layers", 100), ["key 'inflow.layers' = 100", "must be <= 64"]),
     ("probe-outside-the-domain", set_path("probe[0].x", -5.0),
      ["key 'probe[0].x' = -5.0: outside the domain x = [-0.15, 3.0]", "probe 'q_up'"]),
 ]

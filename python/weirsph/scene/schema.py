@@ -23,7 +23,7 @@ Keys (units in brackets)::
     rho0                       reference density [kg/m^3]
     gravity                    [gx, gz] [m/s^2]
     datum_z                    elevation of the potential-energy datum [m]
-    wall_layers                dummy layers behind each wetted wall face (>= 4); a wall thinner
+    wall_layers                dummy layers behind each wetted wall face (4 to 64); a wall thinner
                                than wall_layers dx gets the rest behind it, beyond the domain
                                or in another wall (scene.geometry)
     repulsion_coefficient      wall repulsion D = coefficient * 2 |g| H_ref [-]
@@ -42,7 +42,9 @@ Every number is finite and within +-MAX_MAGNITUDE (1e12), inside arrays and tabl
 in flow order, in +x: outflow.x downstream of inflow.x by at least the kernel support 3 dx, and
 no fluid starts upstream of inflow.x (in the inflow buffer) or downstream of outflow.x; an
 inflow's discharge and velocity are >= 0.  A [weir] is at least dx high and inside the domain,
-as is the x of every probe.
+as is the x of every probe; a probe's width, and a nappe probe's X range times h0, are at most
+the domain's length; layers (wall, plate, buffer) are at most MAX_LAYERS (64), a profile's
+points at most MAX_PROBE_POINTS (10,000).
 
 Two depths, two meanings:
 
@@ -59,7 +61,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["SceneError", "Key", "MAX_FRAMES", "MAX_SERIES_SAMPLES", "MAX_MAGNITUDE", "Integrator", "INTEGRATORS", "RESERVED_SERIES", "FIGURES", "TOP", "DOMAIN",
+__all__ = ["SceneError", "Key", "MAX_FRAMES", "MAX_SERIES_SAMPLES", "MAX_MAGNITUDE", "MAX_LAYERS", "MAX_PROBE_POINTS", "Integrator", "INTEGRATORS", "RESERVED_SERIES", "FIGURES", "TOP", "DOMAIN",
            "EFFECTS", "FLUID", "WALL", "PLATE", "SINK", "INFLOW", "OUTFLOW", "WEIR", "PROBE", "STEADY",
            "STABILITY", "check_table", "table_value", "table_max", "reference_depth", "required_c0"]
 
@@ -129,12 +131,28 @@ INTEGRATORS = {
 }
 
 
+#: most dummy, plate or buffer layers: four cover the kernel support, more only cost memory
+MAX_LAYERS = 64
+#: most points of a profile probe
+MAX_PROBE_POINTS = 10_000
+
+
 def _layers(v):
-    return None if v >= 4 else "must be >= 4: four dummy layers are needed to cover the 3 dx kernel support"
+    if v < 4:
+        return "must be >= 4: four dummy layers are needed to cover the 3 dx kernel support"
+    return None if v <= MAX_LAYERS else f"must be <= {MAX_LAYERS} (MAX_LAYERS): four cover the 3 dx kernel support"
 
 
 def _plate_layers(v):
-    return None if v >= 1 else "must be >= 1 (a plate is at least one lattice column thick)"
+    if v < 1:
+        return "must be >= 1 (a plate is at least one lattice column thick)"
+    return None if v <= MAX_LAYERS else f"must be <= {MAX_LAYERS} (MAX_LAYERS); a thicker wall is a [[wall]]"
+
+
+def _probe_points(v):
+    if v < 1:
+        return "must be > 0"
+    return None if v <= MAX_PROBE_POINTS else f"must be <= {MAX_PROBE_POINTS:,} (MAX_PROBE_POINTS)"
 
 
 def _interval(v):
@@ -227,7 +245,9 @@ WALL = {
 
 
 def _buffer_layers(v):
-    return None if v >= 3 else "must be >= 3: the buffer must be at least kappa d = 3 dx wide (METHOD §5)"
+    if v < 3:
+        return "must be >= 3: the buffer must be at least kappa d = 3 dx wide (METHOD §5)"
+    return None if v <= MAX_LAYERS else f"must be <= {MAX_LAYERS} (MAX_LAYERS): 3 cover the kernel support"
 
 
 def time_table(v):
@@ -293,7 +313,7 @@ PROBE = {
     "type": Key((str,), required=True, choices=("gauge", "discharge", "nappe", "profile", "pool")),
     "x": Key(NUMBER, None),
     "z": Key((list,), None, check=_interval),
-    "points": Key((int,), 41, check=_positive),
+    "points": Key((int,), 41, check=_probe_points),
     "quantity": Key((str,), "u", choices=("u", "w", "p")),
     "X": Key((list,), [-1.0, 2.0], check=_interval),
     "h0": Key(NUMBER, None, check=_positive),

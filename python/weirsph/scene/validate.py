@@ -18,7 +18,7 @@ from .geometry import FluidReach, FluidShape, Rect, Solid, backing, polygon_area
 from .overrides import set_key
 from .schema import (DOMAIN, EFFECTS, FIGURES, FLUID, INFLOW, INTEGRATORS, MAX_FRAMES, MAX_SERIES_SAMPLES, OUTFLOW,
                      PLATE, PROBE, RESERVED_SERIES, SINK, STABILITY, STEADY, TOP, WALL, WEIR, SceneError, time_table,
-                     vector2, check_table, required_c0, table_max, table_value)
+                     vector2, check_table, nappe_h0, required_c0, table_max, table_value)
 from .toml import dumps_toml
 
 __all__ = ["Scene", "validate"]
@@ -335,6 +335,9 @@ def _check_open_boundaries(top: dict) -> None:
         if p["x"] is not None and not dom.x0 <= p["x"] <= dom.x1:
             raise SceneError(f"key 'probe[{k}].x' = {p['x']!r}: outside the domain x = {top['domain']['x']} "
                              f"(probe '{p['name']}' would measure nothing)")
+        if p["width"] is not None and p["width"] > dom.x1 - dom.x0:
+            raise SceneError(f"key 'probe[{k}].width' = {p['width']!r}: wider than the domain x = {top['domain']['x']} "
+                             f"(probe '{p['name']}' averages over sections dx apart across it)")
     names = [p["name"] for p in top["probe"]]
     reserved = set(RESERVED_SERIES)
     for k, p in enumerate(top["probe"]):
@@ -357,6 +360,12 @@ def _check_open_boundaries(top: dict) -> None:
                 f"{top['gravity']!r}); give the probe its 'h0' [m]"
             )
     for k, p in enumerate(top["probe"]):
+        if p["type"] == "nappe" and top["weir"] is not None:
+            span = (p["X"][1] - p["X"][0]) * nappe_h0(top, p)
+            if span > dom.x1 - dom.x0:
+                raise SceneError(
+                    f"key 'probe[{k}].X' = {p['X']!r}: the nappe probe '{p['name']}' spans (X1 - X0) h0 = {span:g} m, "
+                    f"more than the domain x = {top['domain']['x']} (its bins are dx wide)")
         if p["type"] == "pool" and p["bed"] is None:
             if top["weir"] is None:
                 raise SceneError(f"probe[{k}] ('{p['name']}'): a pool probe needs 'bed' [m] (or a [weir] whose bed it takes)")
