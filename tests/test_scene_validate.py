@@ -162,6 +162,9 @@ WEIR_BAD = [
     ("nappe-probe-wider-than-the-domain", lambda d: [p.update(X=[-1.0, 1e6]) for p in d["probe"] if p["type"] == "nappe"],
      ["key 'probe[", "].X' = [-1.0, 1000000.0]: the nappe probe", "more than the domain x = [-0.15, 3.0]"]),
     ("inflow-layers-above-64", set_path("inflow.layers", 100), ["key 'inflow.layers' = 100", "must be <= 64"]),
+    # q = 0.203 through a depth of 1e-159 m: c0 = "auto" = 10 q/H overflowed c0^2 in compile
+    ("inflow-depth-near-zero", lambda d: d["inflow"].update(depth=[[0.0, 0.52], [1.0, 1e-159]]),
+     ["key 'c0' = \"auto\" gives c0 = 2.03e+159 m/s", "beyond 1e+12"]),
     ("probe-outside-the-domain", set_path("probe[0].x", -5.0),
      ["key 'probe[0].x' = -5.0: outside the domain x = [-0.15, 3.0]", "probe 'q_up'"]),
 ]

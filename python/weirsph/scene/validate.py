@@ -16,9 +16,9 @@ from dataclasses import dataclass
 
 from .geometry import FluidReach, FluidShape, Rect, Solid, backing, polygon_area, solids_of
 from .overrides import set_key
-from .schema import (DOMAIN, EFFECTS, FIGURES, FLUID, INFLOW, INTEGRATORS, MAX_FRAMES, MAX_SERIES_SAMPLES, OUTFLOW,
-                     PLATE, PROBE, RESERVED_SERIES, SINK, STABILITY, STEADY, TOP, WALL, WEIR, SceneError, time_table,
-                     vector2, check_table, nappe_h0, required_c0, table_max, table_value)
+from .schema import (DOMAIN, EFFECTS, FIGURES, FLUID, INFLOW, INTEGRATORS, MAX_FRAMES, MAX_MAGNITUDE, MAX_SERIES_SAMPLES,
+                     OUTFLOW, PLATE, PROBE, RESERVED_SERIES, SINK, STABILITY, STEADY, TOP, WALL, WEIR, SceneError,
+                     time_table, vector2, check_table, nappe_h0, required_c0, table_max, table_value)
 from .toml import dumps_toml
 
 __all__ = ["Scene", "validate"]
@@ -162,6 +162,12 @@ def _check_geometry(data: dict) -> None:
         raise SceneError(
             f"keys 'gravity' = {data['gravity']!r} and 'c0' = \"auto\": c0 = \"auto\" scales the sound speed with "
             f"sqrt(2 |g| H_ref) and needs a gravity other than [0, 0]; give 'c0' [m/s] or a non-zero 'gravity'"
+        )
+    if data["c0"] == "auto" and not required_c0(data) <= MAX_MAGNITUDE:
+        raise SceneError(
+            f"key 'c0' = \"auto\" gives c0 = {required_c0(data):.4g} m/s (10 max(|u|max, sqrt(2 g H_ref)), |u|max "
+            f"from the fluid velocities and the inflow's velocity or q/H), beyond {MAX_MAGNITUDE:g}; check those keys "
+            f"(an inflow depth near 0 with a discharge)"
         )
     if not isinstance(data["c0"], str):
         c_min = required_c0(data)
