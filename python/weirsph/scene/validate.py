@@ -16,9 +16,9 @@ from dataclasses import dataclass
 
 from .geometry import FluidReach, FluidShape, Rect, Solid, backing, polygon_area, solids_of
 from .overrides import set_key
-from .schema import (DOMAIN, EFFECTS, FIGURES, FLUID, INFLOW, INTEGRATORS, MAX_FRAMES, MAX_SERIES_SAMPLES, OUTFLOW,
-                     PLATE, PROBE, RESERVED_SERIES, SINK, STABILITY, STEADY, TOP, WALL, WEIR, SceneError, time_table,
-                     vector2, check_table, required_c0, table_max, table_value)
+from .schema import (DOMAIN, EFFECTS, FIGURES, FLUID, INFLOW, INTEGRATORS, MAX_FRAMES, MAX_MAGNITUDE, MAX_SERIES_SAMPLES,
+                     OUTFLOW, PLATE, PROBE, RESERVED_SERIES, SINK, STABILITY, STEADY, TOP, WALL, WEIR, SceneError,
+                     time_table, vector2, check_table, nappe_h0, required_c0, table_max, table_value)
 from .toml import dumps_toml
 
 __all__ = ["Scene", "validate"]
@@ -162,6 +162,12 @@ def _check_geometry(data: dict) -> None:
         raise SceneError(
             f"keys 'gravity' = {data['gravity']!r} and 'c0' = \"auto\": c0 = \"auto\" scales the sound speed with "
             f"sqrt(2 |g| H_ref) and needs a gravity other than [0, 0]; give 'c0' [m/s] or a non-zero 'gravity'"
+        )
+    if data["c0"] == "auto" and not required_c0(data) <= MAX_MAGNITUDE:
+        raise SceneError(
+            f"key 'c0' = \"auto\" gives c0 = {required_c0(data):.4g} m/s (10 max(|u|max, sqrt(2 g H_ref)), |u|max "
+            f"from the fluid velocities and the inflow's velocity or q/H), beyond {MAX_MAGNITUDE:g}; check those keys "
+            f"(an inflow depth near 0 with a discharge)"
         )
     if not isinstance(data["c0"], str):
         c_min = required_c0(data)
@@ -335,6 +341,9 @@ def _check_open_boundaries(top: dict) -> None:
         if p["x"] is not None and not dom.x0 <= p["x"] <= dom.x1:
             raise SceneError(f"key 'probe[{k}].x' = {p['x']!r}: outside the domain x = {top['domain']['x']} "
                              f"(probe '{p['name']}' would measure nothing)")
+        if p["width"] is not None and p["width"] > dom.x1 - dom.x0:
+            raise SceneError(f"key 'probe[{k}].width' = {p['width']!r}: wider than the domain x = {top['domain']['x']} "
+                             f"(probe '{p['name']}' averages over sections dx apart across it)")
     names = [p["name"] for p in top["probe"]]
     reserved = set(RESERVED_SERIES)
     for k, p in enumerate(top["probe"]):
@@ -357,6 +366,12 @@ def _check_open_boundaries(top: dict) -> None:
                 f"{top['gravity']!r}); give the probe its 'h0' [m]"
             )
     for k, p in enumerate(top["probe"]):
+        if p["type"] == "nappe" and top["weir"] is not None:
+            span = (p["X"][1] - p["X"][0]) * nappe_h0(top, p)
+            if span > dom.x1 - dom.x0:
+                raise SceneError(
+                    f"key 'probe[{k}].X' = {p['X']!r}: the nappe probe '{p['name']}' spans (X1 - X0) h0 = {span:g} m, "
+                    f"more than the domain x = {top['domain']['x']} (its bins are dx wide)")
         if p["type"] == "pool" and p["bed"] is None:
             if top["weir"] is None:
                 raise SceneError(f"probe[{k}] ('{p['name']}'): a pool probe needs 'bed' [m] (or a [weir] whose bed it takes)")
