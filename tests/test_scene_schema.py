@@ -76,6 +76,10 @@ BAD = [
     ("probe-points", lambda d: d.update(probe=[{"name": "u", "type": "profile", "x": 0.5, "z": [0.0, 0.4],
                                                 "points": 10**9}]),
      ["key 'probe[0].points' = 1000000000", "must be <= 10,000"]),
+    # the geometric checks work on masks of the lattice: a fine one (found by the property tests)
+    # kept _check_backing busy for minutes; at 1e9 the masks alone would not fit in memory
+    ("lattice-too-fine", set_path("resolution", 1e9),
+     ["keys 'depth' = 0.5 and 'resolution' = 1000000000.0", "6.72e+18 lattice cells", "more than 1e+08"]),
     # a quotient of two fine numbers that underflows: dx = 0 once passed to compile (ZeroDivisionError)
     ("dx-underflow", lambda d: d.update(depth=5e-324, resolution=30),
      ["keys 'depth' = 5e-324 and 'resolution' = 30", "dx = depth/resolution = 0.0 m", "positive finite"]),

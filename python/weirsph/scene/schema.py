@@ -9,7 +9,8 @@ Keys (units in brackets)::
 
     name, description          text
     depth                      the depth that sets the resolution, H [m]: dx = depth/resolution
-    resolution                 depth/dx [-]
+    resolution                 depth/dx [-]; the domain holds at most MAX_LATTICE_CELLS (10^8)
+                               cells of side dx
     t_end                      end time [s]
     output_interval            time between particle frames [s]; at most MAX_FRAMES (10,000)
                                frames: t_end/output_interval <= 10,000
@@ -61,7 +62,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["SceneError", "Key", "MAX_FRAMES", "MAX_SERIES_SAMPLES", "MAX_MAGNITUDE", "MAX_LAYERS", "MAX_PROBE_POINTS", "Integrator", "INTEGRATORS", "RESERVED_SERIES", "FIGURES", "TOP", "DOMAIN",
+__all__ = ["SceneError", "Key", "MAX_FRAMES", "MAX_SERIES_SAMPLES", "MAX_MAGNITUDE", "MAX_LATTICE_CELLS", "MAX_LAYERS", "MAX_PROBE_POINTS", "Integrator", "INTEGRATORS", "RESERVED_SERIES", "FIGURES", "TOP", "DOMAIN",
            "EFFECTS", "FLUID", "WALL", "PLATE", "SINK", "INFLOW", "OUTFLOW", "WEIR", "PROBE", "STEADY",
            "STABILITY", "check_table", "table_value", "table_max", "reference_depth", "required_c0"]
 
@@ -79,6 +80,9 @@ RESERVED_SERIES = (
 MAX_FRAMES = 10_000
 #: most /series samples a run may ask for (t_end/series_interval)
 MAX_SERIES_SAMPLES = 1_000_000
+#: most lattice cells (spacing dx) in the domain: validation itself builds masks of the lattice
+#: to check the geometry, and 10^8 cells of particles would take some 20 GB
+MAX_LATTICE_CELLS = 1e8
 #: largest magnitude of any number in a scene: squares and products of a few such numbers
 #: (c0^2, rho0 c0^2, a coordinate over dx) stay far from overflow
 MAX_MAGNITUDE = 1e12

@@ -16,9 +16,9 @@ from dataclasses import dataclass
 
 from .geometry import FluidReach, FluidShape, Rect, Solid, backing, polygon_area, solids_of
 from .overrides import set_key
-from .schema import (DOMAIN, EFFECTS, FIGURES, FLUID, INFLOW, INTEGRATORS, MAX_FRAMES, MAX_MAGNITUDE, MAX_SERIES_SAMPLES,
-                     OUTFLOW, PLATE, PROBE, RESERVED_SERIES, SINK, STABILITY, STEADY, TOP, WALL, WEIR, SceneError,
-                     time_table, vector2, check_table, nappe_h0, required_c0, table_max, table_value)
+from .schema import (DOMAIN, EFFECTS, FIGURES, FLUID, INFLOW, INTEGRATORS, MAX_FRAMES, MAX_LATTICE_CELLS, MAX_MAGNITUDE,
+                     MAX_SERIES_SAMPLES, OUTFLOW, PLATE, PROBE, RESERVED_SERIES, SINK, STABILITY, STEADY, TOP, WALL,
+                     WEIR, SceneError, time_table, vector2, check_table, nappe_h0, required_c0, table_max, table_value)
 from .toml import dumps_toml
 
 __all__ = ["Scene", "validate"]
@@ -473,6 +473,14 @@ def validate(data: dict, source: str = "", origin: str = "<python>") -> Scene:
         raise SceneError(
             f"keys 'depth' = {top['depth']!r} and 'resolution' = {top['resolution']!r}: the particle spacing "
             f"dx = depth/resolution = {dx!r} m is not a positive finite number"
+        )
+    (x0, x1), (z0, z1) = top["domain"]["x"], top["domain"]["z"]
+    cells = ((x1 - x0) / dx) * ((z1 - z0) / dx)
+    if cells > MAX_LATTICE_CELLS:  # the geometric checks below work on the lattice
+        raise SceneError(
+            f"keys 'depth' = {top['depth']!r} and 'resolution' = {top['resolution']!r}: dx = {dx:.4g} m puts "
+            f"{cells:.3g} lattice cells in the domain x = {top['domain']['x']}, z = {top['domain']['z']}, more than "
+            f"{MAX_LATTICE_CELLS:.0e} (MAX_LATTICE_CELLS); lower the resolution or shrink the domain"
         )
     _check_courant(top)
     _check_open_boundaries(top)
