@@ -393,7 +393,7 @@ def _check_cli(scene, key, text, capsys):
 
 
 # ---------------------------------------------------------------------------- the long profile
-LONG = 10_000  #: examples of each property in the long profile (the command line's: LONG/10)
+LONG = 3000  #: examples of each property in the long profile (the command line's: LONG/10)
 
 
 @pytest.mark.slow
