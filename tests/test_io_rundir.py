@@ -242,20 +242,31 @@ def test_no_room_to_start_is_refused(small_disk):
 
 # ---------------------------------------------------------------------------- the problem's size
 @pytest.mark.parametrize("assignment, key", [
-    ("resolution=1e9", "resolution = 1e+09"),
-    ("domain.x=[-0.2, 2e6]", "domain 2e+06 x"),
-    ("depth=1e-5", "depth = 1e-05 m"),
+    ("resolution=1e9", "'resolution' = 1000000000.0"),
+    ("domain.x=[-0.2, 2e6]", "domain x = [-0.2, 2000000.0]"),
+    ("depth=1e-5", "'depth' = 1e-05"),
 ])
 def test_a_problem_too_large_for_the_machine_is_refused_before_allocation(tmp_path, assignment, key):
-    """Refused in a second, naming the numbers and the key (before: a MemoryError traceback
-    asking for up to PiB, or the kernel's out-of-memory killer)."""
+    """Refused in seconds, naming the numbers and the keys (before: a MemoryError traceback
+    asking for up to PiB, or the kernel's out-of-memory killer). Beyond 10^8 lattice cells the
+    validator refuses (its own geometry checks build the lattice); below, the problem size
+    against the machine's memory (next test)."""
     out = tmp_path / "D"
     start = time.monotonic()
     proc = run_cli("run", "hydrostatic_tank", "--set", assignment, "--out", out)
     assert time.monotonic() - start < 30
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
-    assert key in proc.stderr and "of memory" in proc.stderr and "available" in proc.stderr
+    assert key in proc.stderr and "lattice cells" in proc.stderr and "lower the resolution" in proc.stderr
     assert not out.exists()
+
+
+def test_a_problem_beyond_the_memory_is_refused_before_allocation(tmp_path):
+    """Below the validator's cap, over the machine's memory: refused by the size estimate."""
+    scene = weirsph.load_scene("hydrostatic_tank", resolution=2000)  # 2.3e7 cells
+    size = estimate_problem(scene)
+    with pytest.raises(weirsph.SceneError, match=r"resolution = 2000, depth = 0.5 m, domain .* more than the .* available"):
+        solver.check_problem_size(scene, memory=size.memory_bytes - 1)
+    assert not (tmp_path / "D").exists()
 
 
 def test_the_memory_limit_is_the_machines(tmp_path):
