@@ -198,6 +198,29 @@ def start_cli(*args) -> subprocess.Popen:
                             text=True, env=ENV)
 
 
+#: a run script (python -c SCRIPT DIR) killed mid-run, for the resume tests
+KILL_AT_A_FRAME = textwrap.dedent("""
+    # a checkpoint at step {step}, then SIGKILL right after frame {frame} (and its index entry) is
+    # written: the run file and the index hold frames and series rows the checkpoint does not count
+    import os, signal, sys
+    import weirsph
+    from weirsph import solver
+    from weirsph.io import output
+
+    solver._Loop.checkpoint_due = lambda self: self.sim.steps == {step}
+    write = output.RunWriter.write_frame
+
+    def write_frame(self, t, step, store):
+        write(self, t, step, store)
+        if len(self.frames) == {frame} + 1:
+            os.kill(os.getpid(), signal.SIGKILL)
+
+    output.RunWriter.write_frame = write_frame
+    scene = weirsph.load_scene({scene!r}, **{values!r})
+    weirsph.run(scene, sys.argv[1], threads=1, quiet=True, checkpoint_every=1e6)
+""")
+
+
 #: a scene meant to fail: water thrown upwards at 4 m/s in a tank without a lid leaves the
 #: domain (an instability)
 FOUNTAIN = textwrap.dedent("""

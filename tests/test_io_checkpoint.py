@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 import weirsph
-from helpers import ENV, FOUNTAIN, run_cli, start_cli
+from helpers import KILL_AT_A_FRAME, ENV, FOUNTAIN, run_cli, start_cli
 from weirsph.io import checkpoint
 from weirsph.compile import compile_scene
 from weirsph.particles import FLUID, WALL, ParticleStore
@@ -149,28 +149,6 @@ def test_sigkill_then_resume_is_bitwise_an_uninterrupted_run(case, reference, tm
     with h5py.File(out / "run.h5", "r") as f:
         assert int(f.attrs["resumes"]) == 1
     assert not (out / "checkpoint.h5.tmp").exists()
-
-
-KILL_AT_A_FRAME = textwrap.dedent("""
-    # a checkpoint at step {step}, then SIGKILL right after frame {frame} is written: the run
-    # file holds frames and series rows the checkpoint does not count
-    import os, signal, sys
-    import weirsph
-    from weirsph import solver
-    from weirsph.io import output
-
-    solver._Loop.checkpoint_due = lambda self: self.sim.steps == {step}
-    write = output.RunWriter.write_frame
-
-    def write_frame(self, t, step, store):
-        write(self, t, step, store)
-        if len(self.frames) == {frame} + 1:
-            os.kill(os.getpid(), signal.SIGKILL)
-
-    output.RunWriter.write_frame = write_frame
-    scene = weirsph.load_scene({scene!r}, **{values!r})
-    weirsph.run(scene, sys.argv[1], threads=1, quiet=True, checkpoint_every=1e6)
-""")
 
 
 def test_resume_cuts_the_run_file_back_to_the_checkpoint(reference, tmp_path):

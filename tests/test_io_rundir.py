@@ -191,6 +191,18 @@ def _tmpfs(path: Path, size: str) -> bool:
     return done.returncode == 0
 
 
+def fill(disk: Path, leave: int) -> Path:
+    """Take all but ``leave`` bytes of the disk with one file (allocated at once, so that space
+    freed later is not taken by it)."""
+    filler = disk / "filler"
+    fd = os.open(filler, os.O_CREAT | os.O_WRONLY)
+    try:
+        os.posix_fallocate(fd, 0, shutil.disk_usage(disk).free - leave)
+    finally:
+        os.close(fd)
+    return filler
+
+
 @pytest.fixture
 def small_disk(tmp_path):
     disk = tmp_path / "disk"
@@ -209,12 +221,7 @@ def test_a_full_disk_ends_the_run_with_its_cause(small_disk):
     proc = start_cli("run", *TANK, "--set", "t_end=0.5", "--set", "output_interval=0.005", "--out", out,
                      "--checkpoint-every", "100")
     wait_for_frames(out, 1, proc)
-    filler = small_disk / "filler"
-    fd = os.open(filler, os.O_CREAT | os.O_WRONLY)
-    try:
-        os.posix_fallocate(fd, 0, shutil.disk_usage(small_disk).free - (128 << 10))
-    finally:
-        os.close(fd)
+    filler = fill(small_disk, leave=128 << 10)
     stdout, stderr = proc.communicate(timeout=300)
     assert proc.returncode == 1, stderr
     assert "No space left on device" in stderr and "Traceback" not in stderr and stderr.count("\n") == 1
@@ -229,15 +236,11 @@ def test_a_full_disk_ends_the_run_with_its_cause(small_disk):
 
 
 def test_no_room_to_start_is_refused(small_disk):
-    filler = small_disk / "filler"
-    fd = os.open(filler, os.O_CREAT | os.O_WRONLY)
-    try:
-        os.posix_fallocate(fd, 0, shutil.disk_usage(small_disk).free - (1 << 20))
-    finally:
-        os.close(fd)
+    fill(small_disk, leave=1 << 20)
     proc = run_cli("run", *TANK, "--set", "t_end=0.02", "--out", small_disk / "r")
     assert proc.returncode == 2
     assert "no space to start a run" in proc.stderr or "more than the" in proc.stderr
+    assert not (small_disk / "r" / "run.h5").exists() and not (small_disk / "r" / "run.lock").exists()
 
 
 # ---------------------------------------------------------------------------- the problem's size

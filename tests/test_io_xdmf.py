@@ -11,7 +11,6 @@ import shutil
 import signal
 import subprocess
 import sys
-import textwrap
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -20,7 +19,7 @@ import numpy as np
 import pytest
 
 import weirsph
-from helpers import ENV, run_cli
+from helpers import ENV, KILL_AT_A_FRAME, run_cli
 from weirsph.compile import compile_scene
 from weirsph.io import output
 from weirsph.io.output import RunWriter
@@ -216,34 +215,12 @@ def test_a_new_run_rewrites_a_torn_index_left_in_its_directory(tmp_path):
 
 
 # ---------------------------------------------------------------------------- resumed runs
-KILL_AFTER_A_FRAME = textwrap.dedent("""
-    # a checkpoint at step {step}, then SIGKILL right after frame {frame} and its index entry
-    # are written: the run file and the index hold frames that the checkpoint does not count
-    import os, signal, sys
-    import weirsph
-    from weirsph import solver
-    from weirsph.io import output
-
-    solver._Loop.checkpoint_due = lambda self: self.sim.steps == {step}
-    write = output.RunWriter.write_frame
-
-    def write_frame(self, t, step, store):
-        write(self, t, step, store)
-        if len(self.frames) == {frame} + 1:
-            os.kill(os.getpid(), signal.SIGKILL)
-
-    output.RunWriter.write_frame = write_frame
-    weirsph.run(weirsph.load_scene({scene!r}, **{values!r}), sys.argv[1], threads=1, quiet=True,
-                checkpoint_every=1e6)
-""")
-
-
 def test_a_resumed_run_lists_exactly_the_frames_of_its_file(channel_run, tmp_path):
     """Killed after frame 5 with a checkpoint before frame 3: resume cuts run.h5 back, rewrites
     the index from the frames kept and adds the rest; the index is byte for byte that of the
     uninterrupted run."""
     out = tmp_path / "killed"
-    script = KILL_AFTER_A_FRAME.format(step=100, frame=5, scene=SCENE, values=VALUES)
+    script = KILL_AT_A_FRAME.format(step=100, frame=5, scene=SCENE, values=VALUES)
     proc = subprocess.run([sys.executable, "-c", script, str(out)], capture_output=True, text=True, env=ENV,
                           timeout=300)
     assert proc.returncode == -signal.SIGKILL, proc.stderr

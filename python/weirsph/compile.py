@@ -127,11 +127,12 @@ class ProblemSize:
     output_bytes: int   #: the run file up to t_end, about (less if a steady stop ends it)
 
     def line(self) -> str:
-        return (f"about {self.particles:,} particles (dx = {self.dx:.4g} m), {_size(self.memory_bytes)} of memory; "
-                f"{self.frames:,} frames, about {_size(self.output_bytes)} of output")
+        return (f"about {self.particles:,} particles (dx = {self.dx:.4g} m), {size_text(self.memory_bytes)} of memory; "
+                f"{self.frames:,} frames, about {size_text(self.output_bytes)} of output")
 
 
-def _size(n: float) -> str:
+def size_text(n: float) -> str:
+    """A byte count as text: 1.34 MiB, 23 GiB."""
     for unit, k in (("TiB", 40), ("GiB", 30), ("MiB", 20), ("KiB", 10)):
         if n >= 2**k:
             return f"{n / 2**k:.3g} {unit}"

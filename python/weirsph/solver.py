@@ -27,7 +27,7 @@ import numpy as np
 
 from . import core
 from .io import checkpoint
-from .compile import Compiled, ProblemSize, compile_scene, estimate_problem, wall_dummies
+from .compile import Compiled, ProblemSize, compile_scene, estimate_problem, size_text, wall_dummies
 from .io.output import RunFileError, RunWriter, WriteFailed
 from .io.rundir import RunDirectory
 from .effects import build_effects
@@ -467,7 +467,6 @@ def check_problem_size(scene: Scene, out: str | os.PathLike | None = None, memor
     naming the numbers and the key to change if it needs more memory than is available
     (``memory`` [bytes], default :func:`available_memory`) or more disk than ``out``'s file
     system has free."""
-    from .compile import _size
     from .scene import SceneError
 
     size = estimate_problem(scene)
@@ -476,9 +475,9 @@ def check_problem_size(scene: Scene, out: str | os.PathLike | None = None, memor
         (x0, x1), (z0, z1) = scene["domain"]["x"], scene["domain"]["z"]
         raise SceneError(
             f"resolution = {scene['resolution']:g}, depth = {scene['depth']:g} m, domain {x1 - x0:.3g} x "
-            f"{z1 - z0:.3g} m: the run needs about {_size(size.memory_bytes)} of memory ({size.lattice_cells:.3g} "
+            f"{z1 - z0:.3g} m: the run needs about {size_text(size.memory_bytes)} of memory ({size.lattice_cells:.3g} "
             f"lattice cells at dx = depth/resolution = {size.dx:.3g} m, about {size.particles:.3g} particles), "
-            f"more than the {_size(memory)} available; lower 'resolution' or shrink 'domain'"
+            f"more than the {size_text(memory)} available; lower 'resolution' or shrink 'domain'"
         )
     if out is not None:
         import shutil
@@ -493,8 +492,8 @@ def check_problem_size(scene: Scene, out: str | os.PathLike | None = None, memor
         if free is not None and size.output_bytes > free:
             raise SceneError(
                 f"output_interval = {scene['output_interval']:g} s: {size.frames:,} frames of about "
-                f"{size.particles:,} particles need about {_size(size.output_bytes)} in {out}, more than the "
-                f"{_size(free)} free there; raise 'output_interval', shorten 't_end' or write elsewhere"
+                f"{size.particles:,} particles need about {size_text(size.output_bytes)} in {out}, more than the "
+                f"{size_text(free)} free there; raise 'output_interval', shorten 't_end' or write elsewhere"
             )
     return size
 

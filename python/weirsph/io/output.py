@@ -215,9 +215,7 @@ class RunWriter:
         self._append_xdmf()
 
     def append_series(self, rows: dict[str, list]) -> None:
-        n_rows = len(next(iter(rows.values()), []))
-        self._room(8 * n_rows * sum(max(1, len(v[0]) if n_rows and np.ndim(v[0]) else 1) for v in rows.values()),
-                   "the series of run.h5")
+        self._room(8 * sum(np.size(v) for v in rows.values()), "the series of run.h5")
         with self._writing("the series of run.h5"):
             self._append_series(rows)
 
