@@ -23,9 +23,21 @@ fortranobject_c = incdir_f2py / 'fortranobject.c'
 # -fno-semantic-interposition: the module procedures (is_wall, row_range, gauss_exp, ...) are
 # global symbols of a shared object, which GCC would otherwise call through the PLT and
 # never inline across files.
-fortran_args = ['-fno-range-check', '-fno-semantic-interposition']
-if get_option('native')
-  fortran_args += ['-march=native']
+# -ffp-contract=off: no multiply-add is fused, so every target rounds every operation alike
+# and a run is the same bit for bit on a build for any instruction set (the regression
+# digests of tests/test_regression.py hold for all of them).
+fortran_args = ['-fno-range-check', '-fno-semantic-interposition', '-ffp-contract=off']
+# The instruction set (option cpu): the neighbour blocks (fortran/neighbour_blocks.f90) need
+# vector gathers, AVX2 or AVX-512 on x86-64; the baseline x86-64 target (SSE2) has none and
+# runs them lane by lane, about half as fast as AVX2 (benchmarks/README.md). 'native' (the
+# default) builds for the machine that compiles; a build that travels names a target.
+cpu = get_option('cpu')
+if cpu != ''
+  fortran_args += ['-march=' + cpu]
+  # AVX-512 at its full width (GCC would use half of it by default): one register holds a block
+  if host_machine.cpu_family() == 'x86_64' and (cpu == 'native' or cpu.startswith('x86-64-v4'))
+    fortran_args += ['-mprefer-vector-width=512']
+  endif
 endif
 
 # Internal modules, in dependency order; f2py never sees them.
@@ -38,6 +50,7 @@ core_lib = static_library('weirsph_fortran',
   'fortran/cell_list.f90',
   'fortran/thin_plates.f90',
   'fortran/pair_terms.f90',
+  'fortran/neighbour_blocks.f90',
   'fortran/boundary_pressure.f90',
   'fortran/sweep.f90',
   'fortran/time_stages.f90',

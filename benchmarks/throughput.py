@@ -3,11 +3,11 @@
 For each target particle count the tank's resolution is chosen (fluid = 2 (H/dx)^2) and one
 subprocess compiles the scene, takes a few warm-up steps, then times ``Simulation.step``
 (the whole per-step path a user gets: the Fortran step and the Python around it) for every
-thread count, **interleaved step by step** on identical copies of the state: a thread
+thread count, **interleaved step by step** on one Simulation per thread count: a thread
 count's steps are taken next to the others', so a machine shared with other work (here:
 two cores and other people's simulations) slows all of them alike and the ratios hold.
-Each thread count's copy starts from the same state and takes the same steps, so at the end
-the copies are compared bit for bit: thread-count independence checked on every run.
+Each thread count's Simulation starts from the same state and takes the same steps, so at
+the end their stores are compared bit for bit: thread-count independence checked on every run.
 
     python benchmarks/throughput.py --particles 5000 20000 100000 1000000 --threads 1 2 --steps 20
     python benchmarks/throughput.py --state states/weir40/checkpoint.h5 --particles 20000 --threads 1 2
@@ -24,8 +24,8 @@ Figures per run (one JSON line, then a Markdown table):
   particle-sweeps/s  = particles x force sweeps / s (4 per RK4 step, 2 per symplectic step)
   pair interactions/s = (sum over fluid particles of neighbours inside the support) x sweeps / s
   peak RSS B/particle = the process's peak resident memory, scene compiler and warm-up steps
-                       included, taken before the benchmark makes its extra copies of the
-                       state, over the particle count
+                       included, taken before the benchmark builds the other thread counts'
+                       Simulations, over the particle count
   speedup            = median (and best) step time on the first thread count over each other
 """
 
@@ -41,9 +41,6 @@ import sys
 import time
 
 import numpy as np
-
-#: per-particle arrays a step changes (the rest, geometry and work arrays, are shared)
-EVOLVING = ("state", "rates", "aux", "y0", "acc")
 
 
 def pair_count(sim) -> int:
@@ -65,37 +62,42 @@ def pair_count(sim) -> int:
 
 
 def measure(target: int, threads: list[int], steps: int, warmup: int, integrator: str) -> list[dict]:
-    """One particle count, every thread count interleaved; a dict per thread count."""
+    """One particle count, every thread count interleaved; a dict per thread count.
+
+    One Simulation per thread count, built from the same compiled scene and stepped in turn,
+    so each keeps its own store: the store re-orders itself by cell every
+    ``cell_order_interval`` steps, which state copies swapped into one Simulation would not
+    all see."""
     import weirsph
 
     resolution = max(10, round(math.sqrt(target / 2.0)))
-    weirsph.set_threads(threads[0])
-    sim = weirsph.Simulation(weirsph.compile_scene(
-        weirsph.load_scene("hydrostatic_tank", resolution=resolution, integrator=integrator)))
-    for _ in range(warmup):
-        sim.step(1.0)
-    n = sim.store.n
-    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-    s = sim.store
-    copies = {th: {name: getattr(s, name).copy(order="K") for name in EVOLVING} for th in threads}
+    compiled = weirsph.compile_scene(
+        weirsph.load_scene("hydrostatic_tank", resolution=resolution, integrator=integrator))
+    sims = {}
+    rss = 0.0
+    for th in threads:
+        weirsph.set_threads(th)
+        sims[th] = weirsph.Simulation(compiled)
+        for _ in range(warmup):
+            sims[th].step(1.0)
+        if not rss:  # one Simulation's worth, before the others are built
+            rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    n = sims[threads[0]].store.n
     times = {th: [] for th in threads}
-    t_sim = sim.t
     for k in range(steps):
         # alternate which thread count goes first, so neither always follows the other
         for th in (threads if k % 2 == 0 else threads[::-1]):
-            for name in EVOLVING:
-                setattr(s, name, copies[th][name])
+            sim = sims[th]
             weirsph.set_threads(th)
             sweeps0 = sim.sweeps
             t0 = time.perf_counter()
-            sim.step(1.0)
+            sim.step(1.0)  # (the tank has no time-dependent input: t only counts steps here)
             times[th].append(time.perf_counter() - t0)
             sweeps_per_step = sim.sweeps - sweeps0
-    sim.t = t_sim  # (the tank has no time-dependent input; t only counts steps here)
-    ref = copies[threads[0]]
-    identical = {th: all(np.array_equal(ref[name][:n], copies[th][name][:n]) for name in ("state", "rates"))
-                 for th in threads}
-    return figures(sim, times, {th: n for th in threads}, sweeps_per_step, identical, rss,
+    first = sims[threads[0]].store
+    identical = {th: all(np.array_equal(getattr(first, name)[:n], getattr(sims[th].store, name)[:n])
+                         for name in ("state", "rates")) for th in threads}
+    return figures(sims[threads[0]], times, {th: n for th in threads}, sweeps_per_step, identical, rss,
                    {"particles": n, "resolution": resolution, "steps": steps})
 
 

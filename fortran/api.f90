@@ -7,7 +7,9 @@
 !> The physics of a sweep or step is one parameter record (record, nrec = n_par entries) and
 !> one flag word (flags), their indices and bits named in parameters.f90 and exported by
 !> core_sizes and core_names; python/weirsph/core.py builds both by name. The thin-plate
-!> geometry is its own argument (thin_plates.f90), as gates change it during a run.
+!> geometry is its own argument (thin_plates.f90), as gates change it during a run. The
+!> routines that sweep take the work array packed (ldp >= n + lanes rows, npack = n_packed
+!> columns; core_sizes), the neighbours' fields in cell order (neighbour_blocks.f90).
 
 !> Kernel values W and gradient factors F (grad_i W = F x_ij) at squared distances r2.
 subroutine kernel_values(n, r2, d, w, f)
@@ -140,33 +142,35 @@ end subroutine neighbour_counts
 !> One force sweep (sweep.f90): EOS, boundary pressures, and all rates. status: 0 ok,
 !> -1 bad arguments (sweep.f90: prepare_call), > 0 index of a particle outside the grid.
 subroutine force_sweep(cap, n, state, m, kind, face, aux, rates, nrec, record, flags, n_plates, ncols, plates, &
-                       xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, status)
+                       xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, ldp, npack, packed, status)
   use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
   use weirsph_parameters, only: physics
   use weirsph_thin_plates, only: plate_set
   use weirsph_cell_list, only: cell_grid
   use weirsph_sweep, only: prepare_call, sweep => force_sweep
   implicit none
-  integer(c_int32_t), intent(in) :: cap, n, nrec, flags, n_plates, ncols, ncx, ncz, ncell1
+  integer(c_int32_t), intent(in) :: cap, n, nrec, flags, n_plates, ncols, ncx, ncz, ncell1, ldp, npack
   real(c_double), intent(inout) :: state(cap, 5), aux(5, cap), rates(cap, 5)
   real(c_double), intent(in) :: m(cap), record(nrec), plates(4, ncols), xmin, zmin, cell_size
   integer(c_int32_t), intent(in) :: kind(cap), face(cap)
   integer(c_int32_t), intent(inout) :: cell_of(cap), cell_start(ncell1), order(cap)
+  real(c_double), intent(inout) :: packed(ldp, npack)
   integer(c_int32_t), intent(out) :: status
   type(physics) :: prm
   type(plate_set) :: plate_geom
   type(cell_grid) :: grid
   call prepare_call(cap, n, nrec, record, flags, n_plates, ncols, plates, ncell1, xmin, zmin, cell_size, ncx, ncz, &
-                    prm, plate_geom, grid, status)
+                    ldp, npack, prm, plate_geom, grid, status)
   if (status /= 0) return
-  call sweep(cap, n, state, m, kind, face, aux, rates, prm, plate_geom, grid, cell_of, cell_start, order, status)
+  call sweep(cap, n, state, m, kind, face, aux, rates, prm, plate_geom, grid, cell_of, cell_start, order, &
+             ldp, packed, status)
 end subroutine force_sweep
 
 !> One RK4 step (time_stages.f90). Returns dt taken, status (0 ok, 1 a particle left the
 !> grid, 2 a non-finite rate, -1 bad arguments as force_sweep) and the offending particle
 !> (1-based).
 subroutine rk4_step(cap, n, state, m, kind, face, aux, rates, y0, acc, nrec, record, flags, n_plates, ncols, plates, &
-                    xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, &
+                    xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, ldp, npack, packed, &
                     courant, dt_max, dt, status, bad)
   use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
   use weirsph_parameters, only: physics
@@ -175,11 +179,12 @@ subroutine rk4_step(cap, n, state, m, kind, face, aux, rates, y0, acc, nrec, rec
   use weirsph_sweep, only: prepare_call
   use weirsph_time_stages, only: step => rk4_step
   implicit none
-  integer(c_int32_t), intent(in) :: cap, n, nrec, flags, n_plates, ncols, ncx, ncz, ncell1
+  integer(c_int32_t), intent(in) :: cap, n, nrec, flags, n_plates, ncols, ncx, ncz, ncell1, ldp, npack
   real(c_double), intent(inout) :: state(cap, 5), aux(5, cap), rates(cap, 5), y0(cap, 5), acc(cap, 5)
   real(c_double), intent(in) :: m(cap), record(nrec), plates(4, ncols), xmin, zmin, cell_size
   integer(c_int32_t), intent(in) :: kind(cap), face(cap)
   integer(c_int32_t), intent(inout) :: cell_of(cap), cell_start(ncell1), order(cap)
+  real(c_double), intent(inout) :: packed(ldp, npack)
   real(c_double), intent(in) :: courant, dt_max
   real(c_double), intent(out) :: dt
   integer(c_int32_t), intent(out) :: status, bad
@@ -189,16 +194,16 @@ subroutine rk4_step(cap, n, state, m, kind, face, aux, rates, y0, acc, nrec, rec
   dt = 0.0_c_double
   bad = 0
   call prepare_call(cap, n, nrec, record, flags, n_plates, ncols, plates, ncell1, xmin, zmin, cell_size, ncx, ncz, &
-                    prm, plate_geom, grid, status)
+                    ldp, npack, prm, plate_geom, grid, status)
   if (status /= 0) return
   call step(cap, n, state, m, kind, face, aux, rates, y0, acc, prm, plate_geom, grid, cell_of, cell_start, order, &
-            courant, dt_max, dt, status, bad)
+            ldp, packed, courant, dt_max, dt, status, bad)
 end subroutine rk4_step
 
 !> One step of the second-order symplectic scheme (time_stages.f90), two force sweeps.
 !> Returns dt taken, status and the offending particle as rk4_step; y0 is its work array.
 subroutine symplectic_step(cap, n, state, m, kind, face, aux, rates, y0, nrec, record, flags, n_plates, ncols, plates, &
-                           xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, &
+                           xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, ldp, npack, packed, &
                            courant, dt_max, dt, status, bad)
   use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
   use weirsph_parameters, only: physics
@@ -207,11 +212,12 @@ subroutine symplectic_step(cap, n, state, m, kind, face, aux, rates, y0, nrec, r
   use weirsph_sweep, only: prepare_call
   use weirsph_time_stages, only: step => symplectic_step
   implicit none
-  integer(c_int32_t), intent(in) :: cap, n, nrec, flags, n_plates, ncols, ncx, ncz, ncell1
+  integer(c_int32_t), intent(in) :: cap, n, nrec, flags, n_plates, ncols, ncx, ncz, ncell1, ldp, npack
   real(c_double), intent(inout) :: state(cap, 5), aux(5, cap), rates(cap, 5), y0(cap, 5)
   real(c_double), intent(in) :: m(cap), record(nrec), plates(4, ncols), xmin, zmin, cell_size
   integer(c_int32_t), intent(in) :: kind(cap), face(cap)
   integer(c_int32_t), intent(inout) :: cell_of(cap), cell_start(ncell1), order(cap)
+  real(c_double), intent(inout) :: packed(ldp, npack)
   real(c_double), intent(in) :: courant, dt_max
   real(c_double), intent(out) :: dt
   integer(c_int32_t), intent(out) :: status, bad
@@ -221,10 +227,10 @@ subroutine symplectic_step(cap, n, state, m, kind, face, aux, rates, y0, nrec, r
   dt = 0.0_c_double
   bad = 0
   call prepare_call(cap, n, nrec, record, flags, n_plates, ncols, plates, ncell1, xmin, zmin, cell_size, ncx, ncz, &
-                    prm, plate_geom, grid, status)
+                    ldp, npack, prm, plate_geom, grid, status)
   if (status /= 0) return
   call step(cap, n, state, m, kind, face, aux, rates, y0, prm, plate_geom, grid, cell_of, cell_start, order, &
-            courant, dt_max, dt, status, bad)
+            ldp, packed, courant, dt_max, dt, status, bad)
 end subroutine symplectic_step
 
 !> Particle kind codes, for Python to check its own copy against.
@@ -238,15 +244,18 @@ end subroutine particle_kind_codes
 
 !> The sizes of the layout (parameters.f90) and the kernel's support radius kappa (in units
 !> of d, kernel.f90): sizes = n_par (record entries), n_flags (flag bits), nstate (state
-!> columns), naux (aux fields), max_thin_plates, name_len (width of one name in core_names).
+!> columns), naux (aux fields), max_thin_plates, name_len (width of one name in core_names),
+!> lanes and n_packed (the neighbour blocks' rows past the last particle and columns of the
+!> work array `packed`, neighbour_blocks.f90).
 subroutine core_sizes(sizes, kappa)
   use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
   use weirsph_parameters, only: n_par, n_flags, nstate, naux, max_thin_plates, name_len
   use weirsph_kernel, only: kernel_kappa => kappa
+  use weirsph_neighbour_blocks, only: lanes, n_packed
   implicit none
-  integer(c_int32_t), intent(inout) :: sizes(6)
+  integer(c_int32_t), intent(inout) :: sizes(8)
   real(c_double), intent(out) :: kappa
-  sizes = [n_par, n_flags, nstate, naux, max_thin_plates, name_len]
+  sizes = [n_par, n_flags, nstate, naux, max_thin_plates, name_len, lanes, n_packed]
   kappa = kernel_kappa
 end subroutine core_sizes
 

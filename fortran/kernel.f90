@@ -9,6 +9,7 @@
 !> short polynomial, as accurate as the library exp and several times cheaper per pair.
 module weirsph_kernel
   use weirsph_kinds, only: dp
+  use, intrinsic :: iso_fortran_env, only: int64
   implicit none
   private
   public :: kappa, kernel_norm, kernel_tail, kernel_w, kernel_grad_factor, support_radius2, gauss_exp
@@ -32,6 +33,9 @@ module weirsph_kernel
   real(dp), parameter :: exp_table(0:table_last) = &
     [(exp(-real(table_j, dp)/real(table_steps, dp)), table_j = 0, table_last)]
   !> Taylor coefficients (-1)^k / k! of exp(-t), k = 0 .. 6
+  !> 2^52: adding it to a value in [0, 2^51) rounds the value to an integer; its bit pattern
+  real(dp), parameter :: round_shift = 4503599627370496.0_dp
+  integer(int64), parameter :: round_shift_bits = transfer(round_shift, 0_int64)
   real(dp), parameter :: c2 = 1.0_dp/2.0_dp, c3 = 1.0_dp/6.0_dp, c4 = 1.0_dp/24.0_dp, &
                          c5 = 1.0_dp/120.0_dp, c6 = 1.0_dp/720.0_dp
 
@@ -39,19 +43,25 @@ contains
 
   !> exp(-s2) for 0 <= s2 <= kappa^2, the Gaussian of every pair (METHOD §2).
   !>
-  !> s2 = j/64 + t with j = floor(64 s2 + 1/2): 64 s2 is exact (a power of two) and so is
-  !> t = s2 - j/64 (Sterbenz), |t| <= 1/128. Then exp(-s2) = exp(-j/64) exp(-t), the first
+  !> s2 = j/64 + t with j the integer nearest 64 s2: 64 s2 is exact (a power of two) and so
+  !> is t = s2 - j/64 (Sterbenz), |t| <= 1/128. Then exp(-s2) = exp(-j/64) exp(-t), the first
   !> factor from the table, the second from its Taylor polynomial to t^6, whose remainder
   !> (1/128)^7/7! = 3.5e-19 is far below the double-precision rounding 1.1e-16. Adding the
   !> small exp(-t) - 1 part last leaves the table's and the sum's roundings: within about
   !> 1 ulp of exp(-s2) (tests/test_kernel.py measures it in extended precision). No
   !> branch, no library call, the same result on every thread and machine.
+  !>
+  !> j is found by adding 2^52, which rounds 64 s2 to an integer held in the low bits of the
+  !> sum (ties to even), rather than by a conversion to an integer: x86 has no vector
+  !> conversion from double to a 64-bit integer before AVX-512, and a 32-bit index halves
+  !> the vector width, so this keeps the neighbour loop's vector code (sweep.f90) at full width.
   pure elemental real(dp) function gauss_exp(s2) result(e)
     real(dp), intent(in) :: s2
-    integer :: j
-    real(dp) :: t
-    j = int(real(table_steps, dp)*s2 + 0.5_dp)
-    t = s2 - real(j, dp)/real(table_steps, dp)
+    integer(int64) :: j
+    real(dp) :: y, t
+    y = real(table_steps, dp)*s2 + round_shift
+    j = transfer(y, 0_int64) - round_shift_bits
+    t = s2 - (y - round_shift)/real(table_steps, dp)
     ! exp(-t) - 1 is below 0.008 in size, so its rounding hardly reaches the sum
     e = exp_table(j)*(-t*(1.0_dp - t*(c2 - t*(c3 - t*(c4 - t*(c5 - t*c6))))))
     e = exp_table(j) + e

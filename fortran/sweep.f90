@@ -5,7 +5,8 @@
 !>   3. pressure of the dummy walls (METHOD §4) and of the inflow buffer (METHOD §5), by
 !>      extrapolation from the fluid of step 2: boundary_pressure.f90
 !>   4. fluid rates (METHOD §3-4): fluid_rates, one neighbour walk over the pair terms of
-!>      pair_terms.f90 that every scene runs (continuity, pressure gradient, repulsion)
+!>      pair_terms.f90 that every scene runs (continuity, pressure gradient, repulsion), in
+!>      blocks of candidates for the vector units (neighbour_blocks.f90)
 !>   5. optional terms that most scenes leave off, each its own walk behind its flag:
 !>      viscous_rates (the laminar viscosity)
 !>
@@ -24,6 +25,8 @@ module weirsph_sweep
   use weirsph_thin_plates, only: plate_set, plate_near, pair_visible
   use weirsph_boundary_pressure, only: boundary_pressure
   use weirsph_pair_terms, only: continuity_pair, pressure_pair, wall_repulsion_pair, viscous_pair
+  use weirsph_neighbour_blocks, only: lanes, lane_pos, n_packed, pk_x, pk_z, pk_wall_first, pack_neighbours, &
+                                      pair_block, lane_sum
   implicit none
   private
   public :: prepare_call, force_sweep, fluid_eos
@@ -32,19 +35,20 @@ contains
 
   !> Check the arguments of a call from Python and gather them: status = -1 if cell_start
   !> (ncell1 entries) is too short for the grid, n > cap, the record does not have n_par
-  !> entries (nrec), the plate geometry not max_thin_plates columns (ncols) or the plate
-  !> count is outside 0 .. max_thin_plates; else status = 0.
+  !> entries (nrec), the plate geometry not max_thin_plates columns (ncols), the plate
+  !> count is outside 0 .. max_thin_plates or the work array packed not at least n + lanes
+  !> rows (ldp) of n_packed columns (npack); else status = 0.
   subroutine prepare_call(cap, n, nrec, record, flags, n_plates, ncols, plate_geometry, &
-                          ncell1, xmin, zmin, cell_size, ncx, ncz, prm, plates, grid, status)
-    integer(ik), intent(in) :: cap, n, nrec, flags, n_plates, ncols, ncell1, ncx, ncz
+                          ncell1, xmin, zmin, cell_size, ncx, ncz, ldp, npack, prm, plates, grid, status)
+    integer(ik), intent(in) :: cap, n, nrec, flags, n_plates, ncols, ncell1, ncx, ncz, ldp, npack
     real(dp), intent(in) :: record(nrec), plate_geometry(4, ncols), xmin, zmin, cell_size
     type(physics), intent(out) :: prm
     type(plate_set), intent(out) :: plates
     type(cell_grid), intent(out) :: grid
     integer(ik), intent(out) :: status
     call make_grid(ncell1, xmin, zmin, cell_size, ncx, ncz, grid, status)
-    if (n > cap .or. nrec /= n_par .or. ncols /= max_thin_plates .or. n_plates < 0 .or. n_plates > max_thin_plates) &
-      status = -1
+    if (n > cap .or. nrec /= n_par .or. ncols /= max_thin_plates .or. n_plates < 0 .or. n_plates > max_thin_plates &
+        .or. ldp < n + lanes .or. npack /= n_packed) status = -1
     if (status /= 0) return
     prm = physics(record, flags)
     plates = plate_set(n_plates, plate_geometry)
@@ -69,13 +73,15 @@ contains
     !$omp end parallel do
   end subroutine fluid_eos
 
-  !> Evaluate all rates. status = 0, or the index of a particle outside the grid.
-  subroutine force_sweep(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, status)
-    integer(ik), intent(in) :: cap, n
+  !> Evaluate all rates. status = 0, or the index of a particle outside the grid. packed
+  !> (ldp >= n + lanes rows) is the work array of the fluid rates' neighbour blocks.
+  subroutine force_sweep(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, &
+                         ldp, packed, status)
+    integer(ik), intent(in) :: cap, n, ldp
     real(dp), intent(inout) :: state(cap, *)
     real(dp), intent(in) :: m(*)
     integer(ik), intent(in) :: kind(*), face(*)
-    real(dp), intent(inout) :: aux(naux, *), rates(cap, *)
+    real(dp), intent(inout) :: aux(naux, *), rates(cap, *), packed(ldp, n_packed)
     type(physics), intent(in) :: prm
     type(plate_set), intent(in) :: plates
     type(cell_grid), intent(in) :: grid
@@ -86,26 +92,29 @@ contains
     if (status /= 0) return
     call fluid_eos(cap, n, state, m, kind, aux, prm)
     call boundary_pressure(cap, n, state, m, kind, face, aux, prm, plates, grid, cell_of, cell_start, order)
-    call fluid_rates(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order)
+    call pack_neighbours(cap, n, ldp, state, kind, aux, order, packed)
+    call fluid_rates(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, ldp, packed)
     if (flag_on(prm, flag_laminar_viscosity)) &
       call viscous_rates(cap, n, state, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order)
   end subroutine force_sweep
 
-  !> Right-hand sides of the fluid particles (the terms: pair_terms.f90): one gather loop
-  !> per particle i that writes only to particle i (results do not depend on the thread
-  !> count, nor on how the particles are dealt out: dynamically, in chunks of 256, since
-  !> walls and buffers cost next to nothing here and fluid particles near a wall or the
-  !> surface fewer pairs). Buffers move with their own (prescribed or frozen) velocity;
-  !> walls stay put.
+  !> Right-hand sides of the fluid particles (the terms: pair_terms.f90), one particle i at
+  !> a time, in cell order (its neighbours' rows of packed are then near those of the last
+  !> particle), writing only to particle i: results do not depend on the thread count, nor on
+  !> how the particles are dealt out (dynamically, in chunks of 256, since walls and buffers
+  !> cost next to nothing here). The walk is in blocks (neighbour_blocks.f90), except for a
+  !> particle near a thin plate, whose pairs are tested one by one for a plate between them
+  !> (plate_rates). Buffers move with their own (prescribed or frozen) velocity; walls stay put.
   !>
   !> A term's lines here are its use: its switch (flag_on) and record entries read before
-  !> the loop, its pair function summed in the walk behind the switch, its sum added to the
-  !> rates after the walk (and its locals in the OpenMP lists). A term most scenes leave
-  !> off walks apart instead (viscous_rates): each switch in this loop costs the scenes
-  !> without the term a few per cent.
-  subroutine fluid_rates(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order)
-    integer(ik), intent(in) :: cap, n
-    real(dp), intent(in) :: state(cap, *), m(*), aux(naux, *)
+  !> the loop, its pair function summed behind the switch, its sum added to the rates after
+  !> the walk (and its locals in the OpenMP lists). The repulsion is a short loop of its own
+  !> over a block that holds a first-layer dummy; a term most scenes leave off walks apart
+  !> (viscous_rates), so that the walk every scene runs carries no switch for it.
+  subroutine fluid_rates(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, &
+                         ldp, packed)
+    integer(ik), intent(in) :: cap, n, ldp
+    real(dp), intent(in) :: state(cap, *), m(*), aux(naux, *), packed(ldp, n_packed)
     integer(ik), intent(in) :: kind(*), face(*)
     real(dp), intent(inout) :: rates(cap, *)
     type(physics), intent(in) :: prm
@@ -113,33 +122,33 @@ contains
     type(cell_grid), intent(in) :: grid
     integer(ik), intent(in) :: cell_of(*), cell_start(*), order(*)
 
-    integer(ik) :: i, j, k, r, kfirst(3), klast(3)
+    integer(ik) :: i, k, kk, kb, l, r, kfirst(3), klast(3)
     real(dp) :: xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, voli, phii
-    real(dp) :: xij, zij, r2, rij, f, volj, rhoj, div, diff
-    real(dp) :: sdiv, sdiff, sfx, sfz, srx, srz, fm, frep
-    real(dp) :: dx, fac, inv_d2, r2max, r02, gx, gz, repulsion_d
+    real(dp) :: xij, zij, r2, frep, wt, rvalid
+    real(dp) :: adiv(lanes), adiff(lanes), afx(lanes), afz(lanes), arx(lanes), arz(lanes)
+    real(dp) :: dx, fac, inv_d2, r2max, s2max, r02, gx, gz, repulsion_d
     logical :: corrected, repulsion, near
 
     dx = prm%v(par_dx)
     fac = -2.0_dp*kernel_norm(dx)/(dx*dx)
     inv_d2 = 1.0_dp/(dx*dx)
     r2max = support_radius2(dx)
+    s2max = r2max*inv_d2
     r02 = dx*dx
     gx = prm%v(par_gx)
     gz = prm%v(par_gz)
     repulsion_d = prm%v(par_repulsion_d)
-    ! loop-invariant switches: the compiler unswitches them, so a scene without a term does
-    ! not pay for it
     corrected = flag_on(prm, flag_hydrostatic_correction)
     repulsion = flag_on(prm, flag_wall_repulsion)
 
     !$omp parallel do schedule(dynamic, 256) default(none) &
-    !$omp shared(n, state, m, kind, face, aux, rates, plates, grid, cell_of, cell_start, order) &
-    !$omp shared(fac, inv_d2, r2max, r02, gx, gz, repulsion_d) &
+    !$omp shared(cap, n, ldp, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, packed) &
+    !$omp shared(fac, inv_d2, r2max, s2max, r02, gx, gz, repulsion_d) &
     !$omp firstprivate(corrected, repulsion) &
-    !$omp private(i, j, k, r, kfirst, klast, xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, voli, phii) &
-    !$omp private(xij, zij, r2, rij, f, volj, rhoj, div, diff, sdiv, sdiff, sfx, sfz, srx, srz, fm, frep, near)
-    do i = 1, n
+    !$omp private(i, k, kk, kb, l, r, kfirst, klast, xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, voli, phii) &
+    !$omp private(xij, zij, r2, frep, wt, rvalid, near, adiv, adiff, afx, afz, arx, arz)
+    do kk = 1, n
+      i = order(kk)
       if (kind(i) /= kind_fluid) then
         if (kind(i) == kind_inflow .or. kind(i) == kind_outflow) then
           rates(i, ix) = state(i, iu)
@@ -155,6 +164,13 @@ contains
       end if
       xi = state(i, ix)
       zi = state(i, iz)
+      ! only a particle near a thin plate can have a neighbour hidden behind it
+      near = plates%n_plates > 0
+      if (near) near = plate_near(plates, xi, zi)
+      if (near) then
+        call plate_rates(i, cap, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order)
+        cycle
+      end if
       ui = state(i, iu)
       wi = state(i, iw)
       rhoi = state(i, irho)
@@ -164,56 +180,133 @@ contains
       vi2 = voli*voli
       ai = aux(ihrc2, i)
       phii = aux(iphi, i)
-      ! only a particle near a thin plate can have a neighbour hidden behind it
-      near = plates%n_plates > 0
-      if (near) near = plate_near(plates, xi, zi)
-      sdiv = 0.0_dp
-      sdiff = 0.0_dp
-      sfx = 0.0_dp
-      sfz = 0.0_dp
-      srx = 0.0_dp
-      srz = 0.0_dp
+      adiv = 0.0_dp
+      adiff = 0.0_dp
+      afx = 0.0_dp
+      afz = 0.0_dp
+      arx = 0.0_dp
+      arz = 0.0_dp
       call candidate_ranges(cell_of(i), grid, cell_start, kfirst, klast)
       do r = 1, 3
-        do k = kfirst(r), klast(r)
-          j = order(k)
-          xij = xi - state(j, ix)
-          zij = zi - state(j, iz)
-          r2 = xij*xij + zij*zij
-          if (r2 >= r2max .or. j == i) cycle
-          if (near) then
-            if (.not. pair_visible(plates, xi, zi, state(j, ix), state(j, iz), face(j))) cycle
+        do kb = kfirst(r), klast(r), lanes
+          rvalid = real(klast(r) - kb + 1, dp)
+          ! the block twice, each with the switch a constant (no switch inside its vector loop)
+          if (corrected) then
+            call pair_block(kb, rvalid, xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, phii, ldp, packed, fac, inv_d2, &
+                            r2max, s2max, .true., adiv, adiff, afx, afz)
+          else
+            call pair_block(kb, rvalid, xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, phii, ldp, packed, fac, inv_d2, &
+                            r2max, s2max, .false., adiv, adiff, afx, afz)
           end if
-          f = fac*gauss_exp(r2*inv_d2)
-          rij = sqrt(r2)
-          volj = aux(ivol, j)
-          rhoj = state(j, irho)
-          call continuity_pair(ui, wi, state(j, iu), state(j, iw), xij, zij, f, rij, volj, rhoi, rhoj, ci, aux(ic, j), &
-                               ai, aux(ihrc2, j), phii, aux(iphi, j), corrected, div, diff)
-          sdiv = sdiv + div
-          sdiff = sdiff + diff
-          fm = pressure_pair(vi2, volj, pi, aux(ip, j), rhoi, rhoj, f)
-          sfx = sfx + fm*xij
-          sfz = sfz + fm*zij
-          if (repulsion .and. kind(j) == kind_wall_first .and. r2 < r02) then
-            frep = wall_repulsion_pair(r2, r02)
-            srx = srx + frep*xij
-            srz = srz + frep*zij
+          ! the repulsion of a first-layer dummy closer than dx (METHOD §4), where the block
+          ! holds one: most blocks hold none
+          if (repulsion .and. any(packed(kb:kb + lanes - 1, pk_wall_first) > 0.5_dp)) then
+            !$omp simd private(k, xij, zij, r2, frep, wt)
+            do l = 1, lanes
+              k = kb + l - 1
+              xij = xi - packed(k, pk_x)
+              zij = zi - packed(k, pk_z)
+              r2 = xij*xij + zij*zij
+              wt = merge(packed(k, pk_wall_first), 0.0_dp, r2 < r02 .and. lane_pos(l) <= rvalid)
+              ! r2 kept from 0 only for the lanes that weigh 0 (particle i itself among them)
+              frep = wall_repulsion_pair(max(r2, 1.0e-3_dp*r02), r02)
+              arx(l) = arx(l) + wt*(frep*xij)
+              arz(l) = arz(l) + wt*(frep*zij)
+            end do
           end if
         end do
       end do
       rates(i, ix) = ui
       rates(i, iz) = wi
-      rates(i, irho) = rhoi*sdiv + sdiff
-      rates(i, iu) = -sfx/m(i) + gx
-      rates(i, iw) = -sfz/m(i) + gz
+      rates(i, irho) = rhoi*lane_sum(adiv) + lane_sum(adiff)
+      rates(i, iu) = -lane_sum(afx)/m(i) + gx
+      rates(i, iw) = -lane_sum(afz)/m(i) + gz
       if (repulsion) then
-        rates(i, iu) = rates(i, iu) + repulsion_d*srx
-        rates(i, iw) = rates(i, iw) + repulsion_d*srz
+        rates(i, iu) = rates(i, iu) + repulsion_d*lane_sum(arx)
+        rates(i, iw) = rates(i, iw) + repulsion_d*lane_sum(arz)
       end if
     end do
     !$omp end parallel do
   end subroutine fluid_rates
+
+  !> The rates of one fluid particle i near a thin plate: pair by pair in the walk's order,
+  !> each pair in the support tested for a plate between the two (pair_visible).
+  subroutine plate_rates(i, cap, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order)
+    integer(ik), intent(in) :: i, cap
+    real(dp), intent(in) :: state(cap, *), m(*), aux(naux, *)
+    integer(ik), intent(in) :: kind(*), face(*)
+    real(dp), intent(inout) :: rates(cap, *)
+    type(physics), intent(in) :: prm
+    type(plate_set), intent(in) :: plates
+    type(cell_grid), intent(in) :: grid
+    integer(ik), intent(in) :: cell_of(*), cell_start(*), order(*)
+    integer(ik) :: j, k, r, kfirst(3), klast(3)
+    real(dp) :: xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, voli, phii
+    real(dp) :: xij, zij, r2, rij, f, volj, rhoj, div, diff
+    real(dp) :: sdiv, sdiff, sfx, sfz, srx, srz, fm, frep
+    real(dp) :: dx, fac, inv_d2, r2max, r02
+    logical :: corrected, repulsion
+    dx = prm%v(par_dx)
+    fac = -2.0_dp*kernel_norm(dx)/(dx*dx)
+    inv_d2 = 1.0_dp/(dx*dx)
+    r2max = support_radius2(dx)
+    r02 = dx*dx
+    corrected = flag_on(prm, flag_hydrostatic_correction)
+    repulsion = flag_on(prm, flag_wall_repulsion)
+    xi = state(i, ix)
+    zi = state(i, iz)
+    ui = state(i, iu)
+    wi = state(i, iw)
+    rhoi = state(i, irho)
+    pi = aux(ip, i)
+    ci = aux(ic, i)
+    voli = aux(ivol, i)
+    vi2 = voli*voli
+    ai = aux(ihrc2, i)
+    phii = aux(iphi, i)
+    sdiv = 0.0_dp
+    sdiff = 0.0_dp
+    sfx = 0.0_dp
+    sfz = 0.0_dp
+    srx = 0.0_dp
+    srz = 0.0_dp
+    call candidate_ranges(cell_of(i), grid, cell_start, kfirst, klast)
+    do r = 1, 3
+      do k = kfirst(r), klast(r)
+        j = order(k)
+        xij = xi - state(j, ix)
+        zij = zi - state(j, iz)
+        r2 = xij*xij + zij*zij
+        if (r2 >= r2max .or. j == i) cycle
+        if (.not. pair_visible(plates, xi, zi, state(j, ix), state(j, iz), face(j))) cycle
+        f = fac*gauss_exp(r2*inv_d2)
+        rij = sqrt(r2)
+        volj = aux(ivol, j)
+        rhoj = state(j, irho)
+        call continuity_pair(ui, wi, state(j, iu), state(j, iw), xij, zij, f, rij, volj, rhoi, rhoj, ci, aux(ic, j), &
+                             ai, aux(ihrc2, j), phii, aux(iphi, j), corrected, div, diff)
+        sdiv = sdiv + div
+        sdiff = sdiff + diff
+        fm = pressure_pair(vi2, volj, pi, aux(ip, j), rhoi, rhoj, f)
+        sfx = sfx + fm*xij
+        sfz = sfz + fm*zij
+        if (repulsion .and. kind(j) == kind_wall_first .and. r2 < r02) then
+          frep = wall_repulsion_pair(r2, r02)
+          srx = srx + frep*xij
+          srz = srz + frep*zij
+        end if
+      end do
+    end do
+    rates(i, ix) = ui
+    rates(i, iz) = wi
+    rates(i, irho) = rhoi*sdiv + sdiff
+    rates(i, iu) = -sfx/m(i) + prm%v(par_gx)
+    rates(i, iw) = -sfz/m(i) + prm%v(par_gz)
+    if (repulsion) then
+      rates(i, iu) = rates(i, iu) + prm%v(par_repulsion_d)*srx
+      rates(i, iw) = rates(i, iw) + prm%v(par_repulsion_d)*srz
+    end if
+  end subroutine plate_rates
 
   !> The laminar viscosity (pair_terms.f90: viscous_pair) added to the fluid's du/dt, dw/dt:
   !> the same neighbour walk as fluid_rates, in a loop of its own. A term that most scenes

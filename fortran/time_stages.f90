@@ -172,8 +172,8 @@ contains
   !> stable dt from its rates. status = step_ok, or step_left_grid / step_not_finite with
   !> bad the particle (index) that caused it (dt = 0 then).
   subroutine step_prologue(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, &
-                           courant, dt_max, dt, status, bad)
-    integer(ik), intent(in) :: cap, n
+                           ldp, packed, courant, dt_max, dt, status, bad)
+    integer(ik), intent(in) :: cap, n, ldp
     real(dp), intent(inout) :: state(cap, *)
     real(dp), intent(in) :: m(*)
     integer(ik), intent(in) :: kind(*), face(*)
@@ -182,13 +182,15 @@ contains
     type(plate_set), intent(in) :: plates
     type(cell_grid), intent(in) :: grid
     integer(ik), intent(out) :: cell_of(*), cell_start(*), order(*)
+    real(dp), intent(inout) :: packed(ldp, *)
     real(dp), intent(in) :: courant, dt_max
     real(dp), intent(out) :: dt
     integer(ik), intent(out) :: status, bad
 
     dt = 0.0_dp
     bad = 0
-    call force_sweep(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, status)
+    call force_sweep(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, &
+                     ldp, packed, status)
     if (status /= 0) then
       bad = status
       status = step_left_grid
@@ -202,8 +204,8 @@ contains
   !> One RK4 step. On status /= 0 the state is left at the start of the step's failing
   !> stage and bad names the particle (index) that caused it.
   subroutine rk4_step(cap, n, state, m, kind, face, aux, rates, y0, acc, prm, plates, grid, cell_of, cell_start, order, &
-                      courant, dt_max, dt, status, bad)
-    integer(ik), intent(in) :: cap, n
+                      ldp, packed, courant, dt_max, dt, status, bad)
+    integer(ik), intent(in) :: cap, n, ldp
     real(dp), intent(inout) :: state(cap, *)
     real(dp), intent(in) :: m(*)
     integer(ik), intent(in) :: kind(*), face(*)
@@ -212,23 +214,27 @@ contains
     type(plate_set), intent(in) :: plates
     type(cell_grid), intent(in) :: grid
     integer(ik), intent(out) :: cell_of(*), cell_start(*), order(*)
+    real(dp), intent(inout) :: packed(ldp, *)
     real(dp), intent(in) :: courant, dt_max
     real(dp), intent(out) :: dt
     integer(ik), intent(out) :: status, bad
 
     call step_prologue(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, &
-                       courant, dt_max, dt, status, bad)
+                       ldp, packed, courant, dt_max, dt, status, bad)
     if (status /= step_ok) return
     ! the stage loops are fused where they touch the same rows (fewer thread barriers),
     ! each doing the same arithmetic as the separate loops would
     call rk4_begin(cap, n, kind, state, rates, 0.5_dp*dt, y0, acc)
-    call force_sweep(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, status)
+    call force_sweep(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, &
+                     ldp, packed, status)
     if (status /= 0) go to 900
     call rk4_stage(cap, n, kind, y0, rates, 2.0_dp, 0.5_dp*dt, acc, state)
-    call force_sweep(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, status)
+    call force_sweep(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, &
+                     ldp, packed, status)
     if (status /= 0) go to 900
     call rk4_stage(cap, n, kind, y0, rates, 2.0_dp, dt, acc, state)
-    call force_sweep(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, status)
+    call force_sweep(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, &
+                     ldp, packed, status)
     if (status /= 0) go to 900
     call rk4_finish(cap, n, kind, y0, rates, dt/6.0_dp, acc, state)
     return
@@ -281,8 +287,8 @@ contains
   !> between steps would invalidate). On status /= 0 the state is left at the start of the
   !> step's failing stage and bad names the particle (index) that caused it, as rk4_step.
   subroutine symplectic_step(cap, n, state, m, kind, face, aux, rates, y0, prm, plates, grid, cell_of, cell_start, &
-                             order, courant, dt_max, dt, status, bad)
-    integer(ik), intent(in) :: cap, n
+                             order, ldp, packed, courant, dt_max, dt, status, bad)
+    integer(ik), intent(in) :: cap, n, ldp
     real(dp), intent(inout) :: state(cap, *)
     real(dp), intent(in) :: m(*)
     integer(ik), intent(in) :: kind(*), face(*)
@@ -291,17 +297,19 @@ contains
     type(plate_set), intent(in) :: plates
     type(cell_grid), intent(in) :: grid
     integer(ik), intent(out) :: cell_of(*), cell_start(*), order(*)
+    real(dp), intent(inout) :: packed(ldp, *)
     real(dp), intent(in) :: courant, dt_max
     real(dp), intent(out) :: dt
     integer(ik), intent(out) :: status, bad
 
     call step_prologue(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, &
-                       courant, dt_max, dt, status, bad)
+                       ldp, packed, courant, dt_max, dt, status, bad)
     if (status /= step_ok) return
     call copy_rows(cap, n, state, y0)
 
     call stage_update(cap, n, kind, y0, rates, 0.5_dp*dt, state)
-    call force_sweep(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, status)
+    call force_sweep(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, &
+                     ldp, packed, status)
     if (status /= 0) then
       bad = status
       status = step_left_grid

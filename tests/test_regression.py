@@ -8,9 +8,11 @@ is meant to alter the arithmetic updates ``DIGESTS`` on purpose, and its commit 
 
     python tests/test_regression.py      # prints the table of current digests
 
-The digests are those of this build (the default, portable flags, ``-Dnative=false``) on
-x86-64 Linux with gfortran; they do not depend on the thread count (the pair loops write
-only to particle i and every reduction is order-independent).
+The digests are those of x86-64 Linux with gfortran, for a build of any instruction set
+(meson option ``cpu``: native with AVX-512, x86-64-v3 and the compiler's default target give
+the same digests, since no multiply-add is fused, ``-ffp-contract=off``); they do not depend
+on the thread count (the pair loops write only to particle i and every sum runs in an order
+fixed by the cell list).
 """
 
 from __future__ import annotations
@@ -63,25 +65,30 @@ CASES = {
 #: every digest updated when the store began to be re-ordered by cell every 25 steps
 #: (cell_order_interval): the digest hashes the rows in store order, which the re-ordering
 #: changes, and the sums after it run in the new order (the same physics to rounding:
-#: tests/test_cell_order.py); with cell_order_interval = 0 every earlier digest comes back
+#: tests/test_cell_order.py); with cell_order_interval = 0 every earlier digest comes back;
+#: every digest updated when the fluid rates' neighbour walk went to blocks of eight
+#: candidates with eight partial sums a quantity (fortran/neighbour_blocks.f90): each sum
+#: adds the same terms in another order (the same physics to rounding: tests/test_sums.py,
+#: tests/test_integrators.py against the NumPy reference), and gauss_exp rounds 64 s^2 to its
+#: table index by ties to even (only an exact tie, 64 s^2 = m + 1/2, is affected)
 DIGESTS = {
-    "bevelled_weir": "1dbb11ec76b29527",
-    "broad_crested_weir": "cbb0572fe98f81a9",
-    "dam_break": "cf128b26caa4edb1",
-    "dam_break_ritter": "52d0962f12cdb38f",
-    "dam_break_stoker": "25c6399b51076208",
-    "dam_break_symplectic": "21135caafb45e88e",
-    "draining_tank": "cdc4b6c59a953a53",
-    "hydraulic_jump": "841c61d4b3b02d8f",
-    "hydrostatic_tank": "796d63dced188a82",
-    "hydrostatic_tank_uncorrected": "095cb9c3bb0f64e5",
-    "ogee_spillway": "6b9b87c76214f877",
-    "open_channel": "3d062e544fdd5bdb",
-    "sharp_crested_weir": "765f6501a27fb2d7",
-    "sloped_tank": "c7909ed4860871dc",
-    "sluice_gate": "f2e2017df00d9053",
-    "tank_with_step": "23f91439f470dab2",
-    "weir_gate": "9ebcb78a929d4ac5",
+    "bevelled_weir": "fa76e4b6187733da",
+    "broad_crested_weir": "f045e96a7a2d0350",
+    "dam_break": "e41ecebde6a434c3",
+    "dam_break_ritter": "7b920840a9aced79",
+    "dam_break_stoker": "f04161aefa5d0874",
+    "dam_break_symplectic": "890c549f0d44d00c",
+    "draining_tank": "fd131269ddec8724",
+    "hydraulic_jump": "c13d38eb4d4ff2d4",
+    "hydrostatic_tank": "d7b274728c175f1b",
+    "hydrostatic_tank_uncorrected": "8ab0d6725a87add8",
+    "ogee_spillway": "f1d9b061e59a5fdc",
+    "open_channel": "4e15c8ee58c45111",
+    "sharp_crested_weir": "89fb053feb8752b0",
+    "sloped_tank": "455b20503e87ef78",
+    "sluice_gate": "accd869824650c1b",
+    "tank_with_step": "833bafdac7508daa",
+    "weir_gate": "5bef2206983f7883",
 }
 
 
@@ -107,14 +114,14 @@ def state_digest(case: str) -> str:
     return h.hexdigest()[:16]
 
 
-#: digests with the store never re-ordered (cell_order_interval = 0): those of before the
-#: re-ordering, so the path without it is guarded bit for bit as well
-UNORDERED = {"hydrostatic_tank": "a275c7d3f6a13908", "sharp_crested_weir": "bc4507a44cb3351a",
-             "ogee_spillway": "804157755881f759"}
+#: digests with the store never re-ordered (cell_order_interval = 0), so the path without the
+#: re-ordering is guarded bit for bit as well
+UNORDERED = {"hydrostatic_tank": "b053759b12711c62", "sharp_crested_weir": "e6223c712e8cc5b6",
+             "ogee_spillway": "c44e8fb376a4f260"}
 
 
 @pytest.mark.parametrize("case", sorted(UNORDERED))
-def test_state_digest_without_re_ordering_is_that_of_before(case, monkeypatch):
+def test_state_digest_without_re_ordering(case, monkeypatch):
     name, overrides, steps = CASES[case]
     monkeypatch.setitem(CASES, case, (name, {**overrides, "cell_order_interval": 0}, steps))
     assert state_digest(case) == UNORDERED[case]

@@ -17,7 +17,7 @@ from helpers import KAPPA, Physics, grid_around, random_scene
 from weirsph import _core, compile, core, particles
 from weirsph.analysis import interpolate
 from weirsph.scene import INTEGRATORS
-from weirsph.particles import FLUID, INFLOW, OUTFLOW, WALL, WALL_FIRST
+from weirsph.particles import FLUID, INFLOW, OUTFLOW, WALL, WALL_FIRST, ParticleStore
 
 COPY_MESSAGES = ("copied an array", "created an array from object")
 
@@ -56,7 +56,7 @@ class StoreView:
     """The store's arrays as core.force_sweep reads them, any of them replaceable."""
 
     def __init__(self, store, **replace):
-        for name in ("state", "m", "kind", "face", "aux", "rates", "y0", "acc", "cell_of", "order"):
+        for name in ("state", "m", "kind", "face", "aux", "rates", "y0", "acc", "cell_of", "order", "packed"):
             setattr(self, name, getattr(store, name))
         self.n = store.n
         for name, arr in replace.items():
@@ -114,13 +114,14 @@ def test_simulation_path_not_copied(capfd):
 
 @pytest.mark.parametrize(
     "bad",
-    ["state_c_order", "state_float32", "rates_c_order", "aux_c_order", "aux_float32", "kind_int64", "face_int64", "m_float32", "cell_start_int64"],
+    ["state_c_order", "state_float32", "rates_c_order", "aux_c_order", "aux_float32", "kind_int64", "face_int64", "m_float32",
+     "cell_start_int64", "packed_c_order", "packed_float32"],
 )
 def test_wrong_arrays_are_copied_or_refused(capfd, scene, bad):
     """A C-ordered or wrong-dtype array either raises (intent(inout): a copy would lose the
     results) or is reported as copied (intent(in)) - never silently accepted."""
     store, phys, grid, cell_start = scene
-    name = next(n for n in ("cell_start", "state", "rates", "aux", "kind", "face", "m") if bad.startswith(n + "_"))
+    name = next(n for n in ("cell_start", "state", "rates", "aux", "kind", "face", "m", "packed") if bad.startswith(n + "_"))
     how = bad[len(name) + 1 :]
     arr = cell_start if name == "cell_start" else getattr(store, name)
     if how == "c_order":
@@ -137,6 +138,27 @@ def test_wrong_arrays_are_copied_or_refused(capfd, scene, bad):
         assert "intent(inout)" in str(exc) or "failed" in str(exc)
         return
     assert any(msg in capfd.readouterr().err for msg in COPY_MESSAGES)
+
+
+def test_packed_too_small_is_refused(scene):
+    """The sweeps' work array must have LANES rows past the last particle (a block reads up
+    to LANES - 1 rows past its last candidate) and N_PACKED columns: status -1 otherwise,
+    before anything is written."""
+    store, phys, grid, cell_start = scene
+    rates = store.rates.copy()
+    for shape in ((store.n + core.LANES - 1, core.N_PACKED), (store.capacity + core.LANES, core.N_PACKED - 1)):
+        view = StoreView(store, packed=np.zeros(shape, order="F"))
+        assert core.force_sweep(view, phys.record(), grid, cell_start) == -1
+        assert np.array_equal(store.rates, rates)
+    view = StoreView(store, packed=np.zeros((store.n + core.LANES, core.N_PACKED), order="F"))
+    assert core.force_sweep(view, phys.record(), grid, cell_start) == 0
+
+
+def test_packed_grows_with_the_store():
+    store = ParticleStore(16)
+    assert store.packed.shape == (16 + core.LANES, core.N_PACKED) and store.packed.flags.f_contiguous
+    store.add(np.zeros(40), np.zeros(40), 0.0, 0.0, 1000.0, 1.0, FLUID)
+    assert store.packed.shape == (store.capacity + core.LANES, core.N_PACKED) and store.capacity >= 40
 
 
 def test_particle_kind_codes():

@@ -14,6 +14,9 @@ flag word (an int whose bits switch terms on).  Their layout is defined once, in
     the column names of the store's ``state`` (and ``rates``) and ``aux`` blocks
 ``KAPPA``, ``MAX_THIN_PLATES``
     the kernel's support radius in units of d, and the thin plates one call takes
+``LANES``, ``N_PACKED``
+    the shape of the sweeps' work array ``packed``: (capacity + LANES, N_PACKED), the
+    neighbours' fields in cell order (``fortran/neighbour_blocks.f90``)
 
 :func:`physics` builds the record and the flag word from named values; everything that
 calls a sweep or a step (the solver, the tests, the benchmarks) builds them there.  A new
@@ -36,16 +39,16 @@ import numpy as np
 from . import _core
 
 __all__ = [
-    "RECORD", "FLAGS", "OWNER", "STATE", "AUX", "KAPPA", "MAX_THIN_PLATES", "Physics", "physics", "no_plates",
+    "RECORD", "FLAGS", "OWNER", "STATE", "AUX", "KAPPA", "MAX_THIN_PLATES", "LANES", "N_PACKED", "Physics", "physics", "no_plates",
     "force_sweep", "step", "kernel_values", "gaussian_exp", "eos_pressure", "eos_density", "neighbour_pairs",
     "neighbour_counts", "cell_list", "threads", "particle_kind_codes",
 ]
 
 
 def _layout():
-    sizes = np.zeros(6, dtype=np.int32)
+    sizes = np.zeros(8, dtype=np.int32)
     kappa = float(_core.core_sizes(sizes))
-    n_par, n_flags, nstate, naux, max_plates, width = (int(v) for v in sizes)
+    n_par, n_flags, nstate, naux, max_plates, width, lanes, n_packed = (int(v) for v in sizes)
     owners = np.zeros(n_par, dtype=np.int32)
     text = _core.core_names(owners)
     text = text.decode("ascii") if isinstance(text, bytes) else str(text)
@@ -56,10 +59,10 @@ def _layout():
     state = tuple(names[n_par + n_flags : n_par + n_flags + nstate])
     aux = tuple(names[n_par + n_flags + nstate :])
     owner = {name: (flags[b] if b >= 0 else None) for name, b in zip(record, owners.tolist())}
-    return record, flags, owner, state, aux, kappa, max_plates
+    return record, flags, owner, state, aux, kappa, max_plates, lanes, n_packed
 
 
-RECORD, FLAGS, OWNER, STATE, AUX, KAPPA, MAX_THIN_PLATES = _layout()
+RECORD, FLAGS, OWNER, STATE, AUX, KAPPA, MAX_THIN_PLATES, LANES, N_PACKED = _layout()
 
 
 @dataclass(frozen=True)
@@ -121,7 +124,7 @@ def force_sweep(store, phys: Physics, grid, cell_start: np.ndarray, plates=None)
     count, geometry = _plates(plates)
     return int(_core.force_sweep(
         s.n, s.state, s.m, s.kind, s.face, s.aux.T, s.rates, phys.record, phys.flags, count, geometry,
-        *grid.args(), s.cell_of, cell_start, s.order,
+        *grid.args(), s.cell_of, cell_start, s.order, s.packed,
     ))
 
 
@@ -138,7 +141,7 @@ def step(routine: str, store, phys: Physics, grid, cell_start: np.ndarray, coura
     work = [getattr(s, name) for name in STEP_WORK[routine]]  # read each call: capacity may grow
     dt, status, bad = getattr(_core, routine)(
         s.n, s.state, s.m, s.kind, s.face, s.aux.T, s.rates, *work, phys.record, phys.flags, count, geometry,
-        *grid.args(), s.cell_of, cell_start, s.order, courant, dt_max,
+        *grid.args(), s.cell_of, cell_start, s.order, s.packed, courant, dt_max,
     )
     return float(dt), int(status), int(bad)
 

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .core import LANES, N_PACKED
+
 # particle kinds (fortran/particle_kinds.f90)
 FLUID, WALL, WALL_FIRST, INFLOW, OUTFLOW = 0, 1, 2, 3, 4
 #: kind written to output frames for a thin plate's ghost dummies (a wall kind in the core,
@@ -44,6 +46,10 @@ class ParticleStore:
     face : (capacity,) int32. Thin-plate face code of a dummy particle, 0 for all others
         (``fortran/thin_plates.f90``).
     cell_of, order : (capacity,) int32. Cell-list work arrays of the neighbour search.
+    packed : (capacity + LANES, N_PACKED) float64, Fortran order. The sweeps' work array: the
+        neighbours' fields in cell order (``fortran/neighbour_blocks.f90``). Rewritten by
+        every sweep, so it is not per-particle data: rows never move with a particle, and
+        checkpoints do not hold it.
     """
 
     #: every per-particle array: name -> (columns, or None for a 1-D array; dtype).  Every
@@ -82,6 +88,7 @@ class ParticleStore:
             for name, arr in new.items():
                 arr[:n] = getattr(self, name)[:n]
         self.__dict__.update(new)
+        self.packed = np.zeros((capacity + LANES, N_PACKED), order="F")
         self.capacity = capacity
 
     def copy(self) -> "ParticleStore":

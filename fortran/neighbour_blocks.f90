@@ -1,0 +1,113 @@
+!> The neighbour walk of the fluid rates in blocks of `lanes` candidates, for vector units.
+!>
+!> Each sweep copies, once, the fields a neighbour j lends to the pair terms into `packed`,
+!> row k holding particle order(k) of the cell list (pack_neighbours). A particle's
+!> candidates, the three cell rows kfirst(r):klast(r) of cell_list.f90, are then contiguous
+!> rows of `packed`, and pair_block evaluates `lanes` of them at once with no branch: each
+!> lane's terms are weighted by 1 inside the support and 0 outside (or past the row's
+!> end), and added to that lane's own partial sums, which lane_sum adds in a fixed order at
+!> the end. The compiler turns the block into vector instructions (AVX-512: one register
+!> per quantity; AVX2: two; meson.build, option cpu). The order of every addition is fixed
+!> by the cell list alone, so the sums are the same on every thread count and on every
+!> target (with -ffp-contract=off, no fused multiply-add changes a rounding).
+!>
+!> Candidates outside the support cost as much as those inside (about 28 of the 81 of a
+!> particle are inside): the price of a loop without branches, repaid several times over by
+!> the vector width (benchmarks/README.md).
+module weirsph_neighbour_blocks
+  use weirsph_kinds, only: dp, ik
+  use weirsph_parameters, only: ix, iz, iu, iw, irho, ip, ic, ivol, ihrc2, iphi, naux
+  use weirsph_particle_kinds, only: kind_wall_first
+  use weirsph_kernel, only: gauss_exp
+  use weirsph_pair_terms, only: continuity_pair, pressure_pair
+  implicit none
+  private
+  public :: lanes, lane_pos, n_packed, pk_x, pk_z, pk_wall_first, pack_neighbours, pair_block, lane_sum
+
+  !> candidates a block evaluates at once: 8 doubles fill an AVX-512 register
+  integer, parameter :: lanes = 8
+  !> the lanes' positions as reals: comparing reals keeps the block's masks in one width
+  real(dp), parameter :: lane_pos(lanes) = [1.0_dp, 2.0_dp, 3.0_dp, 4.0_dp, 5.0_dp, 6.0_dp, 7.0_dp, 8.0_dp]
+  !> columns of `packed`: position, velocity, density, then the aux fields, then 1 for a
+  !> first-layer dummy (the repulsion's partners) and 0 for every other particle
+  integer, parameter :: pk_x = 1, pk_z = 2, pk_u = 3, pk_w = 4, pk_rho = 5, pk_vol = 6, pk_c = 7, pk_hrc2 = 8, &
+                        pk_phi = 9, pk_p = 10, pk_wall_first = 11, n_packed = 11
+
+contains
+
+  !> The fields of particle order(k) in row k of packed (k = 1 .. n), and lanes rows of
+  !> harmless values after them (a block may read up to lanes - 1 rows past its last
+  !> candidate; those lanes weigh 0). ldp >= n + lanes.
+  subroutine pack_neighbours(cap, n, ldp, state, kind, aux, order, packed)
+    integer(ik), intent(in) :: cap, n, ldp
+    real(dp), intent(in) :: state(cap, *), aux(naux, *)
+    integer(ik), intent(in) :: kind(*), order(*)
+    real(dp), intent(inout) :: packed(ldp, n_packed)
+    integer(ik) :: k, j
+    !$omp parallel do schedule(static) default(none) shared(n, state, kind, aux, order, packed) private(k, j)
+    do k = 1, n
+      j = order(k)
+      packed(k, pk_x) = state(j, ix)
+      packed(k, pk_z) = state(j, iz)
+      packed(k, pk_u) = state(j, iu)
+      packed(k, pk_w) = state(j, iw)
+      packed(k, pk_rho) = state(j, irho)
+      packed(k, pk_vol) = aux(ivol, j)
+      packed(k, pk_c) = aux(ic, j)
+      packed(k, pk_hrc2) = aux(ihrc2, j)
+      packed(k, pk_phi) = aux(iphi, j)
+      packed(k, pk_p) = aux(ip, j)
+      packed(k, pk_wall_first) = merge(1.0_dp, 0.0_dp, kind(j) == kind_wall_first)
+    end do
+    !$omp end parallel do
+    ! finite values, a density of 1 so that no term divides by zero
+    packed(n + 1:n + lanes, :) = 0.0_dp
+    packed(n + 1:n + lanes, pk_rho) = 1.0_dp
+  end subroutine pack_neighbours
+
+  !> One block of fluid particle i: rows kb .. kb + lanes - 1 of packed, the first rvalid of
+  !> them its candidates. Each lane's continuity and pressure-gradient terms (pair_terms.f90,
+  !> METHOD §3) are added to its partial sums times 1 inside the support (r^2 < r2max) and
+  !> times 0 outside. Particle i itself needs no test: its x_ij = 0 and r = 0 make each of
+  !> its terms zero, as for any particle at distance 0. fac, inv_d2: the kernel's F = fac
+  !> gauss_exp(r^2 inv_d2); s2max = r2max inv_d2 bounds the table index of gauss_exp, read
+  !> in every lane. The caller passes `corrected` as a constant, so each copy of the block
+  !> has the hydrostatic correction in it or not (no switch in the vector loop).
+  pure subroutine pair_block(kb, rvalid, xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, phii, ldp, packed, fac, inv_d2, &
+                             r2max, s2max, corrected, adiv, adiff, afx, afz)
+    integer(ik), intent(in) :: kb, ldp
+    real(dp), intent(in) :: rvalid, xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, phii, packed(ldp, n_packed)
+    real(dp), intent(in) :: fac, inv_d2, r2max, s2max
+    logical, intent(in) :: corrected
+    real(dp), intent(inout) :: adiv(lanes), adiff(lanes), afx(lanes), afz(lanes)
+    integer(ik) :: k, l
+    real(dp) :: xij, zij, r2, rij, f, volj, rhoj, div, diff, fm, wt
+    !$omp simd private(k, xij, zij, r2, rij, f, volj, rhoj, div, diff, fm, wt)
+    do l = 1, lanes
+      k = kb + l - 1
+      xij = xi - packed(k, pk_x)
+      zij = zi - packed(k, pk_z)
+      r2 = xij*xij + zij*zij
+      ! a weight, not a select of the terms: a select would leave their loads (gauss_exp's
+      ! table among them) behind a branch, which the compiler cannot vectorise
+      wt = merge(1.0_dp, 0.0_dp, r2 < r2max .and. lane_pos(l) <= rvalid)
+      f = fac*gauss_exp(min(r2*inv_d2, s2max))
+      rij = sqrt(r2)
+      volj = packed(k, pk_vol)
+      rhoj = packed(k, pk_rho)
+      call continuity_pair(ui, wi, packed(k, pk_u), packed(k, pk_w), xij, zij, f, rij, volj, rhoi, rhoj, ci, &
+                           packed(k, pk_c), ai, packed(k, pk_hrc2), phii, packed(k, pk_phi), corrected, div, diff)
+      fm = pressure_pair(vi2, volj, pi, packed(k, pk_p), rhoi, rhoj, f)
+      adiv(l) = adiv(l) + wt*div
+      adiff(l) = adiff(l) + wt*diff
+      afx(l) = afx(l) + wt*(fm*xij)
+      afz(l) = afz(l) + wt*(fm*zij)
+    end do
+  end subroutine pair_block
+
+  !> The lanes' partial sums added in a fixed order (pairwise), the same on every target.
+  pure real(dp) function lane_sum(a) result(s)
+    real(dp), intent(in) :: a(lanes)
+    s = ((a(1) + a(2)) + (a(3) + a(4))) + ((a(5) + a(6)) + (a(7) + a(8)))
+  end function lane_sum
+end module weirsph_neighbour_blocks
