@@ -44,6 +44,8 @@ import numpy as np
 PERF_GROUPS = [
     ("pair sums (fluid_rates)", "sweep_MOD_fluid_rates"),
     ("pair sums (fluid_rates)", "pair_terms_MOD"),
+    ("pair sums (fluid_rates)", "neighbour_blocks_MOD_pair_block"),
+    ("neighbours' fields packed in cell order", "neighbour_blocks_MOD_pack_neighbours"),
     ("dummy-wall and inflow pressure", "boundary_pressure_MOD"),
     ("EOS", "sweep_MOD_fluid_eos"),
     ("EOS", "eos_MOD"),

@@ -15,7 +15,8 @@ the end their stores are compared bit for bit: thread-count independence checked
 With ``--state CHECKPOINT`` (repeatable; made by ``benchmarks/make_states.py``) the steps are
 timed from that state of a real flow, whose particles are not on a lattice and whose buffers
 inject and delete particles: one Simulation per thread count is restored from the
-checkpoint and they are stepped in turn, so that each keeps its own store and effects; at the
+checkpoint (its store put in cell order, as the run keeps it with the scene's
+``cell_order_interval``) and they are stepped in turn, so that each keeps its own store and effects; at the
 end their stores are compared bit for bit.  ``--particles`` then times the tank beside it in
 the same run, for the ratio.
 
@@ -141,6 +142,10 @@ def measure_state(path: str, threads: list[int], steps: int, warmup: int) -> lis
     for th in threads:
         sim = weirsph.Simulation(compiled)
         checkpoint.restore(ckpt, sim)
+        # a run keeps its store in cell order (cell_order_interval): a checkpoint written
+        # before that existed, or between two re-orderings, is timed as the run would step it
+        if scene["cell_order_interval"] > 0:
+            sim.order_by_cell()
         sims[th] = sim
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     t_end = float(scene["t_end"]) + 1e9     # the states' clock runs on past their scene's end

@@ -351,7 +351,7 @@ def test_rk4_step_matches_numpy_reference(correction, gravity):
     (A_i + A_j)(phi_j - phi_i)) against RK4 on the plain NumPy sums, on jittered water with
     random velocities, dummy walls and both buffers: every field within 1e-12 of the step's
     own change of that field (its largest |y1 - y0| over the moving particles); measured:
-    positions identical, velocities 1e-15, densities 3e-14 (the dummies' extrapolated
+    positions identical, velocities 2e-15, densities 3e-14 (the dummies' extrapolated
     densities included)."""
     phys = Physics(gx=gravity[0], gz=gravity[1], correction=correction, inflow=1)
     store = random_scene(np.random.default_rng(21), phys)
