@@ -17,7 +17,7 @@ import weirsph
 
 
 def one_run(resolution: float, correction: bool, t_star: float, out: str, threads: int,
-            energy_check: bool = False) -> dict:
+            energy_check: bool = False, values: dict | None = None) -> dict:
     scene = weirsph.load_scene("hydrostatic_tank")
     H = scene["depth"]
     g = math.hypot(*scene["gravity"])
@@ -28,6 +28,7 @@ def one_run(resolution: float, correction: bool, t_star: float, out: str, thread
         # the drift is what is measured: the detector's energy check would stop an
         # uncorrected tank at 2 % (`--energy-check` keeps it on, to see when it fires)
         **({} if energy_check else {"stability.max_energy_growth": 0}),
+        **(values or {}),
     )
     tag = f"{out}/res{resolution:g}_{'corr' if correction else 'nocorr'}"
     start = time.perf_counter()
@@ -70,8 +71,19 @@ def main() -> None:
     ap.add_argument("--t-star", type=float, default=100.0)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--out", default="runs/tank_drift")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="any other scene value, as weirsph run --set (e.g. cell_order_interval=0)")
     a = ap.parse_args()
-    rows = [one_run(r, c == "on", a.t_star, a.out, a.threads, a.energy_check) for r in a.resolutions for c in a.correction]
+    from weirsph.scene import parse_value
+
+    values = {}
+    for item in a.set:
+        key, sep, value = item.partition("=")
+        if not sep:
+            ap.error(f"--set {item!r}: expected KEY=VALUE")
+        values[key.strip()] = parse_value(value.strip())
+    rows = [one_run(r, c == "on", a.t_star, a.out, a.threads, a.energy_check, values)
+            for r in a.resolutions for c in a.correction]
     print()
     print("| H/dx | correction | fluid particles | steps | t* reached | drift at end | max |drift| | max |drho|/rho0 | wall s | particle-steps/s | status |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")

@@ -75,7 +75,7 @@ end subroutine omp_threads
 subroutine neighbour_pairs(n, x, z, support, xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, &
                            max_pairs, pair_i, pair_j, npairs, status)
   use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
-  use weirsph_cell_list, only: cell_grid, grid_and_cell_list, neighbours_of
+  use weirsph_cell_list, only: cell_grid, grid_and_cell_list, neighbours_of, walk_reach
   use weirsph_kernel, only: kappa, support_radius2
   implicit none
   integer(c_int32_t), intent(in) :: n, ncx, ncz, ncell1, max_pairs
@@ -87,6 +87,8 @@ subroutine neighbour_pairs(n, x, z, support, xmin, zmin, cell_size, ncx, ncz, nc
   real(c_double) :: r2max
   type(cell_grid) :: grid
   npairs = 0
+  status = -1
+  if (walk_reach*cell_size < support) return  ! cells too small for the walk (cell_list.f90)
   call grid_and_cell_list(ncell1, xmin, zmin, cell_size, ncx, ncz, n, x, z, cell_of, cell_start, order, grid, status)
   if (status /= 0) return
   r2max = support_radius2(support/kappa)
@@ -118,7 +120,7 @@ end subroutine cell_list
 subroutine neighbour_counts(n, x, z, support, xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, &
                             counts, status)
   use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
-  use weirsph_cell_list, only: cell_grid, grid_and_cell_list, neighbours_of
+  use weirsph_cell_list, only: cell_grid, grid_and_cell_list, neighbours_of, walk_reach
   use weirsph_kernel, only: kappa, support_radius2
   implicit none
   integer(c_int32_t), intent(in) :: n, ncx, ncz, ncell1
@@ -128,6 +130,8 @@ subroutine neighbour_counts(n, x, z, support, xmin, zmin, cell_size, ncx, ncz, n
   integer(c_int32_t) :: i, none(0)
   real(c_double) :: r2max
   type(cell_grid) :: grid
+  status = -1
+  if (walk_reach*cell_size < support) return  ! cells too small for the walk (cell_list.f90)
   call grid_and_cell_list(ncell1, xmin, zmin, cell_size, ncx, ncz, n, x, z, cell_of, cell_start, order, grid, status)
   if (status /= 0) return
   r2max = support_radius2(support/kappa)

@@ -31,7 +31,7 @@ module weirsph_boundary_pressure
   use weirsph_particle_kinds, only: is_wall, is_fluid_source, kind_inflow
   use weirsph_kernel, only: support_radius2, kernel_norm, kernel_tail, gauss_exp
   use weirsph_eos, only: tait_density, set_aux
-  use weirsph_cell_list, only: cell_grid, candidate_ranges
+  use weirsph_cell_list, only: cell_grid, candidate_ranges, walk_rows
   use weirsph_thin_plates, only: plate_set, plate_near, pair_visible
   implicit none
   private
@@ -110,7 +110,7 @@ contains
     logical, intent(in) :: by_volume, velocity
     real(dp), intent(out) :: p, u, w
     logical, intent(out) :: found
-    integer(ik) :: j, k, r, kfirst(3), klast(3)
+    integer(ik) :: j, k, r, kfirst(walk_rows), klast(walk_rows)
     real(dp) :: xb, zb, xbj, zbj, r2, wbj, sw, swp, swu, sww, phi, inv_d2, r2max, dx, gx, gz
     logical :: near
 
@@ -130,7 +130,7 @@ contains
     swu = 0.0_dp
     sww = 0.0_dp
     call candidate_ranges(cell_of(b), grid, cell_start, kfirst, klast)
-    do r = 1, 3
+    do r = 1, walk_rows
       do k = kfirst(r), klast(r)
         j = order(k)
         if (.not. is_fluid_source(kind(j))) cycle

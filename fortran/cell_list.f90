@@ -1,27 +1,37 @@
-!> Cell-linked list for the neighbour search: square cells of side kappa d, so every
-!> neighbour of a particle lies in its own cell or one of the eight around it.
+!> Cell-linked list for the neighbour search: square cells of side kappa d / 2 (or more:
+!> a grid of larger cells is walked the same way, with more candidates), so every neighbour
+!> of a particle lies within walk_reach = 2 cells of its own, in the 5 x 5 cells around it.
+!> Cells of half the support give a candidate square of 7.5 d against 9 d for cells of the
+!> support (3 x 3): a third fewer candidates, which the neighbour blocks of the fluid rates
+!> all evaluate (neighbour_blocks.f90).
 !>
 !> The list is a counting sort (O(N)): order(cell_start(c) : cell_start(c+1)-1) are the
 !> particles of cell c, in ascending index, so the result does not depend on threads.
-!> Cells are numbered row by row, c = cz*ncx + cx + 1, so the three cells cx-1..cx+1 of
-!> one row are contiguous in `order` and a particle's candidates are three index ranges.
+!> Cells are numbered row by row, c = cz*ncx + cx + 1, so the five cells cx-2..cx+2 of
+!> one row are contiguous in `order` and a particle's candidates are five index ranges.
 !>
 !> The neighbour walk, the one pattern every pair loop of the core follows (the fluid rates
 !> and the boundary pressures of sweep.f90, neighbours_of below):
 !>
 !>     call candidate_ranges(cell_of(i), grid, cell_start, kfirst, klast)
-!>     do r = 1, 3
+!>     do r = 1, walk_rows
 !>       do k = kfirst(r), klast(r)
 !>         j = order(k)
 !>         ... (the caller's distance test and pair terms)
 !>
-!> so the rows are visited in the same order (below, own, above) and the pairs in the
+!> so the rows are visited in the same order (from below to above) and the pairs in the
 !> order of the cell list everywhere.
 module weirsph_cell_list
   use weirsph_kinds, only: dp, ik
   implicit none
   private
   public :: cell_grid, make_grid, build_cell_list, grid_and_cell_list, candidate_ranges, neighbours_of
+  public :: walk_reach, walk_rows
+
+  !> cells a walk reaches on each side of a particle's own: enough for cells of side kappa d / 2
+  integer(ik), parameter :: walk_reach = 2
+  !> cell rows a walk visits, and cells in each row: 2 walk_reach + 1
+  integer(ik), parameter :: walk_rows = 2*walk_reach + 1
 
   !> Uniform cell grid covering the domain.
   type :: cell_grid
@@ -121,7 +131,7 @@ contains
     cell_start(ncell + 1) = n + 1
   end subroutine build_cell_list
 
-  !> Index range kfirst:klast in `order` of the up-to-three cells of row cz around column cx.
+  !> Index range kfirst:klast in `order` of the up-to-walk_rows cells of row cz around column cx.
   !> An empty range (klast < kfirst) is returned for a row outside the grid.
   pure subroutine row_range(cx, cz, ncx, ncz, cell_start, kfirst, klast)
     integer(ik), intent(in) :: cx, cz, ncx, ncz
@@ -134,23 +144,23 @@ contains
       return
     end if
     row = cz*ncx
-    kfirst = cell_start(row + max(cx - 1, 0_ik) + 1)
-    klast = cell_start(row + min(cx + 1, ncx - 1_ik) + 2) - 1
+    kfirst = cell_start(row + max(cx - walk_reach, 0_ik) + 1)
+    klast = cell_start(row + min(cx + walk_reach, ncx - 1_ik) + 2) - 1
   end subroutine row_range
 
-  !> The candidates of a particle in cell `cell`: the up-to-nine cells around it as three
-  !> index ranges kfirst(r):klast(r) of `order`, r = 1, 2, 3 the rows below, at and above
-  !> (an empty range for a row outside the grid).
+  !> The candidates of a particle in cell `cell`: the up-to-25 cells within walk_reach of it
+  !> as walk_rows index ranges kfirst(r):klast(r) of `order`, r = 1 .. walk_rows the rows
+  !> from below to above (an empty range for a row outside the grid).
   pure subroutine candidate_ranges(cell, grid, cell_start, kfirst, klast)
     integer(ik), intent(in) :: cell
     type(cell_grid), intent(in) :: grid
     integer(ik), intent(in) :: cell_start(*)
-    integer(ik), intent(out) :: kfirst(3), klast(3)
+    integer(ik), intent(out) :: kfirst(walk_rows), klast(walk_rows)
     integer(ik) :: cx, cz, r
     cx = mod(cell - 1, grid%ncx)
     cz = (cell - 1)/grid%ncx
-    do r = 1, 3
-      call row_range(cx, cz + r - 2, grid%ncx, grid%ncz, cell_start, kfirst(r), klast(r))
+    do r = 1, walk_rows
+      call row_range(cx, cz + r - 1 - walk_reach, grid%ncx, grid%ncz, cell_start, kfirst(r), klast(r))
     end do
   end subroutine candidate_ranges
 
@@ -164,10 +174,10 @@ contains
     integer(ik), intent(in) :: cell_of(*), cell_start(*), order(*)
     integer(ik), intent(inout) :: found(:)
     integer(ik), intent(out) :: nfound
-    integer(ik) :: j, k, r, kfirst(3), klast(3)
+    integer(ik) :: j, k, r, kfirst(walk_rows), klast(walk_rows)
     nfound = 0
     call candidate_ranges(cell_of(i), grid, cell_start, kfirst, klast)
-    do r = 1, 3
+    do r = 1, walk_rows
       do k = kfirst(r), klast(r)
         j = order(k)
         if (j == i) cycle

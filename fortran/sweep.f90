@@ -19,9 +19,9 @@ module weirsph_sweep
                                 par_dx, par_rho0, par_c0, par_gx, par_gz, par_repulsion_d, par_nu, max_thin_plates, &
                                 ix, iz, iu, iw, irho, ip, ic, ivol, ihrc2, iphi, naux
   use weirsph_particle_kinds, only: is_wall, kind_fluid, kind_wall_first, kind_inflow, kind_outflow
-  use weirsph_kernel, only: support_radius2, kernel_norm, gauss_exp
+  use weirsph_kernel, only: kappa, support_radius2, kernel_norm, gauss_exp
   use weirsph_eos, only: tait_pressure, set_aux
-  use weirsph_cell_list, only: cell_grid, make_grid, build_cell_list, candidate_ranges
+  use weirsph_cell_list, only: cell_grid, make_grid, build_cell_list, candidate_ranges, walk_rows, walk_reach
   use weirsph_thin_plates, only: plate_set, plate_near, pair_visible
   use weirsph_boundary_pressure, only: boundary_pressure
   use weirsph_pair_terms, only: continuity_pair, pressure_pair, wall_repulsion_pair, viscous_pair
@@ -36,8 +36,9 @@ contains
   !> Check the arguments of a call from Python and gather them: status = -1 if cell_start
   !> (ncell1 entries) is too short for the grid, n > cap, the record does not have n_par
   !> entries (nrec), the plate geometry not max_thin_plates columns (ncols), the plate
-  !> count is outside 0 .. max_thin_plates or the work array packed not at least n + lanes
-  !> rows (ldp) of n_packed columns (npack); else status = 0.
+  !> count is outside 0 .. max_thin_plates, the work array packed not at least n + lanes
+  !> rows (ldp) of n_packed columns (npack) or the cells smaller than half the support
+  !> (the walk reaches walk_reach cells, cell_list.f90); else status = 0.
   subroutine prepare_call(cap, n, nrec, record, flags, n_plates, ncols, plate_geometry, &
                           ncell1, xmin, zmin, cell_size, ncx, ncz, ldp, npack, prm, plates, grid, status)
     integer(ik), intent(in) :: cap, n, nrec, flags, n_plates, ncols, ncell1, ncx, ncz, ldp, npack
@@ -49,6 +50,9 @@ contains
     call make_grid(ncell1, xmin, zmin, cell_size, ncx, ncz, grid, status)
     if (n > cap .or. nrec /= n_par .or. ncols /= max_thin_plates .or. n_plates < 0 .or. n_plates > max_thin_plates &
         .or. ldp < n + lanes .or. npack /= n_packed) status = -1
+    if (nrec == n_par) then
+      if (walk_reach*cell_size < kappa*record(par_dx)) status = -1
+    end if
     if (status /= 0) return
     prm = physics(record, flags)
     plates = plate_set(n_plates, plate_geometry)
@@ -122,7 +126,7 @@ contains
     type(cell_grid), intent(in) :: grid
     integer(ik), intent(in) :: cell_of(*), cell_start(*), order(*)
 
-    integer(ik) :: i, k, kk, kb, l, r, kfirst(3), klast(3)
+    integer(ik) :: i, k, kk, kb, l, r, kfirst(walk_rows), klast(walk_rows)
     real(dp) :: xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, voli, phii
     real(dp) :: xij, zij, r2, frep, wt, rvalid
     real(dp) :: adiv(lanes), adiff(lanes), afx(lanes), afz(lanes), arx(lanes), arz(lanes)
@@ -187,7 +191,7 @@ contains
       arx = 0.0_dp
       arz = 0.0_dp
       call candidate_ranges(cell_of(i), grid, cell_start, kfirst, klast)
-      do r = 1, 3
+      do r = 1, walk_rows
         do kb = kfirst(r), klast(r), lanes
           rvalid = real(klast(r) - kb + 1, dp)
           ! the block twice, each with the switch a constant (no switch inside its vector loop)
@@ -240,7 +244,7 @@ contains
     type(plate_set), intent(in) :: plates
     type(cell_grid), intent(in) :: grid
     integer(ik), intent(in) :: cell_of(*), cell_start(*), order(*)
-    integer(ik) :: j, k, r, kfirst(3), klast(3)
+    integer(ik) :: j, k, r, kfirst(walk_rows), klast(walk_rows)
     real(dp) :: xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, voli, phii
     real(dp) :: xij, zij, r2, rij, f, volj, rhoj, div, diff
     real(dp) :: sdiv, sdiff, sfx, sfz, srx, srz, fm, frep
@@ -271,7 +275,7 @@ contains
     srx = 0.0_dp
     srz = 0.0_dp
     call candidate_ranges(cell_of(i), grid, cell_start, kfirst, klast)
-    do r = 1, 3
+    do r = 1, walk_rows
       do k = kfirst(r), klast(r)
         j = order(k)
         xij = xi - state(j, ix)
@@ -322,7 +326,7 @@ contains
     type(plate_set), intent(in) :: plates
     type(cell_grid), intent(in) :: grid
     integer(ik), intent(in) :: cell_of(*), cell_start(*), order(*)
-    integer(ik) :: i, j, k, r, kfirst(3), klast(3)
+    integer(ik) :: i, j, k, r, kfirst(walk_rows), klast(walk_rows)
     real(dp) :: xi, zi, ui, wi, rhoi, xij, zij, r2, f, fv, svx, svz
     real(dp) :: dx, fac, inv_d2, r2max, nu, eta2
     logical :: near
@@ -348,7 +352,7 @@ contains
       svx = 0.0_dp
       svz = 0.0_dp
       call candidate_ranges(cell_of(i), grid, cell_start, kfirst, klast)
-      do r = 1, 3
+      do r = 1, walk_rows
         do k = kfirst(r), klast(r)
           j = order(k)
           xij = xi - state(j, ix)

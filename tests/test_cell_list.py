@@ -67,7 +67,7 @@ def clustered_set(rng, n, size):
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 @pytest.mark.parametrize("layout", ["uniform", "clustered"])
-@pytest.mark.parametrize("cell_factor", [1.0, 1.37])
+@pytest.mark.parametrize("cell_factor", [0.5, 0.61, 1.0, 1.37])
 def test_random_sets(seed, layout, cell_factor):
     rng = np.random.default_rng(seed)
     support = 0.06
@@ -183,23 +183,38 @@ def test_support_margin():
             assert pairs == brute_set(x, z, s)
 
 
-def test_pairs_just_inside_support_across_cell_boundaries():
-    """cell_size == support (as the solver uses): a pair just inside the support with one
-    particle a hair below a cell boundary and the other a hair below the boundary after next
-    in exact arithmetic must still be found, whatever the rounding of (x - xmin)/cell_size."""
+@pytest.mark.parametrize("cells_per_support", [1, 2])
+def test_pairs_just_inside_support_across_cell_boundaries(cells_per_support):
+    """Cells of the support or of half of it (as the solver uses): a pair just inside the
+    support with one particle a hair below a cell boundary and the other a hair below the
+    boundary cells_per_support + 1 further on in exact arithmetic must still be found,
+    whatever the rounding of (x - xmin)/cell_size."""
 
     rng = np.random.default_rng(5)
     for _ in range(2000):
         h = rng.uniform(0.015, 0.15)
+        s = h / cells_per_support
         xmin = -rng.uniform(0.0, 1.0)
         k = int(rng.integers(1, 100))
-        xj = np.nextafter(xmin + k * h, -np.inf)
+        xj = np.nextafter(xmin + k * s, -np.inf)
         xi = xj + h * (1.0 - 2e-12)
         x = np.array([xj, xi])
         z = np.zeros(2)
-        pairs, npairs, status, *_ = cell_pairs(x, z, h, Grid(xmin, -h, h, k + 3, 2))
+        pairs, npairs, status, *_ = cell_pairs(x, z, h, Grid(xmin, -h, s, k + 3 * cells_per_support, 2 * cells_per_support))
         assert status == 0
         assert pairs == brute_set(x, z, h) == {(0, 1), (1, 0)}
+
+
+def test_cells_smaller_than_half_the_support_are_refused():
+    """The walk reaches two cells each way: a grid of cells under half the support would miss
+    neighbours, so the search refuses it (status -1) rather than return too few pairs."""
+    rng = np.random.default_rng(3)
+    x, z = uniform_set(rng, 200, 1.0)
+    support = 0.06
+    _, _, status, *_ = cell_pairs(x, z, support, grid_around(x, z, 0.499 * support))
+    assert status == -1
+    _, _, status, *_ = cell_pairs(x, z, support, grid_around(x, z, 0.5 * support))
+    assert status == 0
 
 
 @pytest.mark.parametrize("layout", ["uniform", "clustered"])

@@ -52,6 +52,9 @@ def patch(integrator: str) -> weirsph.Simulation:
         "c0": 5.0, "gravity": [0.0, 0.0], "integrator": integrator,
         "courant": INTEGRATORS[integrator].courant_max,  # the steps are set by dt_max, below this CFL
         "effects": {"wall_repulsion": False},
+        # rows are compared between runs of different steps: the store keeps its order (its
+        # re-ordering by cell would follow each run's own positions near a cell edge)
+        "cell_order_interval": 0,
         "domain": {"x": [-0.3, 0.5], "z": [-0.3, 0.5]},
         "fluid": [{"x": [0.0, 0.2], "z": [0.0, 0.2], "pressure": "zero"}],
     })

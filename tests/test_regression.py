@@ -70,25 +70,27 @@ CASES = {
 #: candidates with eight partial sums a quantity (fortran/neighbour_blocks.f90): each sum
 #: adds the same terms in another order (the same physics to rounding: tests/test_sums.py,
 #: tests/test_integrators.py against the NumPy reference), and gauss_exp rounds 64 s^2 to its
-#: table index by ties to even (only an exact tie, 64 s^2 = m + 1/2, is affected)
+#: table index by ties to even (only an exact tie, 64 s^2 = m + 1/2, is affected); and again
+#: when the cells of the neighbour search became half the support (5 x 5 cells walked):
+#: every walk visits the same neighbours, the blocks of the fluid rates fall differently
 DIGESTS = {
-    "bevelled_weir": "fa76e4b6187733da",
-    "broad_crested_weir": "f045e96a7a2d0350",
-    "dam_break": "e41ecebde6a434c3",
-    "dam_break_ritter": "7b920840a9aced79",
-    "dam_break_stoker": "f04161aefa5d0874",
-    "dam_break_symplectic": "890c549f0d44d00c",
-    "draining_tank": "fd131269ddec8724",
-    "hydraulic_jump": "c13d38eb4d4ff2d4",
-    "hydrostatic_tank": "d7b274728c175f1b",
-    "hydrostatic_tank_uncorrected": "8ab0d6725a87add8",
-    "ogee_spillway": "f1d9b061e59a5fdc",
-    "open_channel": "4e15c8ee58c45111",
-    "sharp_crested_weir": "89fb053feb8752b0",
-    "sloped_tank": "455b20503e87ef78",
-    "sluice_gate": "accd869824650c1b",
-    "tank_with_step": "833bafdac7508daa",
-    "weir_gate": "5bef2206983f7883",
+    "bevelled_weir": "8912795eb9264391",
+    "broad_crested_weir": "b39225003f66942b",
+    "dam_break": "e8c5ee383a8e6c53",
+    "dam_break_ritter": "8318c23437e05572",
+    "dam_break_stoker": "3dfca52822948c1c",
+    "dam_break_symplectic": "860f922e38a8cf06",
+    "draining_tank": "8f22f1614301b3b1",
+    "hydraulic_jump": "87fe9acbfa796a87",
+    "hydrostatic_tank": "d02ffdbf54851696",
+    "hydrostatic_tank_uncorrected": "e0be1d356dda604e",
+    "ogee_spillway": "0559a5603434fcc3",
+    "open_channel": "54fe327f7afebd8d",
+    "sharp_crested_weir": "91027866a7f1b131",
+    "sloped_tank": "0bff59ac62cf1a50",
+    "sluice_gate": "b182c150d93fe5cb",
+    "tank_with_step": "d019452f9fb57df3",
+    "weir_gate": "0bdb247810455aee",
 }
 
 
@@ -116,8 +118,8 @@ def state_digest(case: str) -> str:
 
 #: digests with the store never re-ordered (cell_order_interval = 0), so the path without the
 #: re-ordering is guarded bit for bit as well
-UNORDERED = {"hydrostatic_tank": "b053759b12711c62", "sharp_crested_weir": "e6223c712e8cc5b6",
-             "ogee_spillway": "c44e8fb376a4f260"}
+UNORDERED = {"hydrostatic_tank": "d6293154e6a68fa6", "sharp_crested_weir": "65a559ae659f14ff",
+             "ogee_spillway": "f9bca2eaf69700a5"}
 
 
 @pytest.mark.parametrize("case", sorted(UNORDERED))

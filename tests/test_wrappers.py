@@ -154,6 +154,18 @@ def test_packed_too_small_is_refused(scene):
     assert core.force_sweep(view, phys.record(), grid, cell_start) == 0
 
 
+def test_grid_too_fine_for_the_walk_is_refused(scene):
+    """A sweep on cells smaller than half the support would miss neighbours (the walk
+    reaches two cells each way): status -1, nothing written; half the support is accepted."""
+    store, phys, _, _ = scene
+    rates = store.rates.copy()
+    fine = grid_around(store.x, store.z, 0.499 * KAPPA * phys.dx)
+    assert core.force_sweep(store, phys.record(), fine, np.zeros(fine.ncell + 1, dtype=np.int32)) == -1
+    assert np.array_equal(store.rates, rates)
+    half = grid_around(store.x, store.z, 0.5 * KAPPA * phys.dx)
+    assert core.force_sweep(store, phys.record(), half, np.zeros(half.ncell + 1, dtype=np.int32)) == 0
+
+
 def test_packed_grows_with_the_store():
     store = ParticleStore(16)
     assert store.packed.shape == (16 + core.LANES, core.N_PACKED) and store.packed.flags.f_contiguous

@@ -28,7 +28,7 @@ from .scene.geometry import (FluidReach, FluidShape, PolygonSolid, Rect, backing
 
 @dataclass(frozen=True)
 class Grid:
-    """Cell grid of the neighbour search (cells of side kappa d)."""
+    """Cell grid of the neighbour search (cells of side kappa d / 2: fortran/cell_list.f90)."""
 
     xmin: float
     zmin: float
@@ -109,8 +109,10 @@ class Compiled:
 #: solids' tests: 94 to 237 B measured over the built-in scenes with tracemalloc)
 BYTES_PER_LATTICE_CELL = 250
 #: bytes per particle of a running simulation (the store at up to twice its particles, the
-#: effects' masks: 730 to 911 B measured over the built-in scenes)
-BYTES_PER_PARTICLE = 1000
+#: sweeps' work array packed, the effects' masks: 730 to 911 B measured over the built-in
+#: scenes; with packed, 88 B a row of capacity, 524 to 975 B over four of them with
+#: tracemalloc over building the Simulation and five steps)
+BYTES_PER_PARTICLE = 1100
 #: bytes per particle of an output frame: x, z, u, w, rho, p (float64), kind (int32) and
 #: the (n, 2) positions of the XDMF geometry (weirsph.io.output)
 FRAME_BYTES_PER_PARTICLE = 6 * 8 + 4 + 2 * 8
@@ -489,10 +491,14 @@ def compile_scene(scene: Scene, capacity: int | None = None) -> Compiled:
 
     (x0, x1), (z0, z1) = scene["domain"]["x"], scene["domain"]["z"]
     h = KAPPA * dx
-    # one cell beyond the domain, or more where a thin wall's dummies lie beyond it
+    # one support radius beyond the domain, or more where a thin wall's dummies lie beyond it
     beyond = max(x0 - store.x.min(), z0 - store.z.min(), store.x.max() - x1, store.z.max() - z1)
     pad = h if beyond < h else h * (math.floor(beyond / h) + 1)
-    grid = Grid(x0 - pad, z0 - pad, h, int(math.ceil((x1 - x0 + 2 * pad) / h)), int(math.ceil((z1 - z0 + 2 * pad) / h)))
+    # cells of half the support: the walk visits 5 x 5 of them (7.5 d square) where cells of
+    # the support would give 3 x 3 (9 d square), a third fewer candidates (fortran/cell_list.f90)
+    cell = h / 2.0
+    grid = Grid(x0 - pad, z0 - pad, cell, int(math.ceil((x1 - x0 + 2 * pad) / cell)),
+                int(math.ceil((z1 - z0 + 2 * pad) / cell)))
 
     # the effects that run, in the order they run (their after_step hooks, their series)
     effects = []
