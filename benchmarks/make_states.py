@@ -10,6 +10,9 @@ Each case runs a built-in scene to the time named below and keeps its checkpoint
   weir40    sharp_crested_weir at H/dx = 40 to t = 1.0 s: the Rehbock start has become a
             nappe, the jet has formed and falls into the downstream reach, the buffers work
   weir80    the same at H/dx = 80 (the paper's resolution)
+  weir80_steady  the same to t = 4.6 s, near its steady state (the store scrambled by the
+            flow; the state of benchmarks/README.md's `runs/w80b`, an earlier run's checkpoint
+            at t = 4.58 s)
   dambreak  dam_break (H/dx = 30) to t = 0.6 s: the front has struck the far wall and runs up
             it, the water is splashing
 
@@ -26,6 +29,7 @@ from pathlib import Path
 CASES = {
     "weir40": ("sharp_crested_weir", {"resolution": 40, "t_end": 1.0, "output_interval": 0.5}),
     "weir80": ("sharp_crested_weir", {"resolution": 80, "t_end": 1.0, "output_interval": 0.5}),
+    "weir80_steady": ("sharp_crested_weir", {"resolution": 80, "t_end": 4.6, "output_interval": 0.5}),
     "dambreak": ("dam_break", {"resolution": 30, "t_end": 0.6, "output_interval": 0.3}),
 }
 
