@@ -2,7 +2,7 @@
 !>
 !> Each sweep copies, once, the fields a neighbour j lends to the pair terms into `packed`,
 !> row k holding particle order(k) of the cell list (pack_neighbours). A particle's
-!> candidates, the three cell rows kfirst(r):klast(r) of cell_list.f90, are then contiguous
+!> candidates, the cell rows kfirst(r):klast(r) of cell_list.f90, are then contiguous
 !> rows of `packed`, and pair_block evaluates `lanes` of them at once with no branch: each
 !> lane's terms are weighted by 1 inside the support and 0 outside (or past the row's
 !> end), and added to that lane's own partial sums, which lane_sum adds in a fixed order at
@@ -11,9 +11,9 @@
 !> by the cell list alone, so the sums are the same on every thread count and on every
 !> target (with -ffp-contract=off, no fused multiply-add changes a rounding).
 !>
-!> Candidates outside the support cost as much as those inside (about 28 of the 81 of a
-!> particle are inside): the price of a loop without branches, repaid several times over by
-!> the vector width (benchmarks/README.md).
+!> Candidates outside the support cost as much as those inside (about 27 of the 56 of a
+!> particle, on cells of half the support, are inside): the price of a loop without
+!> branches, repaid several times over by the vector width (benchmarks/README.md).
 module weirsph_neighbour_blocks
   use weirsph_kinds, only: dp, ik
   use weirsph_parameters, only: ix, iz, iu, iw, irho, ip, ic, ivol, ihrc2, iphi, naux
