@@ -108,7 +108,7 @@ contains
   !> how the particles are dealt out (dynamically, in chunks of 256, since walls and buffers
   !> cost next to nothing here). The walk is in blocks (neighbour_blocks.f90), except for a
   !> particle near a thin plate, whose pairs are tested one by one for a plate between them
-  !> (plate_rates). Buffers move with their own (prescribed or frozen) velocity; walls stay put.
+  !> (plate_sums). Buffers move with their own (prescribed or frozen) velocity; walls stay put.
   !>
   !> A term's lines here are its use: its switch (flag_on) and record entries read before
   !> the loop, its pair function summed behind the switch, its sum added to the rates after
@@ -128,7 +128,7 @@ contains
 
     integer(ik) :: i, k, kk, kb, l, r, kfirst(walk_rows), klast(walk_rows)
     real(dp) :: xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, voli, phii
-    real(dp) :: xij, zij, r2, frep, wt, rvalid
+    real(dp) :: xij, zij, r2, frep, wt, rvalid, sdiv, sdiff, sfx, sfz, srx, srz
     real(dp) :: adiv(lanes), adiff(lanes), afx(lanes), afz(lanes), arx(lanes), arz(lanes)
     real(dp) :: dx, fac, inv_d2, r2max, s2max, r02, gx, gz, repulsion_d
     logical :: corrected, repulsion, near
@@ -150,7 +150,8 @@ contains
     !$omp shared(fac, inv_d2, r2max, s2max, r02, gx, gz, repulsion_d) &
     !$omp firstprivate(corrected, repulsion) &
     !$omp private(i, k, kk, kb, l, r, kfirst, klast, xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, voli, phii) &
-    !$omp private(xij, zij, r2, frep, wt, rvalid, near, adiv, adiff, afx, afz, arx, arz)
+    !$omp private(xij, zij, r2, frep, wt, rvalid, near, adiv, adiff, afx, afz, arx, arz) &
+    !$omp private(sdiv, sdiff, sfx, sfz, srx, srz)
     do kk = 1, n
       i = order(kk)
       if (kind(i) /= kind_fluid) then
@@ -168,13 +169,6 @@ contains
       end if
       xi = state(i, ix)
       zi = state(i, iz)
-      ! only a particle near a thin plate can have a neighbour hidden behind it
-      near = plates%n_plates > 0
-      if (near) near = plate_near(plates, xi, zi)
-      if (near) then
-        call plate_rates(i, cap, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order)
-        cycle
-      end if
       ui = state(i, iu)
       wi = state(i, iw)
       rhoi = state(i, irho)
@@ -184,90 +178,88 @@ contains
       vi2 = voli*voli
       ai = aux(ihrc2, i)
       phii = aux(iphi, i)
-      adiv = 0.0_dp
-      adiff = 0.0_dp
-      afx = 0.0_dp
-      afz = 0.0_dp
-      arx = 0.0_dp
-      arz = 0.0_dp
-      call candidate_ranges(cell_of(i), grid, cell_start, kfirst, klast)
-      do r = 1, walk_rows
-        do kb = kfirst(r), klast(r), lanes
-          rvalid = real(klast(r) - kb + 1, dp)
-          ! the block twice, each with the switch a constant (no switch inside its vector loop)
-          if (corrected) then
-            call pair_block(kb, rvalid, xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, phii, ldp, packed, fac, inv_d2, &
-                            r2max, s2max, .true., adiv, adiff, afx, afz)
-          else
-            call pair_block(kb, rvalid, xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, phii, ldp, packed, fac, inv_d2, &
-                            r2max, s2max, .false., adiv, adiff, afx, afz)
-          end if
-          ! the repulsion of a first-layer dummy closer than dx (METHOD §4), where the block
-          ! holds one: most blocks hold none
-          if (repulsion .and. any(packed(kb:kb + lanes - 1, pk_wall_first) > 0.5_dp)) then
-            !$omp simd private(k, xij, zij, r2, frep, wt)
-            do l = 1, lanes
-              k = kb + l - 1
-              xij = xi - packed(k, pk_x)
-              zij = zi - packed(k, pk_z)
-              r2 = xij*xij + zij*zij
-              wt = merge(packed(k, pk_wall_first), 0.0_dp, r2 < r02 .and. lane_pos(l) <= rvalid)
-              ! r2 kept from 0 only for the lanes that weigh 0 (particle i itself among them)
-              frep = wall_repulsion_pair(max(r2, 1.0e-3_dp*r02), r02)
-              arx(l) = arx(l) + wt*(frep*xij)
-              arz(l) = arz(l) + wt*(frep*zij)
-            end do
-          end if
+      ! only a particle near a thin plate can have a neighbour hidden behind it
+      near = plates%n_plates > 0
+      if (near) near = plate_near(plates, xi, zi)
+      if (near) then
+        call plate_sums(i, xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, phii, cap, state, kind, face, aux, plates, grid, &
+                        cell_of, cell_start, order, fac, inv_d2, r2max, r02, corrected, repulsion, &
+                        sdiv, sdiff, sfx, sfz, srx, srz)
+      else
+        adiv = 0.0_dp
+        adiff = 0.0_dp
+        afx = 0.0_dp
+        afz = 0.0_dp
+        arx = 0.0_dp
+        arz = 0.0_dp
+        call candidate_ranges(cell_of(i), grid, cell_start, kfirst, klast)
+        do r = 1, walk_rows
+          do kb = kfirst(r), klast(r), lanes
+            rvalid = real(klast(r) - kb + 1, dp)
+            ! the block twice, each with the switch a constant (no switch inside its vector loop)
+            if (corrected) then
+              call pair_block(kb, rvalid, xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, phii, ldp, packed, fac, inv_d2, &
+                              r2max, s2max, .true., adiv, adiff, afx, afz)
+            else
+              call pair_block(kb, rvalid, xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, phii, ldp, packed, fac, inv_d2, &
+                              r2max, s2max, .false., adiv, adiff, afx, afz)
+            end if
+            ! the repulsion of a first-layer dummy closer than dx (METHOD §4), where the block
+            ! holds one: most blocks hold none
+            if (repulsion .and. any(packed(kb:kb + lanes - 1, pk_wall_first) > 0.5_dp)) then
+              !$omp simd private(k, xij, zij, r2, frep, wt)
+              do l = 1, lanes
+                k = kb + l - 1
+                xij = xi - packed(k, pk_x)
+                zij = zi - packed(k, pk_z)
+                r2 = xij*xij + zij*zij
+                wt = merge(packed(k, pk_wall_first), 0.0_dp, r2 < r02 .and. lane_pos(l) <= rvalid)
+                ! r2 kept from 0 only for the lanes that weigh 0 (particle i itself among them)
+                frep = wall_repulsion_pair(max(r2, 1.0e-3_dp*r02), r02)
+                arx(l) = arx(l) + wt*(frep*xij)
+                arz(l) = arz(l) + wt*(frep*zij)
+              end do
+            end if
+          end do
         end do
-      end do
+        sdiv = lane_sum(adiv)
+        sdiff = lane_sum(adiff)
+        sfx = lane_sum(afx)
+        sfz = lane_sum(afz)
+        srx = lane_sum(arx)
+        srz = lane_sum(arz)
+      end if
       rates(i, ix) = ui
       rates(i, iz) = wi
-      rates(i, irho) = rhoi*lane_sum(adiv) + lane_sum(adiff)
-      rates(i, iu) = -lane_sum(afx)/m(i) + gx
-      rates(i, iw) = -lane_sum(afz)/m(i) + gz
+      rates(i, irho) = rhoi*sdiv + sdiff
+      rates(i, iu) = -sfx/m(i) + gx
+      rates(i, iw) = -sfz/m(i) + gz
       if (repulsion) then
-        rates(i, iu) = rates(i, iu) + repulsion_d*lane_sum(arx)
-        rates(i, iw) = rates(i, iw) + repulsion_d*lane_sum(arz)
+        rates(i, iu) = rates(i, iu) + repulsion_d*srx
+        rates(i, iw) = rates(i, iw) + repulsion_d*srz
       end if
     end do
     !$omp end parallel do
   end subroutine fluid_rates
 
-  !> The rates of one fluid particle i near a thin plate: pair by pair in the walk's order,
-  !> each pair in the support tested for a plate between the two (pair_visible).
-  subroutine plate_rates(i, cap, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order)
+  !> The sums of fluid_rates for one fluid particle i near a thin plate (its fields xi .. phii
+  !> and the constants as fluid_rates has them): pair by pair in the walk's order, each pair
+  !> in the support tested for a plate between the two (pair_visible).
+  pure subroutine plate_sums(i, xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, phii, cap, state, kind, face, aux, plates, &
+                             grid, cell_of, cell_start, order, fac, inv_d2, r2max, r02, corrected, repulsion, &
+                             sdiv, sdiff, sfx, sfz, srx, srz)
     integer(ik), intent(in) :: i, cap
-    real(dp), intent(in) :: state(cap, *), m(*), aux(naux, *)
+    real(dp), intent(in) :: xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, phii
+    real(dp), intent(in) :: state(cap, *), aux(naux, *)
     integer(ik), intent(in) :: kind(*), face(*)
-    real(dp), intent(inout) :: rates(cap, *)
-    type(physics), intent(in) :: prm
     type(plate_set), intent(in) :: plates
     type(cell_grid), intent(in) :: grid
     integer(ik), intent(in) :: cell_of(*), cell_start(*), order(*)
+    real(dp), intent(in) :: fac, inv_d2, r2max, r02
+    logical, intent(in) :: corrected, repulsion
+    real(dp), intent(out) :: sdiv, sdiff, sfx, sfz, srx, srz
     integer(ik) :: j, k, r, kfirst(walk_rows), klast(walk_rows)
-    real(dp) :: xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, voli, phii
-    real(dp) :: xij, zij, r2, rij, f, volj, rhoj, div, diff
-    real(dp) :: sdiv, sdiff, sfx, sfz, srx, srz, fm, frep
-    real(dp) :: dx, fac, inv_d2, r2max, r02
-    logical :: corrected, repulsion
-    dx = prm%v(par_dx)
-    fac = -2.0_dp*kernel_norm(dx)/(dx*dx)
-    inv_d2 = 1.0_dp/(dx*dx)
-    r2max = support_radius2(dx)
-    r02 = dx*dx
-    corrected = flag_on(prm, flag_hydrostatic_correction)
-    repulsion = flag_on(prm, flag_wall_repulsion)
-    xi = state(i, ix)
-    zi = state(i, iz)
-    ui = state(i, iu)
-    wi = state(i, iw)
-    rhoi = state(i, irho)
-    pi = aux(ip, i)
-    ci = aux(ic, i)
-    voli = aux(ivol, i)
-    vi2 = voli*voli
-    ai = aux(ihrc2, i)
-    phii = aux(iphi, i)
+    real(dp) :: xij, zij, r2, rij, f, volj, rhoj, div, diff, fm, frep
     sdiv = 0.0_dp
     sdiff = 0.0_dp
     sfx = 0.0_dp
@@ -301,16 +293,7 @@ contains
         end if
       end do
     end do
-    rates(i, ix) = ui
-    rates(i, iz) = wi
-    rates(i, irho) = rhoi*sdiv + sdiff
-    rates(i, iu) = -sfx/m(i) + prm%v(par_gx)
-    rates(i, iw) = -sfz/m(i) + prm%v(par_gz)
-    if (repulsion) then
-      rates(i, iu) = rates(i, iu) + prm%v(par_repulsion_d)*srx
-      rates(i, iw) = rates(i, iw) + prm%v(par_repulsion_d)*srz
-    end if
-  end subroutine plate_rates
+  end subroutine plate_sums
 
   !> The laminar viscosity (pair_terms.f90: viscous_pair) added to the fluid's du/dt, dw/dt:
   !> the same neighbour walk as fluid_rates, in a loop of its own. A term that most scenes
