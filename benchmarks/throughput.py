@@ -84,22 +84,38 @@ def measure(target: int, threads: list[int], steps: int, warmup: int, integrator
         if not rss:  # one Simulation's worth, before the others are built
             rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     n = sims[threads[0]].store.n
+    # (the tank has no time-dependent input: t only counts steps here)
+    times, _, sweeps_per_step, identical = step_in_turn(sims, steps, 1.0)
+    return figures(sims[threads[0]], times, {th: n for th in threads}, sweeps_per_step, identical, rss,
+                   {"particles": n, "resolution": resolution, "steps": steps})
+
+
+def step_in_turn(sims: dict, steps: int, t_end: float):
+    """Step each thread count's Simulation (sims: thread count -> Simulation) in turn, one
+    step each, alternating which goes first so that neither always follows the other; returns
+    each one's step times and particle counts, the sweeps a step, and whether each store
+    ended bitwise equal to the first thread count's."""
+    import weirsph
+
+    threads = list(sims)
     times = {th: [] for th in threads}
+    sizes = {th: [] for th in threads}
+    sweeps_per_step = 0
     for k in range(steps):
-        # alternate which thread count goes first, so neither always follows the other
         for th in (threads if k % 2 == 0 else threads[::-1]):
             sim = sims[th]
             weirsph.set_threads(th)
             sweeps0 = sim.sweeps
+            sizes[th].append(sim.store.n)
             t0 = time.perf_counter()
-            sim.step(1.0)  # (the tank has no time-dependent input: t only counts steps here)
+            sim.step(t_end)
             times[th].append(time.perf_counter() - t0)
             sweeps_per_step = sim.sweeps - sweeps0
     first = sims[threads[0]].store
-    identical = {th: all(np.array_equal(getattr(first, name)[:n], getattr(sims[th].store, name)[:n])
-                         for name in ("state", "rates")) for th in threads}
-    return figures(sims[threads[0]], times, {th: n for th in threads}, sweeps_per_step, identical, rss,
-                   {"particles": n, "resolution": resolution, "steps": steps})
+    identical = {th: sims[th].store.n == first.n and all(
+        np.array_equal(getattr(first, name)[:first.n], getattr(sims[th].store, name)[:first.n])
+        for name in ("state", "rates")) for th in threads}
+    return times, sizes, sweeps_per_step, identical
 
 
 def figures(sim, times: dict, sizes: dict, sweeps_per_step: int, identical: dict, rss: float, common: dict) -> list[dict]:
@@ -153,23 +169,7 @@ def measure_state(path: str, threads: list[int], steps: int, warmup: int) -> lis
         weirsph.set_threads(th)
         for _ in range(warmup):
             sims[th].step(t_end)
-    times = {th: [] for th in threads}
-    sizes = {th: [] for th in threads}
-    sweeps_per_step = 0
-    for k in range(steps):
-        for th in (threads if k % 2 == 0 else threads[::-1]):
-            sim = sims[th]
-            weirsph.set_threads(th)
-            sweeps0 = sim.sweeps
-            sizes[th].append(sim.store.n)
-            t0 = time.perf_counter()
-            sim.step(t_end)
-            times[th].append(time.perf_counter() - t0)
-            sweeps_per_step = sim.sweeps - sweeps0
-    first = sims[threads[0]].store
-    identical = {th: sims[th].store.n == first.n and all(
-        np.array_equal(getattr(first, name)[:first.n], getattr(sims[th].store, name)[:first.n])
-        for name in ("state", "rates")) for th in threads}
+    times, sizes, sweeps_per_step, identical = step_in_turn(sims, steps, t_end)
     n_mean = {th: float(np.mean(sizes[th])) for th in threads}
     rows = figures(sims[threads[0]], times, n_mean, sweeps_per_step, identical, rss,
                    {"state": str(path), "scene": scene.name, "t": ckpt.t, "resolution": scene["resolution"],
