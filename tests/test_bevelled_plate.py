@@ -41,6 +41,9 @@ def _table(**plate):
     ({"layers": 2}, "a bevelled plate needs layers >= wall_layers = 4"),
     ({"bevel": 0.0}, "'plate[0].bevel' = 0.0: must be an angle from the vertical in (0, 90) degrees"),
     ({"bevel": 90.0}, "must be an angle from the vertical in (0, 90) degrees"),
+    # a cut that would end below the plate's foot; 5e-324 degrees (a subnormal) once divided by zero
+    ({"bevel": 1.0}, "would cut the downstream face below the plate's foot"),
+    ({"bevel": 5e-324}, "would cut the downstream face below the plate's foot"),
 ])
 def test_a_plate_that_cannot_be_bevelled_is_refused(plate, words):
     with pytest.raises(SceneError) as e:

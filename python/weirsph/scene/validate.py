@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import shapely
 
 from .geometry import (FluidReach, FluidShape, PolygonSolid, Rect, Solid, wes_upstream, backing, outline_points,
-                       polygon_area, wall_outline,
+                       plate_rect, polygon_area, wall_outline,
                        solid_union, solids_of)
 from .overrides import set_key
 from .schema import (DOMAIN, EFFECTS, FIGURES, FLUID, INFLOW, INTEGRATORS, MAX_FRAMES, MAX_LATTICE_CELLS, MAX_MAGNITUDE,
@@ -227,6 +227,18 @@ def _check_wall_shapes(data: dict) -> None:
                 f"plate[{k}]" + (f" ('{p['name']}')" if p["name"] else "") +
                 f": a bevelled plate needs layers >= wall_layers = {layers} (its dummies follow its outline, "
                 f"inside it), got layers = {p['layers']}")
+        # the cut drops run / tan(bevel) from the crest; it must end above the plate's foot
+        # (compared without the division, which a bevel of a few ulp would make overflow)
+        r = plate_rect(data, p)
+        run = (r.x1 - r.x0) - data["depth"] / data["resolution"]
+        height = r.z1 - r.z0
+        b = math.radians(p["bevel"])
+        if run * math.cos(b) >= height * math.sin(b):
+            raise SceneError(
+                f"plate[{k}]" + (f" ('{p['name']}')" if p["name"] else "") +
+                f": bevel = {p['bevel']!r} degrees would cut the downstream face below the plate's foot (a cut "
+                f"{run:.4g} m deep across a plate {height:.4g} m tall); it must exceed "
+                f"{math.degrees(math.atan2(run, height)):.4g} degrees for this plate")
     if polygons:
         for k, p in enumerate(data["plate"]):
             if p["layers"] is not None and p["layers"] < layers:
