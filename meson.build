@@ -40,6 +40,16 @@ if cpu != ''
   endif
 endif
 
+# weirsph/_target.py: the instruction sets this build lets the compiler emit, read by
+# weirsph.core at import to refuse a core built for a CPU other than the one running it
+target_py = configure_file(
+  output: '_target.py',
+  command: [py, meson.current_source_dir() / 'fortran' / 'target_features.py',
+            meson.get_compiler('fortran').cmd_array(), cpu != '' ? '-march=' + cpu : ''],
+  capture: true,
+)
+py.install_sources(target_py, subdir: 'weirsph')
+
 # Internal modules, in dependency order; f2py never sees them.
 core_lib = static_library('weirsph_fortran',
   'fortran/kinds.f90',
@@ -86,6 +96,8 @@ py.install_sources(
   'python/weirsph/cli.py',
   'python/weirsph/progress.py',
   'python/weirsph/hydraulics.py',
+  'python/weirsph/portable.py',
+  'python/weirsph/build_target.py',
   subdir: 'weirsph',
 )
 

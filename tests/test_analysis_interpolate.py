@@ -68,8 +68,9 @@ def test_shepard_against_brute_force_on_random_particles():
 
 
 def _old_vertical_profile(x, z, values, vol, kind, x0, z_points, dx):
-    """weirsph.probes.vertical_profile as it was before the interpolator was shared (the
-    arithmetic the regression digests hold)."""
+    """weirsph.probes.vertical_profile as it was before the interpolator was shared, with
+    NumPy's exp and BLAS's sums (which the interpolator no longer takes: their last bit
+    depends on the CPU, and the probes sample it in a run)."""
     vals = np.asarray(values, dtype=float)
     zp = np.atleast_1d(np.asarray(z_points, dtype=float))
     h = KAPPA * dx
@@ -88,18 +89,20 @@ def _old_vertical_profile(x, z, values, vol, kind, x0, z_points, dx):
         return np.where(den > 0, num / den, np.nan)
 
 
-def test_vertical_profile_is_bitwise_the_old_arithmetic():
+def test_vertical_profile_is_the_old_arithmetic_to_rounding():
+    """The shared interpolator against the formula written out with NumPy's exp and BLAS:
+    the same to rounding (weirsph.portable's exp within 1 ulp, the sums in another order)."""
     rng = np.random.default_rng(5)
     x, z, vol, dx = random_particles(rng, n=2000)
     kind = rng.choice([FLUID, INFLOW, WALL], size=x.size, p=[0.8, 0.1, 0.1])
     u = rng.normal(size=x.size)
     zp = np.linspace(0.02, 0.28, 41)
     for x0 in (0.05, 0.25, 0.49):
-        np.testing.assert_array_equal(estimators.vertical_profile(x, z, u, vol, kind, x0, zp, dx),
-                                      _old_vertical_profile(x, z, u, vol, kind, x0, zp, dx))
+        np.testing.assert_allclose(estimators.vertical_profile(x, z, u, vol, kind, x0, zp, dx),
+                                   _old_vertical_profile(x, z, u, vol, kind, x0, zp, dx), rtol=1e-12, atol=1e-14)
         both = np.column_stack([u, z])
-        np.testing.assert_array_equal(estimators.vertical_profile(x, z, both, vol, kind, x0, zp, dx),
-                                      _old_vertical_profile(x, z, both, vol, kind, x0, zp, dx))
+        np.testing.assert_allclose(estimators.vertical_profile(x, z, both, vol, kind, x0, zp, dx),
+                                   _old_vertical_profile(x, z, both, vol, kind, x0, zp, dx), rtol=1e-12, atol=1e-14)
 
 
 def _old_shepard_grid(x, z, values, vol, x_grid, z_grid, dx):

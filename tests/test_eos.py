@@ -66,3 +66,22 @@ def test_sound_speed_is_sqrt_dp_drho(rho0, c0):
     _, c = pressure(rho, rho0, c0)
     dpdrho = (pp - pm) / (2 * h)
     np.testing.assert_allclose(c**2, dpdrho, rtol=1e-7)
+
+
+def test_density_root_within_one_ulp():
+    """tait_density takes the 7th root with IEEE arithmetic alone (eos.f90: seventh_root, no
+    library pow, whose last bit depends on the CPU): within 1 ulp of the root in extended
+    precision from 1e-16 to 1e300, exact at 1 and at 2^7k."""
+    rng = np.random.default_rng(7)
+    a = np.concatenate([rng.uniform(1e-6, 3.0, 100_000), np.exp(rng.uniform(-36.0, 690.0, 100_000)),
+                        [1.0, 2.0, 128.0, 2.0**-49, 2.0**700]])
+    p = (a - 1.0) / 7.0
+    rho = density(p, 1.0, 1.0)
+    arg = 1.0 + 7.0 * p / (1.0 * 1.0 * 1.0)          # the root's argument as eos.f90 forms it
+    exact = np.power(arg.astype(np.longdouble), np.longdouble(1) / 7)
+    if np.finfo(np.longdouble).nmant >= 63:
+        err = np.abs((rho.astype(np.longdouble) - exact) / np.spacing(exact.astype(float)).astype(np.longdouble))
+        assert float(err.max()) <= 1.0
+    assert density(np.array([0.0, 127.0 / 7.0, (2.0**-49 - 1) / 7]), 1.0, 1.0).tolist() == [1.0, 2.0, 2.0**-7]
+    low = density(np.array([-1.0 / 7.0, -2.0 / 7.0, np.inf]), 1.0, 1.0)
+    assert low[0] == 0.0 and np.isnan(low[1]) and low[2] == np.inf

@@ -302,6 +302,90 @@ def test_output_larger_than_the_free_disk_is_refused(tmp_path, monkeypatch):
         solver.check_problem_size(scene, tmp_path)
 
 
+def test_the_free_space_check_counts_the_runs_reserve(tmp_path, monkeypatch):
+    """The run writes its reserve file (room to close after a full disk) besides its output:
+    a disk with room for the output but not for both is refused, one with room for both not."""
+    scene = weirsph.load_scene("hydrostatic_tank", resolution=20, output_interval=0.01)
+    size = estimate_problem(scene)
+    need = size.output_bytes + solver._reserve_bytes(size)
+    real = shutil.disk_usage
+    monkeypatch.setattr(shutil, "disk_usage", lambda p: real(p)._replace(free=need - 1))
+    with pytest.raises(weirsph.SceneError, match=r"and the run keeps .* in reserve, more than the"):
+        solver.check_problem_size(scene, tmp_path)
+    monkeypatch.setattr(shutil, "disk_usage", lambda p: real(p)._replace(free=need))
+    solver.check_problem_size(scene, tmp_path)
+
+
+@pytest.mark.parametrize("name, values", [
+    ("hydrostatic_tank", {"resolution": 10, "t_end": 0.5, "output_interval": 0.01}),
+    ("hydrostatic_tank", {"resolution": 30, "t_end": 0.3, "output_interval": 0.05}),
+    ("dam_break", {"resolution": 10, "t_end": 0.3, "output_interval": 0.005}),
+    ("sharp_crested_weir", {"resolution": 20, "t_end": 0.3, "output_interval": 0.02}),
+])
+def test_the_output_estimate_is_not_below_what_is_written(tmp_path, name, values):
+    """The estimate the free-space check takes bounds the run's files from above (before: 1.67
+    MiB estimated, 1.94 MiB written, the frames' own structure and the series not counted),
+    and not by more than a factor of two."""
+    scene = weirsph.load_scene(name, **values)
+    est = estimate_problem(scene).output_bytes
+    weirsph.run(scene, tmp_path / "r", quiet=True, progress=False)
+    written = sum(p.stat().st_size for p in (tmp_path / "r").iterdir() if p.name in ("run.h5", "run.xdmf"))
+    assert written <= est <= 2 * written, (written, est)
+
+
+MEMINFO = """MemTotal:       24591316 kB
+MemFree:        22853120 kB
+MemAvailable:   23459284 kB
+Buffers:           41204 kB
+"""
+STATUS = """Name:\tpython
+VmPeak:\t  912344 kB
+VmSize:\t  812344 kB
+VmRSS:\t  102400 kB
+"""
+
+
+def test_the_memory_limits_are_read_from_their_files():
+    """MemAvailable, a cgroup v2 limit less its use, and an address-space limit (ulimit -v)
+    less the process's VmSize, each parsed from recorded text."""
+    assert solver.meminfo_available(MEMINFO) == 23459284 * 1024
+    assert solver.meminfo_available("MemTotal: 1 kB\n") == float("inf")
+    assert solver.cgroup_room("max\n", "123\n") == float("inf")
+    assert solver.cgroup_room("4294967296\n", "1073741824\n") == 3 * 2**30
+    import resource
+    assert solver.address_space_room(resource.RLIM_INFINITY, STATUS) == float("inf")
+    assert solver.address_space_room(4 * 2**30, STATUS) == 4 * 2**30 - 812344 * 1024
+
+
+def test_an_address_space_limit_refuses_the_problem_by_name(tmp_path):
+    """Under ``ulimit -v`` 4 GiB the tank at resolution 1500 (about 4.7 GiB) is refused naming
+    the limit, before anything is allocated (before: a numpy _ArrayMemoryError traceback)."""
+    import resource
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_AS, (4 * 2**30, 4 * 2**30))
+
+    out = tmp_path / "D"
+    proc = subprocess.run([*weirsph_cmd(), "run", "hydrostatic_tank", "--set", "resolution=1500", "--out", str(out)],
+                          capture_output=True, text=True, env=ENV, preexec_fn=limit, timeout=120)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    assert "the address-space limit (ulimit -v)" in proc.stderr and "lower 'resolution'" in proc.stderr
+    assert not out.exists()
+
+
+def test_a_run_file_name_taken_by_a_directory_is_refused_plainly(tmp_path):
+    """``DIR/run.h5`` a directory: not 'a run already', and --overwrite does not try to
+    replace it (before: exit 1 from the replacement); nothing in DIR is touched."""
+    out = tmp_path / "D"
+    (out / "run.h5").mkdir(parents=True)
+    (out / "run.h5" / "keep").write_text("mine")
+    for extra in ((), ("--overwrite",)):
+        proc = run_cli("run", *TANK, "--set", "t_end=0.01", "--out", out, *extra)
+        assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
+        assert "run.h5 is a directory, not a run's file" in proc.stderr and "holds a run" not in proc.stderr
+    assert (out / "run.h5" / "keep").read_text() == "mine" and not (out / LOCK).exists()
+
+
 @pytest.mark.parametrize("name", sorted(weirsph.builtin_scenes()))
 @pytest.mark.parametrize("resolution", [20, 40])
 def test_the_particle_estimate_is_within_a_factor_of_the_count(name, resolution):

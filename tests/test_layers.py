@@ -13,7 +13,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "python" / "weirsph"
 
 #: top-level module or package -> layer, lowest first (docs/architecture.md)
 LAYERS = {
-    "_core": 0, "hydraulics": 0, "progress": 0,
+    "_core": 0, "hydraulics": 0, "portable": 0, "progress": 0, "build_target": 0, "_target": 0,
     "core": 1, "particles": 1,
     "scene": 2,
     "compile": 3,

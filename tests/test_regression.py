@@ -6,24 +6,43 @@ more force sweep, and hashes the exact bytes of the particle store, the time, an
 series row the effects sample.  A refactor must leave every digest as it is; a change that
 is meant to alter the arithmetic updates ``DIGESTS`` on purpose, and its commit says why:
 
-    python tests/test_regression.py      # prints the table of current digests
+    python tests/test_regression.py           # prints the table of current digests
+    python tests/test_regression.py --check   # compares it with DIGESTS (exit 1 on a difference)
 
-The digests are those of x86-64 Linux with gfortran, for a build of any instruction set
-(meson option ``cpu``: native with AVX-512, x86-64-v3 and the compiler's default target give
-the same digests, since no multiply-add is fused, ``-ffp-contract=off``); they do not depend
-on the thread count (the pair loops write only to particle i and every sum runs in an order
-fixed by the cell list).
+The digests are the same on every x86-64 Linux machine, Intel or AMD, with or without AVX-512,
+at every NumPy dispatch level and for a core built for any instruction set (meson option
+``cpu``): whatever enters the particle state is IEEE + - * / and sqrt, never fused into a
+multiply-add (``-ffp-contract=off``), and the elementary functions on that path are
+weirsph's own (``weirsph.portable``, ``fortran/eos.f90: seventh_root``), not libm's or NumPy's,
+whose last bit depends on the CPU; the sums of series are correctly rounded (``portable.dot``),
+not BLAS's.  ``tests/test_portability.py`` checks the digests with NumPy's dispatch at its
+baseline, with every libm function perturbed by one ulp and with another BLAS kernel, and
+``.ci/run`` with cores built for ``x86-64`` and ``x86-64-v3``.  They do not depend on the
+thread count (the pair loops write only to particle i and every sum runs in an order fixed
+by the cell list).
+
+Where the same bits are not promised (another architecture or OS), the digest test says so
+and compares a few moments of each case's state (``MOMENTS_FILE``, normalised means of the
+water's fields) within ``MOMENT_TOL``: a change of every density by one ulp moves them by at
+most 2e-15 after the 200 steps, a move of one particle by 1e-7 dx by 6e-8 or more.
 """
 
 from __future__ import annotations
 
 import hashlib
+import json
+import math
+import platform
 import sys
+import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import weirsph
+from weirsph import portable
+from weirsph.particles import FLUID
 
 #: case -> (scene, overrides, steps)
 CASES = {
@@ -72,37 +91,58 @@ CASES = {
 #: tests/test_integrators.py against the NumPy reference), and gauss_exp rounds 64 s^2 to its
 #: table index by ties to even (only an exact tie, 64 s^2 = m + 1/2, is affected); and again
 #: when the cells of the neighbour search became half the support (5 x 5 cells walked):
-#: every walk visits the same neighbours, the blocks of the fluid rates fall differently
+#: every walk visits the same neighbours, the blocks of the fluid rates fall differently;
+#: every digest updated when the state's path became the same bits on every x86-64 CPU: the
+#: initial densities' power 1/6, the Rehbock start's head, the walls' arcs and the ogee's
+#: profile by weirsph.portable instead of libm or NumPy's dispatched ufuncs, the Tait
+#: inverse by eos.f90's seventh_root instead of pow, the series' energies by correctly
+#: rounded sums instead of BLAS, the probes' kernel and line fits by NumPy's adds instead of
+#: BLAS and LAPACK (each within 2 ulp of what it replaces: tests/test_portable.py)
 DIGESTS = {
-    "bevelled_weir": "8912795eb9264391",
-    "broad_crested_weir": "b39225003f66942b",
-    "dam_break": "e8c5ee383a8e6c53",
-    "dam_break_ritter": "8318c23437e05572",
-    "dam_break_stoker": "3dfca52822948c1c",
-    "dam_break_symplectic": "860f922e38a8cf06",
-    "draining_tank": "8f22f1614301b3b1",
-    "hydraulic_jump": "87fe9acbfa796a87",
-    "hydrostatic_tank": "d02ffdbf54851696",
-    "hydrostatic_tank_uncorrected": "e0be1d356dda604e",
-    "ogee_spillway": "0559a5603434fcc3",
-    "open_channel": "54fe327f7afebd8d",
-    "sharp_crested_weir": "91027866a7f1b131",
-    "sloped_tank": "0bff59ac62cf1a50",
-    "sluice_gate": "b182c150d93fe5cb",
-    "tank_with_step": "d019452f9fb57df3",
-    "weir_gate": "0bdb247810455aee",
+    "bevelled_weir": "0af377d2176bf57d",
+    "broad_crested_weir": "3d001109264a5d15",
+    "dam_break": "5ff2d457ac0cba73",
+    "dam_break_ritter": "3a251f3083106aa2",
+    "dam_break_stoker": "9dfc7afc676cacbc",
+    "dam_break_symplectic": "5910d5061eff2f9e",
+    "draining_tank": "086f00ccb6c093a7",
+    "hydraulic_jump": "acf3b3815a554cb5",
+    "hydrostatic_tank": "974de656a4970c9e",
+    "hydrostatic_tank_uncorrected": "bcccc61bea0a0a02",
+    "ogee_spillway": "d9ddc1d232eb3f43",
+    "open_channel": "5380740e718fcd9e",
+    "sharp_crested_weir": "3a7a5b7da6b92962",
+    "sloped_tank": "58fdd08d949a6a84",
+    "sluice_gate": "0b24afa87ad0d8e1",
+    "tank_with_step": "a8ec1c33bab4fffc",
+    "weir_gate": "82accf9abc79ca44",
 }
 
+#: the committed moments of each case's state (python tests/test_regression.py --moments)
+MOMENTS_FILE = Path(__file__).with_name("regression_moments.json")
+#: their tolerance where the same bits are not promised (see the module's docstring)
+MOMENT_TOL = 1e-10
+#: where the digests hold bit for bit
+SAME_BITS = sys.platform.startswith("linux") and platform.machine() in ("x86_64", "AMD64")
 
-def state_digest(case: str) -> str:
-    """Digest of the store, time and sampled series after the case's steps and one sweep."""
+
+def run_case(case: str, perturb=None):
+    """The case's Simulation after its steps and one more sweep, and the series row sampled
+    before that sweep; ``perturb(sim)``, if given, changes the state after compiling."""
     name, overrides, steps = CASES[case]
     scene = weirsph.load_scene(name, **overrides)
     sim = weirsph.Simulation(weirsph.compile_scene(scene))
+    if perturb is not None:
+        perturb(sim)
     for _ in range(steps):
         sim.step(1.0)
     row = sim.sample(sim.last_dt)
     sim.sweep()
+    return sim, row
+
+
+def digest(sim, row) -> str:
+    """sha256 (first 16 hex digits) of the time, the store's rows and the series row."""
     s = sim.store
     n = s.n
     h = hashlib.sha256()
@@ -116,26 +156,126 @@ def state_digest(case: str) -> str:
     return h.hexdigest()[:16]
 
 
+def state_digest(case: str) -> str:
+    """Digest of the store, time and sampled series after the case's steps and one sweep."""
+    return digest(*run_case(case))
+
+
+MOMENT_NAMES = ("x/L", "z/L", "u/U", "w/U", "rho/rho0 - 1", "u^2/U^2", "w^2/U^2", "(rho/rho0 - 1)^2")
+
+
+def moments(sim) -> dict:
+    """The water's particle count and the means of its fields, normalised by the domain's
+    size L, the speed U = sqrt(g H) and rho0 (sums correctly rounded, so independent of the
+    store's order)."""
+    s, c = sim.store, sim.c
+    fl = s.mask(FLUID)
+    (x0, x1), (z0, z1) = c.scene["domain"]["x"], c.scene["domain"]["z"]
+    L = max(x1 - x0, z1 - z0)
+    U = math.sqrt(c.g * c.scene.data["depth"]) if c.g > 0 else 1.0
+    x, z, u, w, rho = (s.field(k)[fl] for k in ("x", "z", "u", "w", "rho"))
+    k = max(int(fl.sum()), 1)
+    d = rho / c.rho0 - 1.0
+    vals = (x / L, z / L, u / U, w / U, d, u * u / (U * U), w * w / (U * U), d * d)
+    return {"n_fluid": int(fl.sum()), "t": float(sim.t),
+            **{name: portable.total(v) / k for name, v in zip(MOMENT_NAMES, vals)}}
+
+
+def moments_differ(got: dict, ref: dict, tol: float = MOMENT_TOL) -> list[str]:
+    """The moments of ``got`` that are not within ``tol`` of ``ref`` (counts and time exactly
+    equal up to tol relative)."""
+    out = []
+    for key, want in ref.items():
+        have = got[key]
+        if key == "n_fluid":
+            bad = have != want
+        elif key == "t":
+            bad = abs(have - want) > tol * abs(want)
+        else:
+            bad = abs(have - want) > tol
+        if bad:
+            out.append(f"{key}: {have!r} against {want!r}")
+    return out
+
+
+def committed_moments() -> dict:
+    return json.loads(MOMENTS_FILE.read_text())
+
+
 #: digests with the store never re-ordered (cell_order_interval = 0), so the path without the
 #: re-ordering is guarded bit for bit as well
-UNORDERED = {"hydrostatic_tank": "d6293154e6a68fa6", "sharp_crested_weir": "65a559ae659f14ff",
-             "ogee_spillway": "f9bca2eaf69700a5"}
+UNORDERED = {"hydrostatic_tank": "52b8f78dedcc6385", "sharp_crested_weir": "86b4871aeb9d97c7",
+             "ogee_spillway": "e813cfaa872d8cc6"}
 
 
 @pytest.mark.parametrize("case", sorted(UNORDERED))
 def test_state_digest_without_re_ordering(case, monkeypatch):
     name, overrides, steps = CASES[case]
     monkeypatch.setitem(CASES, case, (name, {**overrides, "cell_order_interval": 0}, steps))
+    if not SAME_BITS:
+        pytest.skip(f"the same bits are promised on x86-64 Linux only, not on {sys.platform} {platform.machine()}: "
+                    "test_state_digest_unchanged compares the moments")
     assert state_digest(case) == UNORDERED[case]
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_state_digest_unchanged(case):
     assert case in DIGESTS, f"no digest recorded for {case}: run python {__file__}"
-    assert state_digest(case) == DIGESTS[case]
+    sim, row = run_case(case)
+    if SAME_BITS:
+        assert digest(sim, row) == DIGESTS[case]
+    else:
+        warnings.warn(f"the same bits are promised on x86-64 Linux only, not on {sys.platform} {platform.machine()}: "
+                      f"{case}'s state compared with {MOMENTS_FILE.name} within {MOMENT_TOL:g}")
+        assert not moments_differ(moments(sim), committed_moments()[case])
+
+
+def test_moments_match_the_committed_ones():
+    """The moments the other platforms are compared with are those of this code."""
+    ref = committed_moments()
+    assert sorted(ref) == sorted(CASES)
+    for case in ("dam_break", "sharp_crested_weir"):
+        assert not moments_differ(moments(run_case(case)[0]), ref[case]), case
+
+
+@pytest.mark.parametrize("case", ["dam_break", "sharp_crested_weir"])
+def test_moment_tolerance_passes_rounding_and_catches_a_change(case):
+    """MOMENT_TOL lets through what rounding does (every density one ulp up at the start) and
+    catches a real change (one water particle moved 1e-7 dx at the start)."""
+    ref = moments(run_case(case)[0])
+
+    def rounding(sim):
+        rho = sim.store.state[: sim.store.n, 4]
+        rho[:] = np.nextafter(rho, np.inf)
+
+    def change(sim):
+        k = int(np.flatnonzero(sim.store.mask(FLUID))[0])
+        sim.store.state[k, 0] += 1e-7 * sim.c.dx
+
+    assert not moments_differ(moments(run_case(case, rounding)[0]), ref)
+    assert moments_differ(moments(run_case(case, change)[0]), ref)
+
+
+def main(argv: list[str]) -> int:
+    if "--moments" in argv:
+        table = {case: moments(run_case(case)[0]) for case in sorted(CASES)}
+        MOMENTS_FILE.write_text(json.dumps(table, indent=1) + "\n")
+        print(f"wrote {MOMENTS_FILE}")
+        return 0
+    check = "--check" in argv
+    cases = [a for a in argv if not a.startswith("--")] or sorted(CASES)
+    bad = 0
+    for case in cases:
+        got = state_digest(case)
+        mark = ""
+        if check and got != DIGESTS.get(case):
+            bad += 1
+            mark = f"   # differs: DIGESTS has {DIGESTS.get(case)}"
+        print(f'    "{case}": "{got}",{mark}', flush=True)
+    if check:
+        print(f"digests: {len(cases) - bad} as recorded, {bad} different")
+    return 1 if bad else 0
 
 
 if __name__ == "__main__":
-    cases = sys.argv[1:] or sorted(CASES)
-    for case in cases:
-        print(f'    "{case}": "{state_digest(case)}",', flush=True)
+    sys.exit(main(sys.argv[1:]))

@@ -19,6 +19,7 @@ from weirsph.scene import SceneError, apply_overrides, parse_value
         ("fluid[0].colour=1", ["unknown key 'fluid[0].colour'", "allowed keys here"]),
         ("fluid[3].x=[0, 1]", ["key 'fluid[3].x'", "index 3 out of range"]),
         ("domain.x.y=1", ["key 'domain.x.y'", "'domain.x' is a value"]),
+        ("fluid.x=[0, 1]", ["key 'fluid.x'", "'fluid' is an array of 1 table(s)", "e.g. 'fluid[0].x'"]),
         ("resolution", ["--set 'resolution'", "expected KEY=VALUE"]),
         ("resolution=abc", ["key 'resolution' = 'abc'", "wrong type"]),
         ("hydrostatic_correction=yes", ["key 'effects.hydrostatic_correction' = 'yes'", "wrong type"]),

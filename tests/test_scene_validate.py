@@ -42,6 +42,13 @@ BAD = [
     ("polygon-in-wall",
      lambda d: d["fluid"][0].update(shape="polygon", points=[[0.1, -0.1], [0.9, 0.1], [0.1, 0.4]], x=None, z=None),
      ["fluid[0] ('water') overlaps wall[0] ('bed')"]),
+    ("polygon-with-a-stray-x",
+     lambda d: d["fluid"][0].update(shape="polygon", points=[[0.1, 0.1], [0.9, 0.1], [0.9, 0.4], [0.1, 0.4]], z=None),
+     ["fluid[0] ('water')", "drawn by its 'points' alone: remove 'x'"]),
+    ("polygon-wall-with-a-stray-z",
+     lambda d: d["wall"][0].update(shape="polygon", points=[[-0.2, -0.2], [1.2, -0.2], [1.2, 0.0], [-0.2, 0.0]],
+                                   x=None),
+     ["wall[0] ('bed')", "drawn by its 'points' (and 'arcs') alone: remove 'z'"]),
     ("rectangle-with-points", set_path("fluid[0].points", [[0, 0], [1, 0], [1, 1]]),
      ["fluid[0] ('water')", "a rectangle needs 'x' and 'z' (and no 'points')"]),
 ]

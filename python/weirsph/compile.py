@@ -20,8 +20,9 @@ import numpy as np
 import shapely
 
 from .core import KAPPA, MAX_THIN_PLATES
+from .portable import power
 from .particles import FLUID, WALL, WALL_FIRST, ParticleStore
-from .scene import INTEGRATORS, Scene, SceneError, reference_depth, required_c0
+from .scene import INTEGRATORS, Scene, SceneError, nappe_h0, reference_depth, required_c0
 from .scene.geometry import (FluidReach, FluidShape, PolygonSolid, Rect, backing, boundary_layers, dilate,
                              lattice_axes, ring_points, solid_union)
 
@@ -116,6 +117,15 @@ BYTES_PER_PARTICLE = 1100
 #: bytes per particle of an output frame: x, z, u, w, rho, p (float64), kind (int32) and
 #: the (n, 2) positions of the XDMF geometry (weirsph.io.output)
 FRAME_BYTES_PER_PARTICLE = 6 * 8 + 4 + 2 * 8
+#: a frame's own structure: its group, its datasets' headers and attributes in run.h5 and its
+#: entry in run.xdmf (5.5 to 8.8 KiB measured on the built-in tank, weir and dam break)
+FRAME_OVERHEAD_BYTES = 10 * 1024
+#: the run file's structure, the scene's text and tables and the XDMF header
+OUTPUT_BASE_BYTES = 96 * 1024
+#: /series columns besides the probes' (the solver's and the effects', with room to spare)
+SERIES_COLUMNS = 32
+#: /series datasets grow by chunks of 1024 samples
+SERIES_CHUNK = 1024
 
 
 @dataclass(frozen=True)
@@ -184,8 +194,29 @@ def estimate_problem(scene: Scene) -> ProblemSize:
     particles = int(fluid + walls + buffers) + 1
     frames = int(math.ceil(float(scene["t_end"]) / float(scene["output_interval"]) - 1e-9)) + 1  # and t = 0
     memory = max(BYTES_PER_LATTICE_CELL * cells, BYTES_PER_PARTICLE * particles)
+    # an upper bound of what is written, so that the free-space check never lets a run start
+    # that cannot finish (tests/test_io_rundir.py compares it with runs' files)
+    interval = scene["series_interval"] or float(scene["output_interval"]) / 20.0
+    samples = int(math.ceil(float(scene["t_end"]) / float(interval) - 1e-9)) + 1
+    series = 8 * SERIES_CHUNK * math.ceil(samples / SERIES_CHUNK) * (SERIES_COLUMNS + _probe_columns(scene, dx))
+    output = OUTPUT_BASE_BYTES + frames * (FRAME_OVERHEAD_BYTES + particles * FRAME_BYTES_PER_PARTICLE) + series
     return ProblemSize(dx=dx, lattice_cells=cells, particles=particles, frames=frames, memory_bytes=int(memory),
-                       output_bytes=int(frames * particles * FRAME_BYTES_PER_PARTICLE))
+                       output_bytes=int(output))
+
+
+def _probe_columns(scene: Scene, dx: float) -> int:
+    """The /series columns of the scene's probes (effects/probes.py): one a gauge, discharge
+    or pool, ``points`` a profile, two envelopes of (X1 - X0) h0 / dx bins a nappe."""
+    out = 0
+    for p in scene["probe"]:
+        if p["type"] == "profile":
+            out += int(p["points"])
+        elif p["type"] == "nappe":
+            X0, X1 = p["X"]
+            out += 2 * max(2, int(round((X1 - X0) * nappe_h0(scene.data, p) / dx)))
+        else:
+            out += 1
+    return out
 
 
 def lattice(scene: Scene, pad: int = 0):
@@ -439,9 +470,10 @@ def hydrostatic_density(depth, rho0: float, c0: float, g: float):
 
     dp/dz = -rho g with p = (rho0 c0^2/7)((rho/rho0)^7 - 1) integrates to
     rho = rho0 (1 + 6 g depth / c0^2)^(1/6).  This, not p = rho0 g depth, is the state the
-    hydrostatic correction Pi_ij (which uses rho/c^2) leaves at rest.
+    hydrostatic correction Pi_ij (which uses rho/c^2) leaves at rest.  The power is
+    :func:`weirsph.portable.power`, the same bits on every machine.
     """
-    return rho0 * (1.0 + 6.0 * g * np.asarray(depth, dtype=float) / c0**2) ** (1.0 / 6.0)
+    return rho0 * power(1.0 + 6.0 * g * np.asarray(depth, dtype=float) / (c0 * c0), 1.0 / 6.0)
 
 
 def compile_scene(scene: Scene, capacity: int | None = None) -> Compiled:
@@ -477,7 +509,7 @@ def compile_scene(scene: Scene, capacity: int | None = None) -> Compiled:
             up = np.array([-gx, -gz]) / g
             corners = np.asarray(b["points"] if b["shape"] == "polygon" else
                                  [[b["x"][i], b["z"][j]] for i in (0, 1) for j in (0, 1)], dtype=float)
-            surface = b["surface"] if b["surface"] is not None else float((corners @ up).max())
+            surface = b["surface"] if b["surface"] is not None else float((corners[:, 0] * up[0] + corners[:, 1] * up[1]).max())
             rho = hydrostatic_density(np.maximum(surface - (xs * up[0] + zs * up[1]), 0.0), rho0, c0, g)
         elif b["pressure"] == "hydrostatic":
             surface = b["surface"] if b["surface"] is not None else top

@@ -36,7 +36,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _core
+from .build_target import refuse_foreign_build
+
+# before the core is loaded: a core built for instructions this CPU lacks is refused by name
+refuse_foreign_build()
+
+from . import _core  # noqa: E402
 
 __all__ = [
     "RECORD", "FLAGS", "OWNER", "STATE", "AUX", "KAPPA", "MAX_THIN_PLATES", "LANES", "N_PACKED", "Physics", "physics", "no_plates",

@@ -33,6 +33,8 @@ import math
 
 import numpy as np
 
+from .portable import power
+
 G = 9.81  #: gravity [m/s^2] (METHOD, preamble)
 
 #: Rehbock coefficient Cd = REHBOCK_A + REHBOCK_B h0/w (METHOD §6)
@@ -178,7 +180,7 @@ def rehbock_discharge(h0, w, g=G):
     """
     h0 = _nonneg("h0", h0)
     w = _positive("w", w)
-    return _out(_weir_factor(g) * (REHBOCK_A + REHBOCK_B * h0 / w) * h0**1.5)
+    return _out(_weir_factor(g) * (REHBOCK_A + REHBOCK_B * h0 / w) * h0 * np.sqrt(h0))
 
 
 def rehbock_head(q, w, g=G):
@@ -214,8 +216,10 @@ def rehbock_head(q, w, g=G):
     w = _positive("w", w)
     k = _weir_factor(g)
     q, w = np.broadcast_arrays(q, w)
-    hi = (q / (k * REHBOCK_A)) ** (2.0 / 3.0)
-    lo = (q / (k * (REHBOCK_A + REHBOCK_B * hi / w))) ** (2.0 / 3.0)
+    # the state of METHOD §6 starts from this head: powers from weirsph.portable, the same
+    # bits on every machine
+    hi = power(q / (k * REHBOCK_A), 2.0 / 3.0)
+    lo = power(q / (k * (REHBOCK_A + REHBOCK_B * hi / w)), 2.0 / 3.0)
     # root = 0 for q = 0; solve in the scaled variable h/hi elsewhere to avoid 0/0
     pos = q > 0
     scale = np.where(pos, hi, 1.0)
@@ -223,11 +227,11 @@ def rehbock_head(q, w, g=G):
 
     def f(y):
         h = y * scale
-        return k * (REHBOCK_A + REHBOCK_B * h / w) * h**1.5 / qs - 1.0
+        return k * (REHBOCK_A + REHBOCK_B * h / w) * (h * np.sqrt(h)) / qs - 1.0
 
     def df(y):
         h = y * scale
-        return k * (1.5 * REHBOCK_A * h**0.5 + 2.5 * REHBOCK_B * h**1.5 / w) * scale / qs
+        return k * (1.5 * REHBOCK_A * np.sqrt(h) + 2.5 * REHBOCK_B * (h * np.sqrt(h)) / w) * scale / qs
 
     y = _newton_increasing(f, df, lo / scale, np.ones_like(scale), np.ones_like(scale))
     return _out(np.where(pos, y * scale, np.where(q == 0, 0.0, np.nan)))
@@ -255,7 +259,7 @@ def discharge_coefficient(q, h0, g=G):
     """
     q = np.asarray(q, dtype=float)
     h0 = _positive("h0", h0)
-    return _out(q / (_weir_factor(g) * h0**1.5))
+    return _out(q / (_weir_factor(g) * (h0 * np.sqrt(h0))))
 
 
 def orifice_discharge(head_centre, opening, cd=0.6, g=G):

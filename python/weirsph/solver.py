@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import shapely
 
-from . import core
+from . import core, portable
 from .io import checkpoint
 from .compile import Compiled, ProblemSize, compile_scene, estimate_problem, size_text, wall_dummies
 from .io.output import RunFileError, RunWriter, WriteFailed
@@ -136,7 +136,7 @@ class Simulation:
             while self.t < seconds * (1 - 1e-12):
                 dt = self.step(seconds - self.t)
                 taken += 1
-                f = math.exp(-dt / tau)
+                f = portable.exp(-dt / tau)
                 s.u[fl] *= f
                 s.w[fl] *= f
         finally:
@@ -385,7 +385,7 @@ class Simulation:
             "step": float(self.steps),
             "dt": dt,
             "E_pot": self._potential(m, s.x[fl], z),
-            "E_kin": float(0.5 * np.dot(m, s.u[fl] ** 2 + s.w[fl] ** 2)),
+            "E_kin": 0.5 * portable.dot(m, s.u[fl] ** 2 + s.w[fl] ** 2),
             "max_drho": float(np.max(np.abs(rho / self.c.rho0 - 1.0))) if rho.size else 0.0,
             "n_fluid": float(fl.sum()),
             "n_total": float(s.n),
@@ -403,20 +403,20 @@ class Simulation:
             return 0.0, 0.0
         m, z = s.masses[fl], s.z[fl]
         g = self.c.g
-        energy = self._potential(m, s.x[fl], z) + float(0.5 * np.dot(m, s.u[fl] ** 2 + s.w[fl] ** 2))
+        energy = self._potential(m, s.x[fl], z) + 0.5 * portable.dot(m, s.u[fl] ** 2 + s.w[fl] ** 2)
         gx, gz = self.c.gravity
         if gx == 0.0:
-            return energy, float(g * np.dot(m, z - z.min()))
+            return energy, g * portable.dot(m, z - z.min())
         h = -(gx * s.x[fl] + gz * z) / g          # height along -g
-        return energy, float(g * np.dot(m, h - h.min()))
+        return energy, g * portable.dot(m, h - h.min())
 
     def _potential(self, m, x, z) -> float:
         """E_pot of water of masses m at (x, z): |g| m (z - datum_z) under a vertical gravity;
         under a tilted one, -m g . (x, z - datum_z) (the height along -g)."""
         gx, gz = self.c.gravity
         if gx == 0.0:
-            return float(self.c.g * np.dot(m, z - self.datum))
-        return float(-gz * np.dot(m, z - self.datum) - gx * np.dot(m, x))
+            return self.c.g * portable.dot(m, z - self.datum)
+        return -gz * portable.dot(m, z - self.datum) - gx * portable.dot(m, x)
 
     def check_health(self, row: dict) -> None:
         """The instability detector, run at every /series sample: raise
@@ -443,7 +443,7 @@ class Simulation:
                 f"is too compressible for c0 = {self.c.c0:.4g} m/s (raise c0) or the step is unstable",
                 t, "density", i,
             )
-        speed = np.hypot(s.u[fl], s.w[fl])
+        speed = portable.hypot(s.u[fl], s.w[fl])
         k = int(np.argmax(speed))
         if speed[k] > lim["max_mach"] * self.c.c0:
             i = int(fl[k])
@@ -561,27 +561,74 @@ def _check_scene_round_trip(scene: Scene) -> None:
                          f"({again.get(key)!r}), so a checkpoint could not restore it")
 
 
-def available_memory() -> int:
-    """Bytes of memory this process may still take: MemAvailable, or less under a cgroup limit."""
-    avail = math.inf
+def meminfo_available(text: str) -> float:
+    """MemAvailable of /proc/meminfo's text [bytes] (inf if it has none)."""
+    for line in text.splitlines():
+        if line.startswith("MemAvailable:"):
+            parts = line.split()
+            return int(parts[1]) * (1024 if len(parts) < 3 or parts[2].lower() == "kb" else 1)
+    return math.inf
+
+
+def cgroup_room(limit: str, current: str) -> float:
+    """What a cgroup v2 memory limit leaves [bytes]: memory.max less memory.current (inf for
+    "max")."""
+    limit = limit.strip()
+    if limit == "max":
+        return math.inf
+    return int(limit) - int(current.strip())
+
+
+def address_space_room(limit: int, status: str) -> float:
+    """What an address-space limit (RLIMIT_AS, ``ulimit -v``) of ``limit`` bytes leaves the
+    process whose /proc/self/status is ``status`` [bytes]: the limit less its VmSize (inf
+    for no limit)."""
+    import resource
+
+    if limit in (resource.RLIM_INFINITY, -1) or limit < 0:
+        return math.inf
+    used = 0
+    for line in status.splitlines():
+        if line.startswith("VmSize:"):
+            used = int(line.split()[1]) * 1024
+            break
+    return limit - used
+
+
+def memory_limits() -> dict[str, float]:
+    """The limits on the memory this process may still take [bytes], by name: MemAvailable,
+    the cgroup's memory.max and the address-space limit (``ulimit -v``), each that applies."""
+    out = {}
     try:
-        with open("/proc/meminfo") as f:
-            for line in f:
-                if line.startswith("MemAvailable:"):
-                    avail = int(line.split()[1]) * 1024
-                    break
-    except (OSError, ValueError, IndexError):
+        out["available memory (MemAvailable)"] = meminfo_available(Path("/proc/meminfo").read_text())
+    except OSError:
         pass
     try:
-        limit = Path("/sys/fs/cgroup/memory.max").read_text().strip()
-        if limit != "max":
-            used = int(Path("/sys/fs/cgroup/memory.current").read_text())
-            avail = min(avail, int(limit) - used)
+        out["the cgroup's memory limit (memory.max)"] = cgroup_room(Path("/sys/fs/cgroup/memory.max").read_text(),
+                                                                    Path("/sys/fs/cgroup/memory.current").read_text())
     except (OSError, ValueError):
         pass
-    if avail is math.inf:  # not Linux: no refusal on memory
-        return 2**62
-    return int(avail)
+    try:
+        import resource
+
+        soft = resource.getrlimit(resource.RLIMIT_AS)[0]
+        status = Path("/proc/self/status").read_text() if Path("/proc/self/status").exists() else ""
+        out["the address-space limit (ulimit -v)"] = address_space_room(soft, status)
+    except (ImportError, OSError, ValueError):
+        pass
+    return {k: v for k, v in out.items() if v != math.inf}
+
+
+def available_memory() -> int:
+    """Bytes of memory this process may still take: the least of :func:`memory_limits`
+    (2^62 where none applies, as off Linux)."""
+    limits = memory_limits()
+    return int(max(min(limits.values()), 0)) if limits else 2**62
+
+
+def _tightest_limit() -> str:
+    limits = memory_limits()
+    return min(limits, key=limits.get) if limits else "available memory"
 
 
 def check_problem_size(scene: Scene, out: str | os.PathLike | None = None, memory: int | None = None) -> ProblemSize:
@@ -592,14 +639,17 @@ def check_problem_size(scene: Scene, out: str | os.PathLike | None = None, memor
     from .scene import SceneError
 
     size = estimate_problem(scene)
-    memory = available_memory() if memory is None else memory
+    which = "available"
+    if memory is None:
+        memory = available_memory()
+        which = f"that {_tightest_limit()} leaves"
     if size.memory_bytes > memory:
         (x0, x1), (z0, z1) = scene["domain"]["x"], scene["domain"]["z"]
         raise SceneError(
             f"resolution = {scene['resolution']:g}, depth = {scene['depth']:g} m, domain {x1 - x0:.3g} x "
             f"{z1 - z0:.3g} m: the run needs about {size_text(size.memory_bytes)} of memory ({size.lattice_cells:.3g} "
             f"lattice cells at dx = depth/resolution = {size.dx:.3g} m, about {size.particles:.3g} particles), "
-            f"more than the {size_text(memory)} available; lower 'resolution' or shrink 'domain'"
+            f"more than the {size_text(memory)} {which}; lower 'resolution' or shrink 'domain'"
         )
     if out is not None:
         import shutil
@@ -611,11 +661,13 @@ def check_problem_size(scene: Scene, out: str | os.PathLike | None = None, memor
             free = shutil.disk_usage(probe).free
         except OSError:
             free = None
-        if free is not None and size.output_bytes > free:
+        reserve = _reserve_bytes(size)   # the run's own reserve file, kept for closing after a full disk
+        if free is not None and size.output_bytes + reserve > free:
             raise SceneError(
                 f"output_interval = {scene['output_interval']:g} s: {size.frames:,} frames of about "
-                f"{size.particles:,} particles need about {size_text(size.output_bytes)} in {out}, more than the "
-                f"{size_text(free)} free there; raise 'output_interval', shorten 't_end' or write elsewhere"
+                f"{size.particles:,} particles need about {size_text(size.output_bytes)} in {out}, and the run "
+                f"keeps {size_text(reserve)} in reserve, more than the {size_text(free)} free there; raise "
+                f"'output_interval', shorten 't_end' or write elsewhere"
             )
     return size
 

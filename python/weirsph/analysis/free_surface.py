@@ -48,6 +48,7 @@ import math
 import numpy as np
 
 from .. import core
+from .. import portable as pm
 from ..compile import Grid
 from .estimators import FLUID_KINDS, water
 
@@ -124,7 +125,7 @@ def marrone_eigenvalue(x, z, vol, dx, pairs=None):
     # nu = -B^-1 g (B symmetric), with B^-1 = [[bzz, -bxz], [-bxz, bxx]] / det
     nu_x = np.where(ok, -(bzz * gx - bxz * gz) / np.where(ok, det, 1.0), -gx)
     nu_z = np.where(ok, -(-bxz * gx + bxx * gz) / np.where(ok, det, 1.0), -gz)
-    norm = np.hypot(nu_x, nu_z)
+    norm = pm.hypot(nu_x, nu_z)
     nx = np.where(norm > 0, nu_x / np.where(norm > 0, norm, 1.0), 0.0)
     nz = np.where(norm > 0, nu_z / np.where(norm > 0, norm, 1.0), 0.0)
     return lam, nx, nz, pairs
@@ -161,9 +162,9 @@ def free_surface_particles(x, z, vol, dx, solids=(), pairs=None):
     sel = cand[i]
     ii, jj = i[sel], j[sel]
     rx, rz = x[jj] - x[ii], z[jj] - z[ii]
-    r = np.hypot(rx, rz)
+    r = pm.hypot(rx, rz)
     tx, tz = rx - h * nx[ii], rz - h * nz[ii]          # x_j - T
-    far = (r >= math.sqrt(2.0) * h) & (np.hypot(tx, tz) < h)
+    far = (r >= math.sqrt(2.0) * h) & (pm.hypot(tx, tz) < h)
     near = (r < math.sqrt(2.0) * h) & (np.abs(-nz[ii] * tx + nx[ii] * tz) + np.abs(nx[ii] * tx + nz[ii] * tz) < h)
     occupied = np.zeros(x.size, dtype=bool)
     occupied[ii[far | near]] = True
@@ -313,8 +314,10 @@ def _bin_values(X, Z, Xb, window, min_spread):
             continue
         xs, zs = X[m] - xc, Z[m]
         if xs.size >= 2 and np.ptp(xs) >= min_spread:
-            slope, icpt = np.polyfit(xs, zs, 1)
-            out[k] = icpt
+            # the least-squares line's value at xc, by NumPy's adds (no LAPACK, whose
+            # kernels, and so bits, depend on the CPU: the probes sample this in a run)
+            xm, zm = xs.mean(), zs.mean()
+            out[k] = zm - xm * ((xs - xm) * (zs - zm)).sum() / ((xs - xm) * (xs - xm)).sum()
         else:
             out[k] = zs.mean()
     return out

@@ -9,10 +9,10 @@ digests hold: change nothing here without updating them on purpose.
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
+from .. import portable as pm
 from ..core import KAPPA  # kernel support radius in units of d (METHOD §2), from fortran/kernel.f90
 
 __all__ = ["KAPPA", "shepard", "shepard_grid"]
@@ -64,10 +64,12 @@ def shepard(x, z, values, vol, x0, z_points, dx, mask=None):
     xs, zs, vs = x[sel], z[sel], vol[sel]
     fs = vals[sel]
     r2 = (xs[None, :] - x0) ** 2 + (zs[None, :] - zp[:, None]) ** 2
-    W = np.where(r2 < h * h, np.exp(-r2 / (dx * dx)) - math.exp(-(KAPPA**2)), 0.0)
+    # the kernel by weirsph.portable's exp and the sums by NumPy's adds, not BLAS: the probes
+    # sample these during a run, and their bits must not depend on the machine
+    W = np.where(r2 < h * h, pm.exp(-r2 / (dx * dx)) - pm.exp(-KAPPA * KAPPA), 0.0)
     WV = W * vs[None, :]
     den = WV.sum(axis=1)
-    num = WV @ fs
+    num = (WV * fs[None, :]).sum(axis=1) if fs.ndim == 1 else (WV[:, :, None] * fs[None, :, :]).sum(axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
         if num.ndim == 2:
             out = np.where(den[:, None] > 0, num / den[:, None], np.nan)
@@ -78,7 +80,7 @@ def shepard(x, z, values, vol, x0, z_points, dx, mask=None):
 
 def kernel_integral(dx: float) -> float:
     """Integral of the truncated kernel W (without phi) over the plane [m^2]."""
-    return math.pi * dx * dx * (1.0 - (1.0 + KAPPA**2) * math.exp(-(KAPPA**2)))
+    return pm.PI * dx * dx * (1.0 - (1.0 + KAPPA * KAPPA) * pm.exp(-KAPPA * KAPPA))
 
 
 def shepard_grid(x, z, values, vol, x_grid, z_grid, dx):

@@ -212,7 +212,7 @@ class TailwaterOutflow(Effect):
         px, pz = store.x[near], store.z[near]
         if px.size:
             d2 = (X[:, None] - px[None, :]) ** 2 + (Z[:, None] - pz[None, :]) ** 2
-            empty = d2.min(axis=1) > (0.9 * dx) ** 2
+            empty = d2.min(axis=1) > (0.9 * dx) * (0.9 * dx)
         else:
             empty = np.ones(X.size, dtype=bool)
         if empty.any():

@@ -86,6 +86,12 @@ class RunDirectory:
         if path.exists() and not path.is_dir():
             raise RunDirectoryError(f"{path}: exists and is not a directory")
         path.mkdir(parents=True, exist_ok=True)
+        for name in RUN_FILES:   # a run file's name taken by a directory or a device: not a run, not ours to replace
+            p = path / name
+            if (p.exists() or p.is_symlink()) and not p.is_file():
+                what = "a directory" if p.is_dir() else "not a regular file"
+                raise RunDirectoryError(f"{p} is {what}, not a run's file: weirsph neither reads nor replaces it "
+                                        f"(not even with --overwrite); move it away or give another --out")
         lock = path / LOCK
         me = f"pid={os.getpid()}\nhost={socket.gethostname()}\n"
         for attempt in range(2):

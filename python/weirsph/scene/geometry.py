@@ -29,6 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
+from .. import portable as pm
+
 __all__ = ["Rect", "Solid", "RectSolid", "PolygonSolid", "FluidShape", "solids_of", "plate_rect", "backing",
            "polygon_area", "FluidReach", "lattice_axes", "narrowest_width", "boundary_layers", "ring_points",
            "solid_union", "CORNER_ANGLE", "outline_points", "ARC_SAGITTA", "ogee_outline", "wes_crest_z",
@@ -188,7 +190,7 @@ def narrowest_width(geom, dx: float) -> float:
 
     def loses(r):
         kept = geom.buffer(-r, join_style="mitre", mitre_limit=10.0).buffer(r, join_style="mitre", mitre_limit=10.0)
-        return area - kept.intersection(geom).area > 1e-3 * (2 * r) ** 2 + 1e-9 * area
+        return area - kept.intersection(geom).area > 1e-3 * (2 * r) * (2 * r) + 1e-9 * area
 
     step = 0.0625 * dx
     r = step
@@ -219,14 +221,14 @@ def outline_points(points, arcs=None) -> list[tuple[float, float]]:
             continue
         xc, zc, turn = by_edge[k]
         (x0, z0), (x1, z1) = pts[k], pts[(k + 1) % n]
-        r = math.hypot(x0 - xc, z0 - zc)
-        a0, a1 = math.atan2(z0 - zc, x0 - xc), math.atan2(z1 - zc, x1 - xc)
-        sweep = (a1 - a0) % (2 * math.pi) if turn > 0 else -((a0 - a1) % (2 * math.pi))
-        step = 2.0 * math.acos(1.0 - ARC_SAGITTA)
+        r = pm.hypot(x0 - xc, z0 - zc)
+        a0, a1 = pm.atan2(z0 - zc, x0 - xc), pm.atan2(z1 - zc, x1 - xc)
+        sweep = (a1 - a0) % (2 * pm.PI) if turn > 0 else -((a0 - a1) % (2 * pm.PI))
+        step = 2.0 * pm.acos(1.0 - ARC_SAGITTA)
         m = max(1, int(math.ceil(abs(sweep) / step)))
         for j in range(1, m):
             a = a0 + sweep * j / m
-            out.append((xc + r * math.cos(a), zc + r * math.sin(a)))
+            out.append((xc + r * pm.cos(a), zc + r * pm.sin(a)))
     return out
 
 
@@ -244,7 +246,7 @@ def wes_crest_z(x, design_head):
     """Height of the WES crest's downstream quadrant below its apex at x >= 0 from it [m],
     y = x^1.85 / (2 Hd^0.85) (returned as -y, a height)."""
     x = np.asarray(x, dtype=float)
-    return -np.maximum(x, 0.0) ** WES_EXPONENT / (WES_K * design_head ** (WES_EXPONENT - 1.0))
+    return -pm.power(np.maximum(x, 0.0), WES_EXPONENT) / (WES_K * pm.power(design_head, WES_EXPONENT - 1.0))
 
 
 def wes_upstream(hd: float):
@@ -261,7 +263,7 @@ def wes_upstream(hd: float):
             centre = (px + (cx - px) * r / r_prev, pz + (cz - pz) * r / r_prev)
         centres.append(centre)
         x = x_end * hd
-        ends.append((x, centre[1] + math.sqrt(max(r * r - (x - centre[0]) ** 2, 0.0))))
+        ends.append((x, centre[1] + math.sqrt(max(r * r - (x - centre[0]) * (x - centre[0]), 0.0))))
     return ends, centres
 
 
@@ -278,11 +280,11 @@ def ogee_outline(crest, design_head: float, height: float, toe_radius: float):
     n, K = WES_EXPONENT, WES_K
 
     def slope(x):  # -dz/dx of the downstream curve
-        return n * x ** (n - 1.0) / (K * hd ** (n - 1.0))
+        return n * pm.power(x, n - 1.0) / (K * pm.power(hd, n - 1.0))
 
     def gap(x):    # height of the curve above where a toe arc tangent to it at x would meet the floor
-        th = math.atan(slope(x))
-        return float(wes_crest_z(x, hd)) - (floor + rt * (1.0 - math.cos(th)))
+        th = pm.atan(slope(x))
+        return float(wes_crest_z(x, hd)) - (floor + rt * (1.0 - pm.cos(th)))
 
     lo, hi = 0.0, hd
     while gap(hi) > 0:
@@ -298,7 +300,7 @@ def ogee_outline(crest, design_head: float, height: float, toe_radius: float):
     while x < x_t:
         xm = x + 1e-3 * hd
         s = slope(xm)
-        kappa = (n - 1.0) * s / xm / (1.0 + s * s) ** 1.5
+        kappa = (n - 1.0) * s / xm / ((1.0 + s * s) * math.sqrt(1.0 + s * s))
         step = min(0.05 * hd, math.sqrt(8.0 * tol / kappa)) / math.sqrt(1.0 + s * s)
         x = min(x + step, x_t)
         xs.append(x)
@@ -312,8 +314,8 @@ def ogee_outline(crest, design_head: float, height: float, toe_radius: float):
     arcs.sort()
     points += down
     if rt > 0:
-        th = math.atan(slope(x_t))
-        cx = xc + x_t + rt * math.sin(th)
+        th = pm.atan(slope(x_t))
+        cx = xc + x_t + rt * pm.sin(th)
         arcs.append([len(points) - 1, cx, zc + floor + rt, 1])
         points.append((cx, zc + floor))
     return [list(p) for p in points], arcs
@@ -406,11 +408,11 @@ def ring_points(ring, dx: float) -> np.ndarray:
         return xy
     nxt = np.roll(xy, -1, axis=0) - xy
     prv = xy - np.roll(xy, 1, axis=0)
-    ang = np.degrees(np.abs(np.arctan2(prv[:, 0] * nxt[:, 1] - prv[:, 1] * nxt[:, 0],
-                                       (prv * nxt).sum(axis=1))))
+    ang = np.degrees(np.abs(pm.atan2(prv[:, 0] * nxt[:, 1] - prv[:, 1] * nxt[:, 0],
+                                     prv[:, 0] * nxt[:, 0] + prv[:, 1] * nxt[:, 1])))
     corners = np.flatnonzero(ang > CORNER_ANGLE)
     closed = np.vstack([xy, xy[:1]])
-    seg = np.hypot(*np.diff(closed, axis=0).T)
+    seg = pm.hypot(*np.diff(closed, axis=0).T)
     s_at = np.concatenate([[0.0], np.cumsum(seg)])       # arc length at each vertex
     total = s_at[-1]
     if total <= 0:
@@ -460,7 +462,7 @@ def bevelled_plate_points(data: dict, plate: dict) -> list[list[float]]:
     r = plate_rect(data, plate)
     dx = data["depth"] / data["resolution"]
     run = (r.x1 - r.x0) - dx
-    drop = run / math.tan(math.radians(plate["bevel"]))
+    drop = run / pm.tan(math.radians(plate["bevel"]))
     return [[r.x0, r.z0], [r.x0, r.z1], [r.x0 + dx, r.z1], [r.x1, r.z1 - drop], [r.x1, r.z0]]
 
 

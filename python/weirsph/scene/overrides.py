@@ -30,6 +30,9 @@ def set_key(data: dict, key: str, value) -> None:
         m = re.fullmatch(r"([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?", part)
         if m is None:
             raise SceneError(f"key '{key}': {part!r} is not a key name (write name or name[index])")
+        if isinstance(node, list) and node and all(isinstance(item, dict) for item in node):
+            raise SceneError(f"key '{key}': '{done}' is an array of {len(node)} table(s): name one by its "
+                             f"index, e.g. '{done}[0].{'.'.join(parts[k:])}'")
         if not isinstance(node, dict):
             shown = repr(node) if len(repr(node)) <= 60 else repr(node)[:57] + "..."
             raise SceneError(f"key '{key}': '{done}' is a value ({shown}), not a table")

@@ -149,10 +149,10 @@ def _check_geometry(data: dict) -> None:
             raise SceneError(f"{label}: extends outside the domain x = {data['domain']['x']}, z = {data['domain']['z']}")
         for s in solids:
             a = shape.overlap_area(s)
-            if a > (0.01 * dx) ** 2:
+            if a > (0.01 * dx) * (0.01 * dx):
                 raise SceneError(f"{label} overlaps {s.label} (overlap area {a:.3g} m^2): fluid may not start inside a wall")
         for ol, orr in blocks:
-            if r.overlap_area(orr) > (0.01 * dx) ** 2 and b["shape"] == "rectangle":
+            if r.overlap_area(orr) > (0.01 * dx) * (0.01 * dx) and b["shape"] == "rectangle":
                 raise SceneError(f"{label} overlaps {ol}: fluid blocks must not overlap")
         if b["pressure"] == "hydrostatic" and gnorm > 0 and b["surface"] is not None and b["surface"] < r.z0:
             raise SceneError(f"{label}: surface = {b['surface']} lies below the block's bottom z = {r.z0}")
@@ -206,9 +206,12 @@ def _check_wall_shapes(data: dict) -> None:
             _check_ogee(label, w)
             pts, arcs = wall_outline(w)
         else:
-            if not _polygon_points_ok(w) or ogee_keys:
-                raise SceneError(f"{label}: a polygon needs 'points' = [[x, z], ...] with at least 3 points (and no "
-                                 f"'x', 'z' or ogee keys)")
+            stray = [repr(k) for k in ("x", "z") if w[k] is not None] + [repr(k) for k in ogee_keys]
+            if stray:
+                raise SceneError(f"{label}: a polygon wall is drawn by its 'points' (and 'arcs') alone: remove "
+                                 f"{', '.join(stray)}")
+            if not _polygon_points_ok(w):
+                raise SceneError(f"{label}: a polygon needs 'points' = [[x, z], ...] with at least 3 points")
             pts, arcs = w["points"], w["arcs"]
             _check_arcs(label, pts, arcs)
         outline = outline_points(pts, arcs)
@@ -333,13 +336,11 @@ def _check_polygons(data: dict) -> None:
                 raise SceneError(f"{label}: a rectangle needs 'x' and 'z' (and no 'points')")
         else:
             pts = b["points"]
-            if (
-                pts is None
-                or b["x"] is not None
-                or b["z"] is not None
-                or len(pts) < 3
-                or any(vector2(p) if isinstance(p, list) else True for p in pts)
-            ):
+            stray = [k for k in ("x", "z") if b[k] is not None]
+            if stray:
+                raise SceneError(f"{label}: a polygon block is drawn by its 'points' alone: remove "
+                                 f"{' and '.join(repr(k) for k in stray)} (a rectangle's keys)")
+            if pts is None or len(pts) < 3 or any(vector2(p) if isinstance(p, list) else True for p in pts):
                 raise SceneError(f"{label}: a polygon needs 'points' = [[x, z], ...] with at least 3 points")
             if abs(polygon_area(pts)) <= 0:
                 raise SceneError(f"{label}: polygon points {pts} enclose no area")
@@ -450,7 +451,7 @@ def _check_tailwater(top: dict, outflow: dict, dx: float, x1: float) -> None:
     buf = Rect(outflow["x"], x1, bed, top_z)
     for sol in solids_of(top, None):
         a = sol.overlap_area(buf)
-        if a > (0.01 * dx) ** 2:
+        if a > (0.01 * dx) * (0.01 * dx):
             raise SceneError(f"outflow: the tailwater buffer x = [{outflow['x']:g}, {x1:g}] m, z = [{bed:g}, {top_z:g}] m "
                              f"overlaps {sol.label} (overlap area {a:.3g} m^2): water may not stand inside a wall")
 
