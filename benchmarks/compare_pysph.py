@@ -215,7 +215,7 @@ res = {
     "support": 3.0 * h, "max_abs_v": float(np.abs(np.r_[fluid.u, fluid.v]).max()),
     "max_rel_drho": float(np.abs(fluid.rho / rho0 - 1.0).max()),
 }
-with open(args.result, "w") as f:
+with open(args.result, "w", encoding="utf-8") as f:
     json.dump(res, f)
 '''
 
@@ -257,7 +257,7 @@ def install(venv: Path) -> None:
         (f"pysph=={PYSPH_VERSION} (compiles its Cython extensions: about 5 minutes on a quiet core)",
          [py, "-m", "pip", "install", "--no-build-isolation", f"pysph=={PYSPH_VERSION}"]),
     ]
-    with open(log, "a") as f:
+    with open(log, "a", encoding="utf-8") as f:
         for what, cmd in steps:
             print(f"install: {what} ... (log: {log})", file=sys.stderr, flush=True)
             t0 = time.perf_counter()
@@ -337,11 +337,11 @@ def run_pysph(venv: Path, workdir: Path, resolution: int, steps: int, warmup: in
     t0 = time.perf_counter()
     r = subprocess.run(cmd, env=env, cwd=workdir, capture_output=True, text=True)
     wall = time.perf_counter() - t0
-    (workdir / f"log_{resolution}_{tag}.txt").write_text(r.stdout + r.stderr)
+    (workdir / f"log_{resolution}_{tag}.txt").write_text(r.stdout + r.stderr, encoding="utf-8")
     if r.returncode != 0 or not result.exists():
         tail = "\n".join((r.stdout + r.stderr).splitlines()[-30:])
         raise RuntimeError(f"PySPH run failed (exit status {r.returncode}): {' '.join(cmd)}\n{tail}")
-    out = json.loads(result.read_text())
+    out = json.loads(result.read_text(encoding="utf-8"))
     out["process_seconds"] = wall
     expected = PYSPH_SWEEPS_PER_STEP[integrator] * steps
     if out["sweeps"] != expected:
@@ -397,7 +397,7 @@ def main() -> None:
         os.environ["OMP_NUM_THREADS"] = "1"  # before weirsph's OpenMP runtime starts; set_threads(1) as well
     workdir = a.workdir or Path(tempfile.mkdtemp(prefix="compare_pysph_"))
     workdir.mkdir(parents=True, exist_ok=True)
-    (workdir / "pysph_hydrostatic_tank.py").write_text(PYSPH_APP)
+    (workdir / "pysph_hydrostatic_tank.py").write_text(PYSPH_APP, encoding="utf-8")
     print(f"# PySPH {have} in {a.venv}; work directory {workdir}", file=sys.stderr)
 
     w_sweeps_per_step = {"rk4": 4, "symplectic": 2}[a.integrator]

@@ -10,7 +10,7 @@ from weirsph import builtin_scenes
 
 def builtin_table(name: str) -> dict:
     """A built-in scene as a plain table."""
-    return tomllib.loads(builtin_scenes()[name].read_text())
+    return tomllib.loads(builtin_scenes()[name].read_text(encoding="utf-8"))
 
 
 def tank() -> dict:

@@ -82,7 +82,7 @@ def test_scenes_lists_every_builtin():
     for line in lines:
         name, description = line.split(": ", 1)
         assert name in builtins
-        assert description == tomllib.loads(builtins[name].read_text())["description"]
+        assert description == tomllib.loads(builtins[name].read_text(encoding="utf-8"))["description"]
     assert sorted(line.split(":")[0] for line in lines) == sorted(builtins)
 
 
@@ -118,7 +118,7 @@ def test_run_progress_bar_only_when_asked(tmp_path):
 
 def test_unstable_run_exits_3(tmp_path):
     scene = tmp_path / "fountain.toml"
-    scene.write_text(FOUNTAIN)
+    scene.write_text(FOUNTAIN, encoding="utf-8")
     proc = run_cli("run", scene, "--out", tmp_path / "f", "--threads", "1", "--no-progress")
     assert proc.returncode == 3, proc.stdout + proc.stderr
     err = proc.stderr.strip().splitlines()
@@ -178,7 +178,7 @@ def test_scene_file_not_utf8_gives_exit_2(content, fragment, tmp_path, capsys):
     """A scene file in latin-1 or binary garbage: one line naming the file (issue 13; once a raw
     UnicodeDecodeError without the file's name, exit 1)."""
     path = tmp_path / "scene.toml"
-    path.write_bytes(content(weirsph.builtin_scenes()["hydrostatic_tank"].read_text()))
+    path.write_bytes(content(weirsph.builtin_scenes()["hydrostatic_tank"].read_text(encoding="utf-8")))
     d = tmp_path / "never"
     code = cli.main(["run", str(path), "--out", str(d)])
     err = capsys.readouterr().err.strip().splitlines()
@@ -270,7 +270,7 @@ def test_python_api_driver_script(tmp_path):
         e = result.series["E_pot"]
         drift = result.energy_drift()
         print("RESULT", len(e), e[0], 100 * drift[-1], len(result), result.status)
-    """))
+    """), encoding="utf-8")
     proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, env=ENV, timeout=120)
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.strip().splitlines()

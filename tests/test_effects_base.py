@@ -135,7 +135,7 @@ def test_no_effect_reaches_into_private_state_or_up_to_the_solver():
     nothing imports the solver (a higher layer)."""
     root = Path(effects.__file__).parent
     for path in sorted(root.glob("*.py")):
-        tree = ast.parse(path.read_text())
+        tree = ast.parse(path.read_text(encoding="utf-8"))
         for node in ast.walk(tree):
             if isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__"):
                 owner = node.value

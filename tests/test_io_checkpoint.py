@@ -86,7 +86,7 @@ def assert_same_run(ref: Path, other: Path) -> None:
         assert {k: _bits(v) for k, v in a["parameters"].attrs.items()} == {
             k: _bits(v) for k, v in b["parameters"].attrs.items()}
         assert a["scene"].attrs["resolved_toml"] == b["scene"].attrs["resolved_toml"]
-    assert (ref / "run.xdmf").read_text() == (other / "run.xdmf").read_text()
+    assert (ref / "run.xdmf").read_text(encoding="utf-8") == (other / "run.xdmf").read_text(encoding="utf-8")
     ca, cb = checkpoint.load(ref), checkpoint.load(other)
     assert ca.reason == cb.reason == "end"
     assert (ca.n, ca.capacity) == (cb.n, cb.capacity)
@@ -103,7 +103,7 @@ def assert_same_run(ref: Path, other: Path) -> None:
 
 def _n_frames_on_disk(out: Path) -> int:
     try:
-        return (out / "run.xdmf").read_text().count('<Grid Name="frame')
+        return (out / "run.xdmf").read_text(encoding="utf-8").count('<Grid Name="frame')
     except FileNotFoundError:
         return 0
 
@@ -403,7 +403,7 @@ def test_effect_states_round_trip_and_continue_bitwise(tmp_path):
 # ---------------------------------------------------------------------------- instability
 def test_an_unstable_run_keeps_its_frames_and_its_last_good_state(tmp_path):
     scene = tmp_path / "fountain.toml"
-    scene.write_text(FOUNTAIN)
+    scene.write_text(FOUNTAIN, encoding="utf-8")
     out = tmp_path / "f"
     proc = run_cli("run", scene, "--out", out, "--threads", "1", "--no-progress")
     assert proc.returncode == 3, proc.stderr

@@ -179,7 +179,7 @@ def test_xdmf_index_matches_the_datasets(tank_run):
 # ---------------------------------------------------------------------------- interruption
 def _frames_in_index(out: Path) -> int:
     try:
-        return (out / "run.xdmf").read_text().count('<Grid Name="frame')
+        return (out / "run.xdmf").read_text(encoding="utf-8").count('<Grid Name="frame')
     except FileNotFoundError:
         return 0
 
@@ -261,9 +261,9 @@ def test_bad_scene_leaves_an_existing_run_untouched(tank_run, tmp_path):
     shutil.copytree(src, out)
     before = {name: _digest(out / name) for name in ("run.h5", "run.xdmf")}
     overlapping = tmp_path / "overlap.toml"
-    text = weirsph.builtin_scenes()["hydrostatic_tank"].read_text()
-    overlapping.write_text(text.replace("z = [0.0, 0.5]              # [m]", "z = [-0.1, 0.5]"))
-    assert overlapping.read_text() != text
+    text = weirsph.builtin_scenes()["hydrostatic_tank"].read_text(encoding="utf-8")
+    overlapping.write_text(text.replace("z = [0.0, 0.5]              # [m]", "z = [-0.1, 0.5]"), encoding="utf-8")
+    assert overlapping.read_text(encoding="utf-8") != text
     cases = [
         (["hydrostatic_tank", "--set", "resolution=abc"], ["key 'resolution' = 'abc'", "wrong type"]),
         (["hydrostatic_tank", "--set", "resolution=2"], ["thickness 0.2 m"]),
@@ -284,7 +284,7 @@ def test_bad_scene_leaves_an_existing_run_untouched(tank_run, tmp_path):
 def test_plot_refuses_files_that_are_not_runs(tmp_path):
     text = tmp_path / "text" / "run.h5"
     text.parent.mkdir()
-    text.write_text("this is not HDF5\n")
+    text.write_text("this is not HDF5\n", encoding="utf-8")
     foreign = tmp_path / "foreign.h5"
     with h5py.File(foreign, "w") as f:
         f.create_dataset("data", data=np.arange(5))

@@ -86,9 +86,9 @@ def test_a_stale_lock_is_taken_over(tmp_path):
     """A lock whose process is gone (a run killed with SIGKILL) does not block the directory."""
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
     pid = int(dead.stdout)
-    tmp_path.joinpath(LOCK).write_text(f"pid={pid}\nhost={os.uname().nodename}\n")
+    tmp_path.joinpath(LOCK).write_text(f"pid={pid}\nhost={os.uname().nodename}\n", encoding="utf-8")
     claim = RunDirectory.claim(tmp_path)
-    assert f"pid={os.getpid()}" in (tmp_path / LOCK).read_text()
+    assert f"pid={os.getpid()}" in (tmp_path / LOCK).read_text(encoding="utf-8")
     claim.release()
     assert not (tmp_path / LOCK).exists()
 
@@ -248,6 +248,71 @@ def test_a_full_disk_ends_the_run_with_its_cause(small_disk):
     assert weirsph.Result(out).status == "complete"
 
 
+def test_a_disk_filled_by_a_racing_writer_ends_the_run_cleanly_every_time(small_disk):
+    """Another process fills the disk while the run writes (16 KiB blocks until the disk is
+    full, started at a different moment after the first frame each time): every time exit 1
+    with one line, run.h5 readable with status 'failed', a checkpoint of the last good state
+    that resumes once space is back (before: 3 of 12 tries wrote the message and died of
+    SIGSEGV in HDF5's clean-up, when the filler took the reserve freed for closing)."""
+    import random
+
+    pick = random.Random(12)
+    for trial in range(8):
+        out = small_disk / f"r{trial}"
+        proc = start_cli("run", *TANK, "--set", "t_end=0.5", "--set", "output_interval=0.005", "--out", out,
+                         "--checkpoint-every", "100")
+        wait_for_frames(out, 1, proc)
+        time.sleep(pick.uniform(0.0, 0.3))
+        filler = small_disk / "filler"
+        with open(filler, "wb", buffering=0) as f:
+            block = b"\1" * (16 << 10)
+            with pytest.raises(OSError):
+                while True:
+                    f.write(block)
+        stdout, stderr = proc.communicate(timeout=300)
+        assert proc.returncode == 1 and stderr.count("\n") == 1 and "Traceback" not in stderr, (trial, stderr)
+        assert "No space left on device" in stderr or "short write" in stderr, stderr
+        last = checkpoint.load(out)
+        assert status_of(out) == "failed" and last.reason == "failed"
+        st = (out / "run.h5").stat()
+        assert st.st_blocks * 512 - st.st_size < 64 << 10    # the room kept for closing given back
+        filler.unlink()
+        done = run_cli("resume", out, "--t-end", f"{last.t + 0.02:.6f}")
+        assert done.returncode == 0 and status_of(out) == "complete", (trial, done.stderr)
+        shutil.rmtree(out)
+
+
+def test_a_run_gives_back_the_room_it_kept(tmp_path):
+    """run.h5 keeps blocks allocated beyond its end while it is written (room for closing it
+    after a full disk); a finished run holds none of them."""
+    out = tmp_path / "r"
+    weirsph.run(weirsph.load_scene("hydrostatic_tank", resolution=10, t_end=0.05), out, quiet=True, progress=False)
+    st = (out / "run.h5").stat()
+    assert st.st_blocks * 512 - st.st_size < 64 << 10
+
+
+def test_without_fallocate_the_free_space_is_checked(tmp_path, monkeypatch):
+    """Where the file system cannot allocate beyond a file's end, a write the disk has no room
+    for is refused by the free space (statvfs) before HDF5 starts it, and the run's reserve is
+    freed at once for closing."""
+    from weirsph.io import output
+
+    monkeypatch.setattr(output, "_fallocate_beyond_end", lambda fd, off, n: False)
+    scene = weirsph.load_scene("hydrostatic_tank", resolution=10)
+    c = compile_scene(scene)
+    w = RunWriter(tmp_path, c, ["time"])
+    assert not w.keeps_room
+    freed = []
+    w.on_write_failure = lambda: freed.append(1)
+    real = os.statvfs
+    monkeypatch.setattr(os, "statvfs", lambda p: type("S", (), {"f_bavail": 1, "f_frsize": 4096})())
+    with pytest.raises(WriteFailed, match="No space left on device .*bytes free"):
+        w.append_series({"time": [0.0]})
+    assert w.broken and freed == [1]
+    monkeypatch.setattr(os, "statvfs", real)
+    w.close("failed")
+
+
 def test_no_room_to_start_is_refused(small_disk):
     fill(small_disk, leave=1 << 20)
     proc = run_cli("run", *TANK, "--set", "t_end=0.02", "--out", small_disk / "r")
@@ -378,12 +443,12 @@ def test_a_run_file_name_taken_by_a_directory_is_refused_plainly(tmp_path):
     replace it (before: exit 1 from the replacement); nothing in DIR is touched."""
     out = tmp_path / "D"
     (out / "run.h5").mkdir(parents=True)
-    (out / "run.h5" / "keep").write_text("mine")
+    (out / "run.h5" / "keep").write_text("mine", encoding="utf-8")
     for extra in ((), ("--overwrite",)):
         proc = run_cli("run", *TANK, "--set", "t_end=0.01", "--out", out, *extra)
         assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
         assert "run.h5 is a directory, not a run's file" in proc.stderr and "holds a run" not in proc.stderr
-    assert (out / "run.h5" / "keep").read_text() == "mine" and not (out / LOCK).exists()
+    assert (out / "run.h5" / "keep").read_text(encoding="utf-8") == "mine" and not (out / LOCK).exists()
 
 
 @pytest.mark.parametrize("name", sorted(weirsph.builtin_scenes()))

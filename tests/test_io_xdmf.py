@@ -126,7 +126,7 @@ def test_vtk_reads_every_frame_with_its_particles_and_fields(channel_run):
 # ---------------------------------------------------------------------------- cost per frame
 def _wchar() -> int:
     """Bytes this process has handed to write system calls (/proc/self/io)."""
-    with open("/proc/self/io") as f:
+    with open("/proc/self/io", encoding="utf-8") as f:
         return next(int(line.split()[1]) for line in f if line.startswith("wchar:"))
 
 

@@ -42,7 +42,7 @@ def modules() -> dict[str, Path]:
 
 def imports_of(name: str, path: Path, known: set[str]) -> set[str]:
     """The package's modules that module `name` imports."""
-    tree = ast.parse(path.read_text(), filename=str(path))
+    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
     is_package = path.name == "__init__.py"
     here = name.split(".") if is_package else name.split(".")[:-1]
     out = set()
@@ -155,6 +155,6 @@ def test_the_checker_sees_a_cycle_and_an_upward_arrow(tmp_path):
     assert layer("scene.schema") < layer("solver")
     pkg = tmp_path / "p"
     pkg.mkdir()
-    (pkg / "m.py").write_text("from .solver import x\nfrom weirsph.plots import y\n")
+    (pkg / "m.py").write_text("from .solver import x\nfrom weirsph.plots import y\n", encoding="utf-8")
     found = imports_of("scene.m", pkg / "m.py", {"scene.solver", "plots", "solver"})
     assert found == {"scene.solver", "plots"}

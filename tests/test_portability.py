@@ -82,7 +82,7 @@ def perturbing_libm(tmp_path_factory):
     if cc is None:
         pytest.skip("no C compiler to build the perturbing library (gfortran's Debian package brings gcc)")
     d = tmp_path_factory.mktemp("libm")
-    (d / "perturb.c").write_text(SHIM)
+    (d / "perturb.c").write_text(SHIM, encoding="utf-8")
     lib = d / "libperturb.so"
     subprocess.run([cc, "-O2", "-shared", "-fPIC", "-o", str(lib), str(d / "perturb.c"), "-ldl", "-lm"], check=True)
     return lib
@@ -138,7 +138,7 @@ def test_this_build_records_its_target_and_runs_here():
     from weirsph import _target
     assert _target.FEATURES == tuple(sorted(set(_target.FEATURES)))
     if Path("/proc/cpuinfo").exists():
-        flags = build_target.cpu_flags(Path("/proc/cpuinfo").read_text())
+        flags = build_target.cpu_flags(Path("/proc/cpuinfo").read_text(encoding="utf-8"))
         assert not build_target.missing_instructions(_target.FEATURES, flags)
 
 

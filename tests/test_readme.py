@@ -9,10 +9,10 @@ README = Path(__file__).resolve().parents[1] / "README.md"
 
 
 def test_readme_driver_script_runs(tmp_path):
-    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+    blocks = re.findall(r"```python\n(.*?)```", README.read_text(encoding="utf-8"), flags=re.S)
     assert blocks, "README has no python block"
     script = tmp_path / "driver.py"
-    script.write_text(blocks[0])
+    script.write_text(blocks[0], encoding="utf-8")
     out = subprocess.run(
         [sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=600,
         env={"OMP_NUM_THREADS": "1", "PATH": "/usr/bin:/bin"},

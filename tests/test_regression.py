@@ -199,7 +199,7 @@ def moments_differ(got: dict, ref: dict, tol: float = MOMENT_TOL) -> list[str]:
 
 
 def committed_moments() -> dict:
-    return json.loads(MOMENTS_FILE.read_text())
+    return json.loads(MOMENTS_FILE.read_text(encoding="utf-8"))
 
 
 #: digests with the store never re-ordered (cell_order_interval = 0), so the path without the
@@ -259,7 +259,7 @@ def test_moment_tolerance_passes_rounding_and_catches_a_change(case):
 def main(argv: list[str]) -> int:
     if "--moments" in argv:
         table = {case: moments(run_case(case)[0]) for case in sorted(CASES)}
-        MOMENTS_FILE.write_text(json.dumps(table, indent=1) + "\n")
+        MOMENTS_FILE.write_text(json.dumps(table, indent=1) + "\n", encoding="utf-8")
         print(f"wrote {MOMENTS_FILE}")
         return 0
     check = "--check" in argv

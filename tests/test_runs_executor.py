@@ -48,9 +48,9 @@ def test_an_existing_scheduler_is_used_unchanged(serial_sweep, tmp_path):
                        "--out", tmp_path, "--scheduler", cluster.scheduler_address, "--no-progress", timeout=300)
         assert proc.returncode == 0, proc.stdout + proc.stderr
         assert len(client.scheduler_info()["workers"]) == 1  # still there, not closed or scaled
-    with open(tmp_path / "summary.csv") as fh:
+    with open(tmp_path / "summary.csv", encoding="utf-8") as fh:
         rows = list(csv.DictReader(fh))
-    with open(serial_sweep.out / "summary.csv") as fh:
+    with open(serial_sweep.out / "summary.csv", encoding="utf-8") as fh:
         ref = list(csv.DictReader(fh))
     drop = ("wall_s",)
     assert [{k: v for k, v in r.items() if k not in drop} for r in rows] == \
@@ -94,19 +94,19 @@ def test_failing_run_is_reported_and_the_rest_finish(tmp_path):
         output_interval = 0.1
         [axes]
         "{FOUNTAIN}" = [[0.0, 0.0], [0.0, 4.0], [0.0, -0.1]]
-    """))
+    """), encoding="utf-8")
     out = tmp_path / "out"
     proc = run_cli("sweep", sweep, "--out", out, "--workers", "2", "--no-progress", timeout=300)
     assert proc.returncode == 4, proc.stdout + proc.stderr
     assert "Traceback" not in proc.stderr
     assert "1 of 3 runs failed" in proc.stderr
-    with open(out / "summary.csv") as fh:
+    with open(out / "summary.csv", encoding="utf-8") as fh:
         rows = {r[FOUNTAIN]: r for r in csv.DictReader(fh)}
     assert rows["0,4"]["status"] == "unstable" and "left the domain" in rows["0,4"]["error"]
     for ok in ("0,0", "0,-0.1"):
         assert rows[ok]["status"] == "complete" and rows[ok]["error"] == ""
         assert abs(float(rows[ok]["time_s"]) - 0.3) < 1e-9
-    assert "unstable" in (out / "summary.md").read_text()
+    assert "unstable" in (out / "summary.md").read_text(encoding="utf-8")
     # restarted: the failed run is tried again, the finished ones are not
     proc = run_cli("sweep", sweep, "--out", out, "--serial", "--no-progress", timeout=300)
     assert proc.returncode == 4

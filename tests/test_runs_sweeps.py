@@ -18,7 +18,7 @@ def test_summary_table_and_plot(serial_sweep):
     out = serial_sweep.out
     names = sorted(p.name for p in serial_sweep.files)
     assert names == ["summary.csv", "summary.md", "summary.png"]
-    with open(out / "summary.csv") as fh:
+    with open(out / "summary.csv", encoding="utf-8") as fh:
         rows = list(csv.DictReader(fh))
     assert [r["run"] for r in rows] == [
         "resolution=10_hydrostatic_correction=true", "resolution=10_hydrostatic_correction=false",
@@ -26,7 +26,7 @@ def test_summary_table_and_plot(serial_sweep):
     ]
     assert all(r["status"] == "complete" and r["error"] == "" for r in rows)
     assert {"resolution", "hydrostatic_correction", "steps", "particles", "wall_s", "drift_percent"} <= rows[0].keys()
-    md = (out / "summary.md").read_text().splitlines()
+    md = (out / "summary.md").read_text(encoding="utf-8").splitlines()
     assert md[2].startswith("| run | resolution | hydrostatic_correction | status |") and len(md) == 4 + 4
     assert (out / "summary.png").read_bytes()[:8] == PNG_MAGIC
     # the correction keeps the tank's E_pot put: the table shows it
@@ -45,13 +45,13 @@ def test_sweep_file_and_command_line_agree(tmp_path):
         resolution = [10, 12]
         [axes.effects]
         wall_repulsion = [true, false]
-    """))
+    """), encoding="utf-8")
     a = run_cli("sweep", sweep, "--out", tmp_path / "a", "--serial")
     b = run_cli("sweep", "hydrostatic_tank", "--axis", "resolution=10,12", "--axis", "effects.wall_repulsion=true,false",
                 "--zip", "--set", "t_end=0.02", "--out", tmp_path / "b", "--serial")
     assert a.returncode == 0 and b.returncode == 0, a.stderr + b.stderr
-    ra = (tmp_path / "a" / "summary.csv").read_text().splitlines()
-    rb = (tmp_path / "b" / "summary.csv").read_text().splitlines()
+    ra = (tmp_path / "a" / "summary.csv").read_text(encoding="utf-8").splitlines()
+    rb = (tmp_path / "b" / "summary.csv").read_text(encoding="utf-8").splitlines()
     assert len(ra) == 3 and ra[0] == rb[0]
     assert [r.split(",")[:4] for r in ra] == [r.split(",")[:4] for r in rb]
     assert ra[1].startswith("resolution=10_effects.wall_repulsion=true,10,true,complete")

@@ -31,12 +31,12 @@ def test_cells():
 
 def test_write_tables(tmp_path):
     csv_path, md_path = table.write_tables(ROWS, tmp_path / "out", ["run", "x", "status"], title="T")
-    with open(csv_path) as fh:
+    with open(csv_path, encoding="utf-8") as fh:
         rows = list(csv.reader(fh))
     assert rows[0] == ["run", "x", "status", "q", "v", "ok", "error"]
     assert rows[1] == ["a", "1.0", "complete", "0.123456789", "", "", ""]
     assert rows[2] == ["b", "2.0", "unstable", "nan", "0,4", "false", "blew up | at t = 1 second line"]
-    md = md_path.read_text().splitlines()
+    md = md_path.read_text(encoding="utf-8").splitlines()
     assert md[:2] == ["# T", ""]
     assert md[2] == "| run | x | status | q | v | ok | error |" and md[3] == "|" + "---|" * 7
     assert md[4] == "| a | 1 | complete | 0.1235 |  |  |  |"

@@ -31,7 +31,7 @@ def tiny(tmp_path_factory):
 
 
 def _csv(path):
-    with open(path) as fh:
+    with open(path, encoding="utf-8") as fh:
         return list(csv.DictReader(fh))
 
 
@@ -70,7 +70,7 @@ def test_tiny_study_writes_one_row_per_run_with_its_settings_and_error(tiny):
 
 
 def test_tiny_study_markdown_marks_the_front_and_states_t_star(tiny):
-    md = (tiny.out / "study.md").read_text()
+    md = (tiny.out / "study.md").read_text(encoding="utf-8")
     assert md == tiny.markdown
     assert "t* = 0.5" in md and "Pareto front" in md
     table = [line for line in md.splitlines() if line.startswith("| ") and not line.startswith("| H/dx")]
@@ -251,7 +251,7 @@ def test_weir_and_drain_cases_end_to_end(tmp_path, monkeypatch):
     assert 0 < got[("drain", "head_rms_m")]["value"] < 0.05
     rows = _csv(tmp_path / "study.csv")
     assert [(r["case"], r["metric"]) for r in rows] == list(got)
-    md = (tmp_path / "study.md").read_text()
+    md = (tmp_path / "study.md").read_text(encoding="utf-8")
     assert "Sharp-crested weir" in md and "Draining tank" in md and "t* =" not in md
     assert (tmp_path / "study.png").read_bytes()[:8] == PNG_MAGIC
 

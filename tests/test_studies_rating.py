@@ -50,7 +50,7 @@ def test_rating_curve_command(tmp_path):
     assert "| h0/w target | h0/w | h0/dx |" in proc.stdout
     assert "not steady at t_end" in proc.stdout
     assert (out / "rating_curve.png").read_bytes()[:8] == PNG_MAGIC
-    with open(out / "summary.csv") as fh:
+    with open(out / "summary.csv", encoding="utf-8") as fh:
         rows = list(csv.DictReader(fh))
     assert [float(r["h0/w_target"]) for r in rows] == [1.0, 1.5]
     for r in rows:

@@ -24,10 +24,10 @@ def test_a_tiny_validation_writes_its_table_and_figure(tmp_path):
     assert speed["reference"] == pytest.approx(2 * math.sqrt(9.81 * 0.3))
     assert speed["error"] == pytest.approx(speed["weirsph"] / speed["reference"] - 1)
     assert 0 < rows[1]["weirsph"] < rows[0]["weirsph"] < 0.3  # RMS below the largest, both finite
-    with open(tmp_path / "validation.csv") as fh:
+    with open(tmp_path / "validation.csv", encoding="utf-8") as fh:
         table = list(csv.DictReader(fh))
     assert len(table) == 3 and float(table[0]["weirsph"]) == pytest.approx(rows[0]["weirsph"])
-    assert "dam_break_ritter" in (tmp_path / "validation.md").read_text()
+    assert "dam_break_ritter" in (tmp_path / "validation.md").read_text(encoding="utf-8")
     assert (tmp_path / "dam_break_ritter.png").stat().st_size > 1000
     again = V.run_validation(tmp_path, cases=["dam_break_ritter"], resolutions={"dam_break_ritter": [6]},
                              serial=True, progress=False)

@@ -216,7 +216,7 @@ def test_constants_agree():
     assert core.no_plates()[1].shape == (4, core.MAX_THIN_PLATES)
     package = Path(core.__file__).parent
     literal = re.compile(r"^\s*(KAPPA|MAX_THIN_PLATES)\s*(:[^=]*)?=\s*[0-9]", re.MULTILINE)
-    restated = [str(p.relative_to(package)) for p in package.rglob("*.py") if literal.search(p.read_text())]
+    restated = [str(p.relative_to(package)) for p in package.rglob("*.py") if literal.search(p.read_text(encoding="utf-8"))]
     assert restated == [], restated
     assert compile.KAPPA is core.KAPPA and interpolate.KAPPA is core.KAPPA
 

@@ -57,7 +57,7 @@ def refuse_foreign_build(target=None, cpuinfo: str | None = None) -> None:
             return
     if cpuinfo is None:
         try:
-            cpuinfo = Path("/proc/cpuinfo").read_text()
+            cpuinfo = Path("/proc/cpuinfo").read_text(encoding="utf-8")
         except OSError:
             return
     flags = cpu_flags(cpuinfo)

@@ -387,7 +387,7 @@ def _cmd_scenes(args) -> int:
 
     for name, path in sorted(builtin_scenes().items()):
         try:
-            description = tomllib.loads(path.read_text()).get("description", "")
+            description = tomllib.loads(path.read_text(encoding="utf-8")).get("description", "")
         except (OSError, tomllib.TOMLDecodeError) as e:  # a broken install, not the user's fault
             description = f"(unreadable: {e})"
         print(f"{name}: {description}")
@@ -548,8 +548,18 @@ def _fail(message: str, code: int) -> int:
     return code
 
 
+def _printable_anywhere() -> None:
+    """A terminal or pipe whose locale cannot encode a character the messages use (the
+    scenes' and studies' "§", an ASCII locale without Python's UTF-8 mode) gets it escaped,
+    not a UnicodeEncodeError in place of the message."""
+    for stream in (sys.stdout, sys.stderr):
+        if hasattr(stream, "reconfigure") and (stream.encoding or "").lower().replace("-", "") != "utf8":
+            stream.reconfigure(errors="backslashreplace")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``weirsph`` console script; returns the exit status."""
+    _printable_anywhere()
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

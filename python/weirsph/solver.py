@@ -600,19 +600,19 @@ def memory_limits() -> dict[str, float]:
     the cgroup's memory.max and the address-space limit (``ulimit -v``), each that applies."""
     out = {}
     try:
-        out["available memory (MemAvailable)"] = meminfo_available(Path("/proc/meminfo").read_text())
+        out["available memory (MemAvailable)"] = meminfo_available(Path("/proc/meminfo").read_text(encoding="utf-8"))
     except OSError:
         pass
     try:
-        out["the cgroup's memory limit (memory.max)"] = cgroup_room(Path("/sys/fs/cgroup/memory.max").read_text(),
-                                                                    Path("/sys/fs/cgroup/memory.current").read_text())
+        out["the cgroup's memory limit (memory.max)"] = cgroup_room(Path("/sys/fs/cgroup/memory.max").read_text(encoding="utf-8"),
+                                                                    Path("/sys/fs/cgroup/memory.current").read_text(encoding="utf-8"))
     except (OSError, ValueError):
         pass
     try:
         import resource
 
         soft = resource.getrlimit(resource.RLIMIT_AS)[0]
-        status = Path("/proc/self/status").read_text() if Path("/proc/self/status").exists() else ""
+        status = Path("/proc/self/status").read_text(encoding="utf-8") if Path("/proc/self/status").exists() else ""
         out["the address-space limit (ulimit -v)"] = address_space_room(soft, status)
     except (ImportError, OSError, ValueError):
         pass
@@ -802,7 +802,9 @@ class _Loop:
         self.claim = claim
         self.write_failed = False
         if claim is not None:
-            writer.on_write_failure = claim.free_reserve
+            # run.h5 keeps its own closing room where the file system can (RunWriter._room);
+            # elsewhere the reserve is freed at once for it
+            writer.on_write_failure = lambda: writer.keeps_room or claim.free_reserve()
         self.on_progress = on_progress
         self.writer = writer
         self.every = checkpoint_every
@@ -828,8 +830,14 @@ class _Loop:
 
     def save(self, ckpt) -> None:
         self.writer.sync()  # the rows the checkpoint counts are on disk before it is
+        # after a failed write the last good state goes through the reserve's blocks: the
+        # disk is full, and space freed now could be taken by whatever filled it
+        into = self.claim.fill_reserve if self.write_failed and self.claim is not None else None
         try:
-            checkpoint.save(self.writer.dir, ckpt)
+            if into is None:
+                checkpoint.save(self.writer.dir, ckpt)
+            else:
+                checkpoint.save(self.writer.dir, ckpt, into=into)
         except OSError as e:
             checkpoint.discard_temporary(self.writer.dir)
             raise WriteFailed(f"{self.writer.dir}: writing checkpoint.h5 failed: {e.strerror or e}") from e
@@ -947,8 +955,8 @@ class _Loop:
             self.profile = self._profile(segment)
             try:
                 with guard.writing(raise_pending=False):  # a second signal must not cut the close short
-                    if self.write_failed or writer.broken:  # the reserve makes room to close the files
-                        if self.claim is not None:
+                    if self.write_failed or writer.broken:  # room to close the files
+                        if self.claim is not None and not writer.keeps_room:
                             self.claim.free_reserve()
                         writer.recover()
                     try:

@@ -27,6 +27,7 @@ the checkpoint, so nothing the killed run wrote after it is duplicated.
 
 from __future__ import annotations
 
+import io
 import math
 import os
 import tomllib
@@ -167,11 +168,31 @@ def restore(ckpt: Checkpoint, sim) -> None:
 
 
 # ---------------------------------------------------------------------------- save
-def save(directory: str | os.PathLike, ckpt: Checkpoint) -> Path:
-    """Write ``directory/checkpoint.h5`` atomically: temporary file, flush, fsync, rename."""
+def save(directory: str | os.PathLike, ckpt: Checkpoint, into=None) -> Path:
+    """Write ``directory/checkpoint.h5`` atomically: temporary file, flush, fsync, rename.
+
+    ``into(image, path)``, if given, takes the file's bytes instead and puts them at ``path``
+    (:meth:`weirsph.io.rundir.RunDirectory.fill_reserve`: into space set aside before the
+    disk filled)."""
     path = path_of(directory)
+    if into is not None:
+        image = io.BytesIO()
+        _write_checkpoint(image, ckpt)
+        into(image.getvalue(), path)
+        ckpt.path = path
+        return path
     tmp = _tmp_path(path)
-    with h5py.File(tmp, "w") as f:
+    _write_checkpoint(tmp, ckpt)
+    _fsync_file(tmp)  # after the close, which writes the last of the metadata
+    os.replace(tmp, path)
+    _fsync_directory(path.parent)
+    ckpt.path = path
+    return path
+
+
+def _write_checkpoint(target, ckpt: Checkpoint) -> None:
+    """The checkpoint's HDF5 file, at a path or into a binary file object."""
+    with h5py.File(target, "w") as f:
         f.attrs["format"] = FORMAT
         f.attrs["version"] = VERSION
         f.attrs["run_id"] = ckpt.run_id
@@ -196,11 +217,6 @@ def save(directory: str | os.PathLike, ckpt: Checkpoint) -> Path:
         for name, state in ckpt.effects.items():
             _write_group(eff, name, state)
         f.flush()
-    _fsync_file(tmp)  # after the close, which writes the last of the metadata
-    os.replace(tmp, path)
-    _fsync_directory(path.parent)
-    ckpt.path = path
-    return path
 
 
 def _write_array(group, name: str, arr: np.ndarray) -> None:

@@ -54,6 +54,7 @@ that one write, see part of it; read it again.
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import re
 import uuid
@@ -71,6 +72,55 @@ FRAME_FIELDS = ("x", "z", "u", "w", "rho", "p", "kind")
 FRAME_BYTES = 6 * 8 + 4 + 2 * 8
 #: room kept free beyond a write's data for HDF5's metadata and the XDMF index
 ROOM_MARGIN = 256 << 10
+#: room run.h5 keeps allocated beyond its end for what closing it after a failed write takes
+#: (the frame or series block left in HDF5's caches, the metadata, the status)
+CLOSE_ROOM = 2 << 20
+#: fallocate(2)'s mode that allocates without changing the file's size
+FALLOC_FL_KEEP_SIZE = 1
+
+
+def _fallocate_beyond_end(fd: int, offset: int, length: int) -> bool:
+    """Allocate the file's blocks in [offset, offset + length) without changing its size
+    (Linux fallocate with FALLOC_FL_KEEP_SIZE): space then this file's alone, which no other
+    process can take.  False where the call or the file system does not support it; an
+    OSError (ENOSPC, EDQUOT) where there is no room."""
+    import ctypes
+    import errno as _errno
+
+    libc = _libc()
+    if libc is None:
+        return False
+    if libc.fallocate(ctypes.c_int(fd), ctypes.c_int(FALLOC_FL_KEEP_SIZE), ctypes.c_longlong(offset),
+                      ctypes.c_longlong(length)) == 0:
+        return True
+    e = ctypes.get_errno()
+    if e in (_errno.EOPNOTSUPP, _errno.ENOSYS, _errno.EINVAL, getattr(_errno, "ENOTSUP", _errno.EOPNOTSUPP)):
+        return False
+    raise OSError(e, os.strerror(e))
+
+
+def _mib(n: int) -> str:
+    return f"{n / 2**20:.2f} MiB"
+
+
+_LIBC = []
+
+
+def _libc():
+    if not _LIBC:
+        import ctypes
+        import sys
+
+        lib = None
+        if sys.platform.startswith("linux"):
+            try:
+                lib = ctypes.CDLL(None, use_errno=True)
+                lib.fallocate.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_longlong, ctypes.c_longlong]
+                lib.fallocate.restype = ctypes.c_int
+            except (OSError, AttributeError):
+                lib = None
+        _LIBC.append(lib)
+    return _LIBC[0]
 
 
 class RunWriter:
@@ -98,6 +148,9 @@ class RunWriter:
         except FileExistsError:
             raise RunFileError(f"{self.path}: exists already; a run file is never overwritten in place") from None
         _metadata_to_disk_on_flush_only(self.file)
+        self.keeps_room = True   #: run.h5 holds its closing room allocated (else the reserve is freed)
+        self.failed = False      #: a write has failed: from then on writes may use the closing room
+        self._room(0, "run.h5")
         f = self.file
         f.attrs["format"] = FORMAT
         f.attrs["version"] = VERSION
@@ -143,6 +196,9 @@ class RunWriter:
         except OSError as e:
             raise RunFileError(f"{self.path}: cannot be opened for appending; is its run still going? ({e})") from None
         _metadata_to_disk_on_flush_only(self.file)
+        self.keeps_room = True
+        self.failed = False
+        self._room(0, "run.h5")
         f = self.file
         frames = f["frames"]
         for name in sorted(frames):
@@ -173,6 +229,7 @@ class RunWriter:
             yield
         except (OSError, RuntimeError) as e:
             self.broken = True
+            self.failed = True
             # make room at once: HDF5 writes again when the objects of the failed write are
             # released, and a library that cannot write then is left in a state that crashes
             if self.on_write_failure is not None:
@@ -180,19 +237,43 @@ class RunWriter:
             raise WriteFailed(f"{self.dir}: writing {what} failed: {_cause(e)}") from e
 
     def _room(self, nbytes: int, what: str) -> None:
-        """Refuse a write the file system has no room for before HDF5 starts it: HDF5 left
-        half-way by a full disk may crash the process when its objects are released."""
+        """Make sure a write of ``nbytes`` cannot fail for want of space before HDF5 starts it:
+        HDF5 left half-way by a full disk crashes the process when its objects are released.
+        run.h5 keeps its blocks allocated beyond its end for the write and for closing it
+        (:data:`CLOSE_ROOM`, fallocate without changing its size): space no other process can
+        take, however fast it fills the disk; where the file system cannot do that, the free
+        space is checked instead (and a racing writer may still take it)."""
+        if self.keeps_room:
+            need = nbytes + ROOM_MARGIN
+            try:
+                fd = self.file.id.get_vfd_handle()
+                st = os.fstat(fd)
+                if _fallocate_beyond_end(fd, st.st_size, need + CLOSE_ROOM):
+                    return
+            except OSError as e:
+                if e.errno in (errno.ENOSPC, errno.EDQUOT):
+                    if self.failed and st.st_blocks * 512 - st.st_size >= need:
+                        return   # closing after a failure: the writes go into the room kept for them
+                    self._no_room(what, f"No space left on device (no room for the {_mib(need + CLOSE_ROOM)} "
+                                        f"that writing and closing run.h5 take)")
+                    return
+            except (ValueError, TypeError, RuntimeError):   # a driver without a file descriptor
+                pass
+            self.keeps_room = False
         try:
             free = os.statvfs(self.dir)
         except OSError:
             return
         avail = free.f_bavail * free.f_frsize
         if avail < nbytes + ROOM_MARGIN:
-            self.broken = True
-            if self.on_write_failure is not None:
-                self.on_write_failure()
-            raise WriteFailed(f"{self.dir}: writing {what} failed: No space left on device ({avail} bytes free, "
-                              f"{nbytes + ROOM_MARGIN} needed)")
+            self._no_room(what, f"No space left on device ({avail} bytes free, {nbytes + ROOM_MARGIN} needed)")
+
+    def _no_room(self, what: str, cause: str) -> None:
+        self.broken = True
+        self.failed = True
+        if self.on_write_failure is not None:
+            self.on_write_failure()
+        raise WriteFailed(f"{self.dir}: writing {what} failed: {cause}")
 
     def write_frame(self, t: float, step: int, store) -> None:
         what = f"frame {len(self.frames)} of run.h5"
@@ -261,6 +342,18 @@ class RunWriter:
             with contextlib.suppress(Exception):
                 f.close()
             raise WriteFailed(f"{self.path}: closing failed: {_cause(e)}") from e
+        finally:
+            self._give_back_room()
+
+    def _give_back_room(self) -> None:
+        """Free the blocks run.h5 kept beyond its end: growing it by a byte into them and
+        cutting it back frees every block past the end (the byte is allocated already)."""
+        if not self.keeps_room:
+            return
+        with contextlib.suppress(OSError):
+            end = self.path.stat().st_size
+            os.truncate(self.path, end + 1)
+            os.truncate(self.path, end)
 
     def recover(self) -> bool:
         """After a failed write (space freed since): remove the frame and the series rows it

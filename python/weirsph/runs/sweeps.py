@@ -309,7 +309,7 @@ def run_sweep(sweep: Sweep | dict | str | os.PathLike, out: str | os.PathLike, s
     tasks = sweep.tasks(out)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "sweep.json").write_text(json.dumps(sweep.to_dict(), indent=2) + "\n")
+    (out / "sweep.json").write_text(json.dumps(sweep.to_dict(), indent=2) + "\n", encoding="utf-8")
     rows = execute(tasks, scheduler=scheduler, workers=workers, serial=serial, client=client, progress=progress,
                    stream=stream)
     axes = list(sweep.axes)

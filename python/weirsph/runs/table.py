@@ -43,7 +43,7 @@ def cell(v, markdown: bool) -> str:
 def write_csv(rows: list[dict], path: str | os.PathLike, cols: list[str]) -> Path:
     """The rows as CSV with the columns ``cols`` (a missing key: an empty cell)."""
     path = Path(path)
-    with open(path, "w", newline="") as fh:
+    with open(path, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow(cols)
         for r in rows:
@@ -71,7 +71,7 @@ def write_tables(rows: list[dict], out: str | os.PathLike, first: list[str], ste
     cols = columns(rows, first, last=("error",), skip=("resumed",))
     csv_path = write_csv(rows, out / f"{stem}.csv", cols)
     md_path = out / f"{stem}.md"
-    md_path.write_text("\n".join(([f"# {title}", ""] if title else []) + [markdown_table(rows, cols)]) + "\n")
+    md_path.write_text("\n".join(([f"# {title}", ""] if title else []) + [markdown_table(rows, cols)]) + "\n", encoding="utf-8")
     return csv_path, md_path
 
 

@@ -633,14 +633,14 @@ def run_study(out, cases=tuple(CASES), resolutions: dict | None = None, correcti
                                                         if t.values["case"] == c}) for c in cases_run},
         "corrections": list(dict.fromkeys(t.values["correction"] for t in tasks)),
         "integrators": list(dict.fromkeys(t.values["integrator"] for t in tasks)),
-        "t_star": t_star if "tank" in cases_run else None, "threads": 1}}, indent=2) + "\n")
+        "t_star": t_star if "tank" in cases_run else None, "threads": 1}}, indent=2) + "\n", encoding="utf-8")
     run_rows = execute(tasks, scheduler=scheduler, workers=workers, serial=serial, client=client, progress=progress,
                        stream=stream)
     ts = t_star if "tank" in cases_run else None
     rows = study_rows(run_rows, ts)
     files = [write_study_csv(rows, out / "study.csv")]
     md = study_markdown(rows, ts)
-    (out / "study.md").write_text(md)
+    (out / "study.md").write_text(md, encoding="utf-8")
     files.append(out / "study.md")
     fig = plot_study(rows, out / "study.png", ts)
     if fig is not None:

@@ -209,7 +209,7 @@ def ogee_scene(head_ratio: float, resolution: float = DEFAULT_RESOLUTION, tolera
     give; the steady stop's level tolerance ``tolerance`` He (1.5 tolerance in Cd)."""
     if not head_ratio > 0:
         raise ValueError(f"He/Hd must be > 0, got {head_ratio!r}")
-    data = tomllib.loads(builtin_scenes()["ogee_spillway"].read_text())
+    data = tomllib.loads(builtin_scenes()["ogee_spillway"].read_text(encoding="utf-8"))
     wall = next(w for w in data["wall"] if w.get("shape") == "ogee")
     hd, (xc, zc), P = float(wall["design_head"]), wall["crest"], float(wall["height"])
     floor = zc - P
@@ -320,7 +320,7 @@ def run_ogee_study(out, heads=HEADS, resolution: float = DEFAULT_RESOLUTION, tol
     out.mkdir(parents=True, exist_ok=True)
     (out / "sweep.json").write_text(json.dumps({"ogee_study": {"heads": [float(h) for h in heads],
                                     "resolution": resolution, "tolerance": tolerance, "t_end": t_end}},
-                                    indent=2) + "\n")
+                                    indent=2) + "\n", encoding="utf-8")
     rows = execute(tasks, scheduler=scheduler, workers=workers, serial=serial, client=client, progress=progress,
                    stream=stream)
     files = list(write_tables(rows, out, ["run", AXIS, "status"],

@@ -311,7 +311,7 @@ def run_rating_curve(out, heads=HEADS, resolution: float = DEFAULT_RESOLUTION, w
     out.mkdir(parents=True, exist_ok=True)
     (out / "sweep.json").write_text(json.dumps({"rating_curve": {"heads": [float(h) for h in heads],
                                     "resolution": resolution, "w": w, "tolerance": tolerance, "t_end": t_end}},
-                                    indent=2) + "\n")
+                                    indent=2) + "\n", encoding="utf-8")
     rows = execute(tasks, scheduler=scheduler, workers=workers, serial=serial, client=client, progress=progress,
                    stream=stream)
     files = list(write_tables(rows, out, ["run", AXIS, "status"],

@@ -205,7 +205,7 @@ def validation_markdown(rows: list[dict]) -> str:
 def _write_csv(rows, path: Path) -> Path:
     keys = ["case", "quantity", "weirsph", "reference", "error", "relative", "source", "resolution",
             "resolution_unit", "wall_s", "status", "run", "message"]
-    with open(path, "w", newline="") as fh:
+    with open(path, "w", newline="", encoding="utf-8") as fh:
         w = csv.DictWriter(fh, fieldnames=keys)
         w.writeheader()
         for r in rows:
@@ -307,13 +307,13 @@ def run_validation(out, cases=DEFAULT_CASES, resolutions: dict | None = None, sc
     out.mkdir(parents=True, exist_ok=True)
     (out / "validation.json").write_text(json.dumps({"validation": {
         "cases": cases, "resolutions": {c: [t.values["resolution"] for t in tasks if t.values["case"] == c]
-                                        for c in cases}, "threads": 1}}, indent=2) + "\n")
+                                        for c in cases}, "threads": 1}}, indent=2) + "\n", encoding="utf-8")
     run_rows = execute(tasks, scheduler=scheduler, workers=workers, serial=serial, client=client, progress=progress,
                        stream=stream)
     rows = validation_rows(run_rows)
     md = validation_markdown(rows)
     files = [_write_csv(rows, out / "validation.csv")]
-    (out / "validation.md").write_text(md)
+    (out / "validation.md").write_text(md, encoding="utf-8")
     files.append(out / "validation.md")
     for c in cases:
         fig = _figure(c, [t for t in tasks if t.values["case"] == c], out / f"{c}.png")
