@@ -105,7 +105,7 @@ def _bad(mutate, match):
 def test_bad_polygon_walls_are_refused_with_the_reason():
     slope = lambda d: d["wall"][2]                       # noqa: E731
     _bad(lambda d: slope(d).update(points=[[0.6, 0.0], [1.8, 0.0]]), r"wall\[2\] \('slope'\): a polygon needs")
-    _bad(lambda d: slope(d).update(x=[0.6, 1.0]), r"a polygon needs 'points'.*no 'x'")
+    _bad(lambda d: slope(d).update(x=[0.6, 1.0]), r"a polygon wall is drawn by its 'points' \(and 'arcs'\) alone: remove 'x'")
     _bad(lambda d: slope(d).update(points=[[0.6, 0.0], [1.8, 0.6], [1.8, 0.0], [0.6, 0.3]]),
          r"wall\[2\] \('slope'\): the polygon is not simple \(Self-intersection")
     _bad(lambda d: slope(d).update(points=[[0.6, 0.0], [1.2, 0.0], [1.8, 0.0]]), "enclose no area")
