@@ -58,7 +58,7 @@ def test_unknown_scene_name():
 
 def test_file_table_and_name_give_the_same_scene(tmp_path):
     path = tmp_path / "tank.toml"
-    path.write_text(builtin_scenes()["hydrostatic_tank"].read_text(encoding="utf-8"))
+    path.write_text(builtin_scenes()["hydrostatic_tank"].read_text(encoding="utf-8"), encoding="utf-8")
     a, b, c = load_scene("hydrostatic_tank"), load_scene(path), load_scene(tank())
     assert a.data == b.data == c.data
     assert a.origin == "hydrostatic_tank" and b.origin == str(path) and c.origin == "<python>"

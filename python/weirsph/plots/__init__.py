@@ -41,15 +41,38 @@ from __future__ import annotations
 
 import os
 import re
+import tempfile
 from pathlib import Path
 
-from ..io.output import RunFileError
-from .animation import animate
-from .common import color_limits, run_label
-from .drain import head_history
-from .snapshots import pressure_snapshot, streamlines
-from .tank import energy_drift
-from .weir import discharges, nappe_profiles, weir_profiles
+
+def _matplotlib_config_dir() -> None:
+    """Give Matplotlib a writable configuration and cache directory where the home is read-only
+    (a container, a cluster node): otherwise every figure command prints Matplotlib's warning
+    about it before its own lines, and Matplotlib rebuilds its font cache on every import.
+    A directory set in MPLCONFIGDIR is left alone."""
+    if "MPLCONFIGDIR" in os.environ:
+        return
+    base = os.environ.get("XDG_CONFIG_HOME") or os.path.join(os.path.expanduser("~"), ".config")
+    default = os.path.join(base, "matplotlib")
+    try:
+        os.makedirs(default, exist_ok=True)
+        if os.access(default, os.W_OK):
+            return
+    except OSError:
+        pass
+    uid = os.getuid() if hasattr(os, "getuid") else "user"
+    os.environ["MPLCONFIGDIR"] = os.path.join(tempfile.gettempdir(), f"weirsph-matplotlib-{uid}")
+
+
+_matplotlib_config_dir()
+
+from ..io.output import RunFileError  # noqa: E402
+from .animation import animate  # noqa: E402
+from .common import color_limits, run_label  # noqa: E402
+from .drain import head_history  # noqa: E402
+from .snapshots import pressure_snapshot, streamlines  # noqa: E402
+from .tank import energy_drift  # noqa: E402
+from .weir import discharges, nappe_profiles, weir_profiles  # noqa: E402
 
 __all__ = [
     "pressure_snapshot", "energy_drift", "head_history", "nappe_profiles", "weir_profiles", "streamlines",
