@@ -134,12 +134,33 @@ def test_a_core_for_avx512_is_refused_on_an_avx2_cpu():
     build_target.refuse_foreign_build(Target, "no flags here")  # nothing known: nothing refused
 
 
-def test_this_build_records_its_target_and_runs_here():
+@pytest.mark.parametrize("march, has, lacks", [
+    ("-march=x86-64", (), ("avx", "avx2", "fma", "avx512f")),
+    ("-march=x86-64-v3", ("avx", "avx2", "fma", "bmi2", "sse4_2"), ("avx512f",)),
+    ("-march=x86-64-v4", ("avx2", "avx512f", "avx512bw", "avx512vl"), ()),
+])
+def test_the_build_record_names_the_targets_instruction_sets(march, has, lacks):
+    """fortran/target_features.py, as meson runs it, on gfortran's own account of each target:
+    the sets a core for it may use, under /proc/cpuinfo's names."""
+    fc = shutil.which("gfortran")
+    if fc is None:
+        pytest.skip("no gfortran")
+    out = subprocess.run([sys.executable, str(HERE.parent / "fortran" / "target_features.py"), fc, march],
+                         capture_output=True, text=True, check=True).stdout
+    record = {}
+    exec(out, record)
+    assert record["CPU_OPTION"] == march[len("-march="):] and march[len("-march="):] in record["TARGET"]
+    assert set(has) <= set(record["FEATURES"]) and not set(lacks) & set(record["FEATURES"]), record["FEATURES"]
+
+
+def test_this_build_runs_here():
+    """The installed core's record, checked against this CPU, is what let it load."""
     from weirsph import _target
-    assert _target.FEATURES == tuple(sorted(set(_target.FEATURES)))
     if Path("/proc/cpuinfo").exists():
         flags = build_target.cpu_flags(Path("/proc/cpuinfo").read_text(encoding="utf-8"))
         assert not build_target.missing_instructions(_target.FEATURES, flags)
+        if _target.CPU_OPTION == "native" and "avx2" in flags:
+            assert "avx2" in _target.FEATURES      # a native build records what the machine has
 
 
 def test_a_foreign_core_fails_at_import_not_with_sigill():

@@ -196,8 +196,7 @@ def estimate_problem(scene: Scene) -> ProblemSize:
     memory = max(BYTES_PER_LATTICE_CELL * cells, BYTES_PER_PARTICLE * particles)
     # an upper bound of what is written, so that the free-space check never lets a run start
     # that cannot finish (tests/test_io_rundir.py compares it with runs' files)
-    interval = scene["series_interval"] or float(scene["output_interval"]) / 20.0
-    samples = int(math.ceil(float(scene["t_end"]) / float(interval) - 1e-9)) + 1
+    samples = int(math.ceil(float(scene["t_end"]) / float(scene["series_interval"]) - 1e-9)) + 1
     series = 8 * SERIES_CHUNK * math.ceil(samples / SERIES_CHUNK) * (SERIES_COLUMNS + _probe_columns(scene, dx))
     output = OUTPUT_BASE_BYTES + frames * (FRAME_OVERHEAD_BYTES + particles * FRAME_BYTES_PER_PARTICLE) + series
     return ProblemSize(dx=dx, lattice_cells=cells, particles=particles, frames=frames, memory_bytes=int(memory),

@@ -565,8 +565,7 @@ def meminfo_available(text: str) -> float:
     """MemAvailable of /proc/meminfo's text [bytes] (inf if it has none)."""
     for line in text.splitlines():
         if line.startswith("MemAvailable:"):
-            parts = line.split()
-            return int(parts[1]) * (1024 if len(parts) < 3 or parts[2].lower() == "kb" else 1)
+            return int(line.split()[1]) * 1024   # the kernel writes kB
     return math.inf
 
 
@@ -585,7 +584,7 @@ def address_space_room(limit: int, status: str) -> float:
     for no limit)."""
     import resource
 
-    if limit in (resource.RLIM_INFINITY, -1) or limit < 0:
+    if limit == resource.RLIM_INFINITY or limit < 0:
         return math.inf
     used = 0
     for line in status.splitlines():
@@ -601,7 +600,7 @@ def memory_limits() -> dict[str, float]:
     out = {}
     try:
         out["available memory (MemAvailable)"] = meminfo_available(Path("/proc/meminfo").read_text(encoding="utf-8"))
-    except OSError:
+    except (OSError, ValueError, IndexError):
         pass
     try:
         out["the cgroup's memory limit (memory.max)"] = cgroup_room(Path("/sys/fs/cgroup/memory.max").read_text(encoding="utf-8"),
@@ -619,16 +618,14 @@ def memory_limits() -> dict[str, float]:
     return {k: v for k, v in out.items() if v != math.inf}
 
 
-def available_memory() -> int:
-    """Bytes of memory this process may still take: the least of :func:`memory_limits`
-    (2^62 where none applies, as off Linux)."""
+def available_memory() -> tuple[int, str]:
+    """Bytes of memory this process may still take, the least of :func:`memory_limits`, and
+    that limit's name (2^62 and "available memory" where none applies, as off Linux)."""
     limits = memory_limits()
-    return int(max(min(limits.values()), 0)) if limits else 2**62
-
-
-def _tightest_limit() -> str:
-    limits = memory_limits()
-    return min(limits, key=limits.get) if limits else "available memory"
+    if not limits:
+        return 2**62, "available memory"
+    name = min(limits, key=limits.get)
+    return int(max(limits[name], 0)), name
 
 
 def check_problem_size(scene: Scene, out: str | os.PathLike | None = None, memory: int | None = None) -> ProblemSize:
@@ -641,8 +638,8 @@ def check_problem_size(scene: Scene, out: str | os.PathLike | None = None, memor
     size = estimate_problem(scene)
     which = "available"
     if memory is None:
-        memory = available_memory()
-        which = f"that {_tightest_limit()} leaves"
+        memory, name = available_memory()
+        which = f"that {name} leaves"
     if size.memory_bytes > memory:
         (x0, x1), (z0, z1) = scene["domain"]["x"], scene["domain"]["z"]
         raise SceneError(

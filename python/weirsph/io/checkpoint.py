@@ -171,18 +171,21 @@ def restore(ckpt: Checkpoint, sim) -> None:
 def save(directory: str | os.PathLike, ckpt: Checkpoint, into=None) -> Path:
     """Write ``directory/checkpoint.h5`` atomically: temporary file, flush, fsync, rename.
 
-    ``into(image, path)``, if given, takes the file's bytes instead and puts them at ``path``
-    (:meth:`weirsph.io.rundir.RunDirectory.fill_reserve`: into space set aside before the
-    disk filled)."""
+    ``into(image, path)``, if given, is offered the file's bytes first and puts them at
+    ``path`` (:meth:`weirsph.io.rundir.RunDirectory.fill_reserve`: into space set aside before
+    the disk filled); where it returns False they go through the temporary file."""
     path = path_of(directory)
+    tmp = _tmp_path(path)
     if into is not None:
         image = io.BytesIO()
         _write_checkpoint(image, ckpt)
-        into(image.getvalue(), path)
-        ckpt.path = path
-        return path
-    tmp = _tmp_path(path)
-    _write_checkpoint(tmp, ckpt)
+        if into(image.getvalue(), path):
+            _fsync_directory(path.parent)
+            ckpt.path = path
+            return path
+        tmp.write_bytes(image.getvalue())
+    else:
+        _write_checkpoint(tmp, ckpt)
     _fsync_file(tmp)  # after the close, which writes the last of the metadata
     os.replace(tmp, path)
     _fsync_directory(path.parent)

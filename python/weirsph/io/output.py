@@ -55,6 +55,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import functools
 import os
 import re
 import uuid
@@ -85,42 +86,37 @@ def _fallocate_beyond_end(fd: int, offset: int, length: int) -> bool:
     process can take.  False where the call or the file system does not support it; an
     OSError (ENOSPC, EDQUOT) where there is no room."""
     import ctypes
-    import errno as _errno
 
     libc = _libc()
     if libc is None:
         return False
-    if libc.fallocate(ctypes.c_int(fd), ctypes.c_int(FALLOC_FL_KEEP_SIZE), ctypes.c_longlong(offset),
-                      ctypes.c_longlong(length)) == 0:
+    if libc.fallocate(fd, FALLOC_FL_KEEP_SIZE, offset, length) == 0:
         return True
     e = ctypes.get_errno()
-    if e in (_errno.EOPNOTSUPP, _errno.ENOSYS, _errno.EINVAL, getattr(_errno, "ENOTSUP", _errno.EOPNOTSUPP)):
+    if e in (errno.EOPNOTSUPP, errno.ENOSYS, errno.EINVAL):
         return False
     raise OSError(e, os.strerror(e))
 
 
+@functools.cache
+def _libc():
+    """The C library with fallocate's signature declared, on Linux; else None."""
+    import ctypes
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        return None
+    try:
+        lib = ctypes.CDLL(None, use_errno=True)
+        lib.fallocate.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_longlong, ctypes.c_longlong]
+        lib.fallocate.restype = ctypes.c_int
+    except (OSError, AttributeError):
+        return None
+    return lib
+
+
 def _mib(n: int) -> str:
     return f"{n / 2**20:.2f} MiB"
-
-
-_LIBC = []
-
-
-def _libc():
-    if not _LIBC:
-        import ctypes
-        import sys
-
-        lib = None
-        if sys.platform.startswith("linux"):
-            try:
-                lib = ctypes.CDLL(None, use_errno=True)
-                lib.fallocate.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_longlong, ctypes.c_longlong]
-                lib.fallocate.restype = ctypes.c_int
-            except (OSError, AttributeError):
-                lib = None
-        _LIBC.append(lib)
-    return _LIBC[0]
 
 
 class RunWriter:
@@ -247,18 +243,20 @@ class RunWriter:
             need = nbytes + ROOM_MARGIN
             try:
                 fd = self.file.id.get_vfd_handle()
+            except (ValueError, TypeError, RuntimeError):   # a driver without a file descriptor
+                fd = None
+            if fd is not None:
                 st = os.fstat(fd)
-                if _fallocate_beyond_end(fd, st.st_size, need + CLOSE_ROOM):
-                    return
-            except OSError as e:
-                if e.errno in (errno.ENOSPC, errno.EDQUOT):
+                try:
+                    if _fallocate_beyond_end(fd, st.st_size, need + CLOSE_ROOM):
+                        return
+                except OSError as e:
+                    if e.errno not in (errno.ENOSPC, errno.EDQUOT):
+                        raise
                     if self.failed and st.st_blocks * 512 - st.st_size >= need:
                         return   # closing after a failure: the writes go into the room kept for them
                     self._no_room(what, f"No space left on device (no room for the {_mib(need + CLOSE_ROOM)} "
                                         f"that writing and closing run.h5 take)")
-                    return
-            except (ValueError, TypeError, RuntimeError):   # a driver without a file descriptor
-                pass
             self.keeps_room = False
         try:
             free = os.statvfs(self.dir)

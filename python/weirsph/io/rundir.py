@@ -15,7 +15,6 @@ still be closed with status ``failed`` and the last good state checkpointed.
 
 from __future__ import annotations
 
-import contextlib
 import errno
 import os
 import socket
@@ -148,33 +147,23 @@ class RunDirectory:
         """Give the reserved space back (a write failed for want of space); whether there was any."""
         return self._unlink(self.reserve_path)
 
-    def fill_reserve(self, data: bytes, path: Path) -> None:
+    def fill_reserve(self, data: bytes, path: Path) -> bool:
         """Put ``data`` at ``path`` through the reserve file: written over its blocks (allocated
         when the run started, so no other process can have taken them), cut to its length,
-        fsync'ed, then renamed to ``path``. Without a reserve (or one too small), an ordinary
-        atomic write."""
+        fsync'ed, then renamed to ``path``. False, with nothing done, without a reserve large
+        enough."""
         reserve = self.reserve_path
-        if reserve.is_file() and reserve.stat().st_size >= len(data):
-            fd = os.open(reserve, os.O_WRONLY)
-            try:
-                os.pwrite(fd, data, 0)
-                os.ftruncate(fd, len(data))
-                os.fsync(fd)
-            finally:
-                os.close(fd)
-            os.replace(reserve, path)
-        else:
-            tmp = path.with_name(path.name + ".tmp")
-            tmp.write_bytes(data)
-            with open(tmp, "rb") as f:
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
-        with contextlib.suppress(OSError):
-            fd = os.open(path.parent, os.O_RDONLY)
-            try:
-                os.fsync(fd)
-            finally:
-                os.close(fd)
+        if not reserve.is_file() or reserve.stat().st_size < len(data):
+            return False
+        fd = os.open(reserve, os.O_WRONLY)
+        try:
+            os.pwrite(fd, data, 0)
+            os.ftruncate(fd, len(data))
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        os.replace(reserve, path)
+        return True
 
     def clear_previous(self) -> None:
         """Remove the files of the run the directory held (an overwrite, once the new run is built)."""
