@@ -1,8 +1,17 @@
-"""Test configuration: one OpenMP thread unless a test asks for more.
+"""Test configuration: one OpenMP thread unless a test asks for more, and the hypothesis
+profiles.
 
 OpenMP threads spin while they wait; on a shared or busy machine a multi-threaded run can
 be tens of times slower than a single-threaded one, so the suite runs single-threaded and
 the thread-count tests set their counts explicitly (weirsph.set_threads).
+
+Hypothesis runs the "ci" profile unless HYPOTHESIS_PROFILE names another: derandomized (the
+examples are drawn from a seed derived from each test, so every run tries the same examples
+and a failure reproduces on any machine) and without the example database (nothing read
+from or written to .hypothesis/ changes what runs).  HYPOTHESIS_PROFILE=dev draws fresh
+random examples each run and keeps the database, for exploration.  The per-test settings
+(examples, deadlines, health checks) are the tests' own; they inherit derandomize and the
+database from the profile loaded here, before the test modules are imported.
 """
 
 import os
@@ -10,6 +19,11 @@ import os
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import pytest  # noqa: E402
+from hypothesis import settings  # noqa: E402
+
+settings.register_profile("ci", derandomize=True, database=None, print_blob=True)
+settings.register_profile("dev", derandomize=False)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 
 @pytest.fixture(scope="session")

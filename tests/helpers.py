@@ -178,6 +178,30 @@ def hydrostatic_block(phys: Physics, nx: int, nz: int, balanced: bool):
     return store
 
 
+# --------------------------------------------------------------------------- OpenMP threads
+def omp_thread_limit() -> int | None:
+    """The environment's OMP_THREAD_LIMIT, the most OpenMP threads the process may run at once;
+    None where it is unset or not a positive integer (then the runtime sets no limit)."""
+    text = os.environ.get("OMP_THREAD_LIMIT", "").strip()
+    try:
+        limit = int(text)
+    except ValueError:
+        return None
+    return limit if limit > 0 else None
+
+
+def require_omp_threads(k: int) -> None:
+    """Skip the calling test, saying why, where the environment's OpenMP limit forbids ``k``
+    threads (OMP_THREAD_LIMIT below ``k``).  core.threads(k) may still report ``k`` then (it
+    is the count asked for, omp_get_max_threads; the limit acts when a parallel region
+    starts), so a comparison of one thread with ``k`` would compare one thread with itself."""
+    import pytest
+
+    limit = omp_thread_limit()
+    if limit is not None and limit < k:
+        pytest.skip(f"OMP_THREAD_LIMIT={limit} allows fewer than the {k} OpenMP threads this test compares")
+
+
 # --------------------------------------------------------------------------- the command line
 #: environment of CLI subprocesses: the suite shares its cores, never oversubscribe OpenMP
 ENV = dict(os.environ, OMP_NUM_THREADS="1")

@@ -211,8 +211,7 @@ def test_lattice_crest_is_the_plate_top_on_the_lattice(resolution):
     cx, cz = lattice_crest(sc)
     assert abs(cx / dx - round(cx / dx)) < 1e-9 and abs(cz / dx - round(cz / dx)) < 1e-9
     assert abs(cx - 1.5) <= 0.5 * dx + 1e-12 and abs(cz - 0.3) <= 0.5 * dx + 1e-12
-    c = weirsph.compile_scene(sc) if hasattr(weirsph, "compile_scene") else None
-    if c is not None:
-        s = c.store
-        plate = (np.abs(s.x - (cx + 0.5 * dx)) < 0.25 * dx) & (s.kinds != 0)
-        assert abs(s.z[plate].max() + 0.5 * dx - cz) < 1e-9
+    s = weirsph.compile_scene(sc).store
+    plate = (np.abs(s.x - (cx + 0.5 * dx)) < 0.25 * dx) & (s.kinds != 0)
+    assert np.count_nonzero(plate) >= round((0.3 + 0.15) / dx)  # the plate's column, domain floor (z = -0.15) to crest
+    assert abs(s.z[plate].max() + 0.5 * dx - cz) < 1e-9

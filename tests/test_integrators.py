@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import weirsph
-from helpers import KAPPA, Physics, grid_around, random_scene
+from helpers import KAPPA, Physics, grid_around, random_scene, require_omp_threads
 from weirsph import SceneError, core
 from weirsph.particles import FLUID, INFLOW, OUTFLOW, WALL, WALL_FIRST, ParticleStore
 from weirsph.scene import INTEGRATORS
@@ -182,6 +182,7 @@ def test_momentum_conserved(integrator):
 def test_symplectic_threads_bitwise_identical(threads):
     """One and two OpenMP threads give bitwise-identical steps (walls, both buffers, inflow
     extrapolation on; every loop writes only particle i)."""
+    require_omp_threads(2)
     phys = Physics(inflow=1)
     base = random_scene(np.random.default_rng(31), phys, nx=24, nz=14)
     grid = grid_around(base.x, base.z, KAPPA * phys.dx, pad=3 * phys.dx)

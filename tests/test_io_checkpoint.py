@@ -35,11 +35,12 @@ CASES = {
 }
 
 
-def run_args(case: str) -> list[str]:
+def run_args(case: str, **changes) -> list[str]:
+    """The command line of a case's run, its values replaced by ``changes``."""
     scene, values = CASES[case]
     args = [scene]
-    for k, v in values.items():
-        args += ["--set", f"{k}={v}"]
+    for k, v in {**values, **changes}.items():
+        args += ["--set", f"{k}={v!r}"]
     return args + ["--threads", "1", "--no-progress"]
 
 
@@ -108,23 +109,32 @@ def _n_frames_on_disk(out: Path) -> int:
         return 0
 
 
+#: end time [s] of the runs that are signalled: far beyond every reference's end, so that the
+#: run is still going when the signal comes, however fast the machine (the tank needs about
+#: 1,300 steps a simulated second, the channel about 2,000); t_end enters neither the state nor
+#: the steps before it (the frame times are n * output_interval up to it), so a resume with
+#: --t-end T continues the run exactly as if it had been started with t_end = T
+SIGNALLED_T_END = 20.0
+
+
 def _kill_after_checkpoint(out: Path, *args, sig=signal.SIGKILL, every="0.3"):
     """Start `weirsph run ... --checkpoint-every EVERY`; once a checkpoint exists and a frame
-    has been written after it, send ``sig``."""
+    has been written after it, send ``sig``.  No clock is involved: the waits end when the
+    files appear (or when the run ends, which a run to :data:`SIGNALLED_T_END` does not do
+    before it is signalled)."""
     proc = start_cli("run", *args, "--out", out, "--checkpoint-every", every)
     try:
-        deadline = time.monotonic() + 120
         while not (out / checkpoint.NAME).is_file():
-            if proc.poll() is not None or time.monotonic() > deadline:
+            if proc.poll() is not None:
                 pytest.fail(f"no checkpoint before the run ended (rc {proc.poll()}): {proc.communicate()[1]}")
             time.sleep(0.005)
         n_ckpt = checkpoint.load(out).loop["n_frames"]
-        while _n_frames_on_disk(out) <= n_ckpt and proc.poll() is None and time.monotonic() < deadline:
+        while _n_frames_on_disk(out) <= n_ckpt and proc.poll() is None:
             time.sleep(0.005)
         if proc.poll() is not None:
-            pytest.fail(f"the run ended (rc {proc.returncode}) before it could be killed")
+            pytest.fail(f"the run ended (rc {proc.returncode}) before it could be signalled")
         proc.send_signal(sig)
-        stdout, stderr = proc.communicate(timeout=60)
+        stdout, stderr = proc.communicate(timeout=300)
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -132,20 +142,43 @@ def _kill_after_checkpoint(out: Path, *args, sig=signal.SIGKILL, every="0.3"):
     return proc.returncode, stderr
 
 
+def resume_end(case: str, out: Path) -> float:
+    """The end time [s] a signalled run is resumed to: the time of the frame after the last one
+    its run file holds, n * output_interval as the run loop computes it, so the resume writes
+    again every frame the run wrote after its checkpoint, and one more."""
+    return len(weirsph.Result(out)) * float(api_scene(case)["output_interval"])
+
+
+def reference_to(case: str, t_end: float, out: Path) -> Path:
+    """An uninterrupted run of a case to ``t_end`` (checkpointed only at its end), in ``out``."""
+    proc = run_cli("run", *run_args(case, t_end=t_end), "--out", out, "--checkpoint-every", "1e6")
+    assert proc.returncode == 0, proc.stderr
+    return out
+
+
+def resume_to(out: Path, t_end: float) -> subprocess.CompletedProcess:
+    """``weirsph resume OUT --t-end T`` on one thread (T written exactly, as repr)."""
+    return run_cli("resume", out, "--t-end", repr(t_end), "--threads", "1", "--no-progress")
+
+
 # ---------------------------------------------------------------------------- bitwise resume
 @pytest.mark.parametrize("case", list(CASES))
-def test_sigkill_then_resume_is_bitwise_an_uninterrupted_run(case, reference, tmp_path):
+def test_sigkill_then_resume_is_bitwise_an_uninterrupted_run(case, tmp_path):
     out = tmp_path / case
-    rc, _ = _kill_after_checkpoint(out, *run_args(case))
+    rc, _ = _kill_after_checkpoint(out, *run_args(case, t_end=SIGNALLED_T_END))
     assert rc == -signal.SIGKILL
     ckpt = checkpoint.load(out)
-    assert ckpt.reason == "periodic" and 0 < ckpt.t < api_scene(case)["t_end"]
-    assert weirsph.Result(out).status == "running"  # killed: nothing recorded the stop
+    killed = weirsph.Result(out)
+    assert ckpt.reason == "periodic" and 0 < ckpt.t and ckpt.steps > 0
+    assert killed.status == "running"  # killed: nothing recorded the stop
+    assert len(killed) > ckpt.loop["n_frames"]  # frames beyond the checkpoint, which the resume cuts back
+    t_end = resume_end(case, out)
+    assert ckpt.t < killed.frame_times[-1] < t_end < SIGNALLED_T_END
 
-    proc = run_cli("resume", out, "--threads", "1", "--no-progress")
+    proc = resume_to(out, t_end)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip().splitlines()[-1].startswith("weirsph: complete: ")
-    assert_same_run(reference[case], out)
+    assert_same_run(reference_to(case, t_end, tmp_path / "reference"), out)
     with h5py.File(out / "run.h5", "r") as f:
         assert int(f.attrs["resumes"]) == 1
     assert not (out / "checkpoint.h5.tmp").exists()
@@ -171,17 +204,19 @@ def test_resume_cuts_the_run_file_back_to_the_checkpoint(reference, tmp_path):
     assert_same_run(reference["channel"], out)
 
 
-def test_sigterm_with_checkpoints_resumes_bitwise(reference, tmp_path):
+def test_sigterm_with_checkpoints_resumes_bitwise(tmp_path):
     out = tmp_path / "term"
-    rc, stderr = _kill_after_checkpoint(out, *run_args("tank"), sig=signal.SIGTERM)
+    rc, stderr = _kill_after_checkpoint(out, *run_args("tank", t_end=SIGNALLED_T_END), sig=signal.SIGTERM)
     assert rc == 130, stderr
     assert f"'weirsph resume {out}' continues it" in stderr
     ckpt = checkpoint.load(out)
     assert ckpt.reason == "interrupted"
     assert weirsph.Result(out).status == "interrupted"
-    proc = run_cli("resume", out, "--threads", "1", "--no-progress")
+    t_end = resume_end("tank", out)
+    assert ckpt.t < t_end < SIGNALLED_T_END
+    proc = resume_to(out, t_end)
     assert proc.returncode == 0, proc.stderr
-    assert_same_run(reference["tank"], out)
+    assert_same_run(reference_to("tank", t_end, tmp_path / "reference"), out)
 
 
 def test_python_api_resume_extends_a_complete_run(reference, tmp_path):
@@ -254,11 +289,10 @@ def test_random_kills_during_continual_checkpointing_never_corrupt_it(tmp_path):
     rng = np.random.default_rng(7)
     for k in range(8):
         out = tmp_path / f"k{k}"
-        proc = start_cli("run", *run_args("tank"), "--out", out, "--checkpoint-every", "0")
+        proc = start_cli("run", *run_args("tank", t_end=SIGNALLED_T_END), "--out", out, "--checkpoint-every", "0")
         try:
-            deadline = time.monotonic() + 120
             while not (out / checkpoint.NAME).is_file():
-                assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()[1]
+                assert proc.poll() is None, proc.communicate()[1]
                 time.sleep(0.002)
             time.sleep(float(rng.uniform(0.0, 0.2)))
             assert proc.poll() is None, "the run ended before it could be killed"
@@ -565,9 +599,8 @@ def test_resume_refuses_a_run_that_is_still_going(tmp_path):
     proc = start_cli("run", "hydrostatic_tank", "--set", "resolution=10", "--set", "t_end=20", "--threads", "1",
                      "--no-progress", "--out", out, "--checkpoint-every", "0.05")
     try:
-        deadline = time.monotonic() + 120
         while not (out / checkpoint.NAME).is_file():
-            assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()[1]
+            assert proc.poll() is None, proc.communicate()[1]
             time.sleep(0.01)
         again = run_cli("resume", out, "--no-progress")
         assert proc.poll() is None  # the run is still going

@@ -7,10 +7,12 @@ from __future__ import annotations
 
 import errno
 import os
+import resource
 import shutil
 import signal
 import subprocess
 import sys
+import textwrap
 import threading
 import time
 from pathlib import Path
@@ -19,7 +21,7 @@ import h5py
 import pytest
 
 import weirsph
-from helpers import ENV, run_cli, start_cli, weirsph_cmd
+from helpers import ENV, run_cli, signals_as_from_a_terminal, start_cli, weirsph_cmd
 from weirsph import cli, solver
 from weirsph.compile import compile_scene, estimate_problem
 from weirsph.io import checkpoint
@@ -39,9 +41,10 @@ def frames_of(directory: Path) -> int:
         return len(f["frames"])
 
 
-def wait_for_frames(directory: Path, k: int, proc, timeout: float = 60.0) -> None:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
+def wait_for_frames(directory: Path, k: int, proc) -> None:
+    """Wait until the run ``proc`` writing ``directory`` has written ``k`` frames (it fails if
+    the run ends first; the run's own end bounds the wait, no clock)."""
+    while True:
         assert proc.poll() is None, proc.communicate()
         try:
             if (directory / "run.xdmf").is_file() and frames_of(directory) >= k:
@@ -49,7 +52,40 @@ def wait_for_frames(directory: Path, k: int, proc, timeout: float = 60.0) -> Non
         except (OSError, KeyError):
             pass
         time.sleep(0.02)
-    raise AssertionError(f"no {k} frames in {directory} after {timeout} s")
+
+
+#: ``python -c HOLD_AT_A_FRAME K ARGS...``: ``weirsph ARGS``, stopping itself (SIGSTOP) right
+#: after frame K is written; SIGCONT lets it go on
+HOLD_AT_A_FRAME = textwrap.dedent("""
+    import os, signal, sys
+    from weirsph import cli
+    from weirsph.io import output
+
+    k = int(sys.argv[1])
+    write = output.RunWriter.write_frame
+
+    def write_frame(self, t, step, store):
+        write(self, t, step, store)
+        if len(self.frames) == k + 1:
+            os.kill(os.getpid(), signal.SIGSTOP)
+
+    output.RunWriter.write_frame = write_frame
+    sys.exit(cli.main(sys.argv[2:]))
+""")
+
+
+def start_held(frame: int, *args) -> subprocess.Popen:
+    """Start ``weirsph ARGS`` and return once it has written frame ``frame`` and stopped
+    itself: held there whatever the machine's speed, until SIGCONT."""
+    proc = subprocess.Popen([sys.executable, "-c", HOLD_AT_A_FRAME, str(frame), *map(str, args)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV,
+                            preexec_fn=signals_as_from_a_terminal)
+    _, status = os.waitpid(proc.pid, os.WUNTRACED)
+    if not os.WIFSTOPPED(status):  # it ended first (and is reaped): say how
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        out, err = proc.communicate()
+        raise AssertionError(f"the run ended (rc {proc.returncode}) before frame {frame}: {err}")
+    return proc
 
 
 # ---------------------------------------------------------------------------- one run at a time
@@ -58,12 +94,11 @@ def test_a_second_run_into_a_running_runs_directory_is_refused_and_loses_nothing
     first run completes with every frame (before, the second truncated run.h5 to zero bytes
     when HDF5 opened it for writing, and the first lost every frame)."""
     out = tmp_path / "D"
-    first = start_cli("run", *TANK, "--set", "t_end=0.6", "--set", "output_interval=0.05", "--out", out)
+    # the first run is held (after its second frame) while the second tries: it would otherwise
+    # finish first now and then, and the second would meet a finished run instead
+    first = start_held(1, "run", *TANK, "--set", "t_end=0.6", "--set", "output_interval=0.05", "--out", out)
     try:
-        wait_for_frames(out, 2, first)
-        # the first run is held while the second tries (it would otherwise finish first on a
-        # loaded machine now and then, and the second would meet a finished run instead)
-        os.kill(first.pid, signal.SIGSTOP)
+        assert frames_of(out) == 2
         try:
             size = (out / "run.h5").stat().st_size
             second = run_cli("run", *TANK, "--set", "t_end=0.05", "--out", out)
@@ -224,13 +259,11 @@ def test_a_full_disk_ends_the_run_with_its_cause(small_disk):
     a segmentation fault after h5py tracebacks, run.h5 left 'running'); run.h5 readable with
     status 'failed', the last good state checkpointed, and the run resumes once space is back."""
     out = small_disk / "r"
-    proc = start_cli("run", *TANK, "--set", "t_end=0.5", "--set", "output_interval=0.005", "--out", out,
-                     "--checkpoint-every", "100")
-    wait_for_frames(out, 1, proc)
-    # the run is held while the disk fills: a disk that fills under a write already under way
-    # (between the room check and HDF5's last byte) is the crash the check exists to avoid,
-    # and a filler racing the run would make one now and then
-    os.kill(proc.pid, signal.SIGSTOP)
+    # the run is held (after its first frame) while the disk fills: a disk that fills under a
+    # write already under way (between the room check and HDF5's last byte) is the crash the
+    # check exists to avoid, and a filler racing the run would make one now and then
+    proc = start_held(0, "run", *TANK, "--set", "t_end=0.5", "--set", "output_interval=0.005", "--out", out,
+                      "--checkpoint-every", "100")
     try:
         filler = fill(small_disk, leave=128 << 10)
     finally:
@@ -282,6 +315,44 @@ def test_a_disk_filled_by_a_racing_writer_ends_the_run_cleanly_every_time(small_
         shutil.rmtree(out)
 
 
+def _limit_file_size(nbytes: int):
+    """A preexec_fn: files of at most ``nbytes`` (RLIMIT_FSIZE, ``ulimit -f``), SIGXFSZ ignored,
+    so that a write beyond the limit fails with EFBIG instead of killing the process."""
+    def limit():
+        signals_as_from_a_terminal()
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (nbytes, nbytes))
+    return limit
+
+
+def test_a_file_size_limit_ends_the_run_like_a_full_disk(tmp_path):
+    """A disk full without root: the run's files may not grow past 5 MiB (``ulimit -f``), which
+    run.h5 reaches after about 70 of its 501 frames.  The same clean ending as a full disk:
+    exit 1, one line naming the cause (File too large) and saying the frames are kept, no
+    traceback, run.h5 readable with status 'failed' and its frames whole, the last good state
+    checkpointed, the directory released, and a resume without the limit continues the run
+    (before: h5py tracebacks, 'could not write the checkpoint', SIGSEGV; fallocate's room is
+    not counted against the limit, so the room check let HDF5 start writes it could not end)."""
+    out = tmp_path / "r"
+    proc = subprocess.run([*weirsph_cmd(), "run", *TANK, "--set", "t_end=1.0", "--set", "output_interval=0.002",
+                           "--out", str(out), "--checkpoint-every", "100"],
+                          capture_output=True, text=True, env=ENV, preexec_fn=_limit_file_size(5 << 20), timeout=600)
+    assert proc.returncode == 1, proc.stderr
+    assert "Traceback" not in proc.stderr and proc.stderr.count("\n") == 1, proc.stderr
+    assert "File too large" in proc.stderr and "ulimit -f" in proc.stderr, proc.stderr
+    assert "keeps the frames written before it (status failed)" in proc.stderr
+    r = weirsph.Result(out)
+    assert r.status == "failed" and "File too large" in r.message
+    assert 1 <= len(r) < 501
+    assert r.frame(len(r) - 1).x.size == r.frame(0).x.size  # the last frame kept is whole
+    last = checkpoint.load(out)
+    assert last.reason == "failed" and last.loop["n_frames"] == len(r)
+    assert not (out / LOCK).exists() and not (out / RESERVE).exists()
+    done = run_cli("resume", out, "--t-end", f"{last.t + 0.01:.6f}", "--threads", "1", "--no-progress")
+    assert done.returncode == 0, done.stderr
+    assert status_of(out) == "complete" and frames_of(out) > len(r)
+
+
 def test_a_run_gives_back_the_room_it_kept(tmp_path):
     """run.h5 keeps blocks allocated beyond its end while it is written (room for closing it
     after a full disk); a finished run holds none of them."""
@@ -322,21 +393,32 @@ def test_no_room_to_start_is_refused(small_disk):
 
 
 # ---------------------------------------------------------------------------- the problem's size
+def _address_space_limit(nbytes: int):
+    """A preexec_fn: at most ``nbytes`` of address space (RLIMIT_AS, ``ulimit -v``)."""
+    def limit():
+        resource.setrlimit(resource.RLIMIT_AS, (nbytes, nbytes))
+    return limit
+
+
 @pytest.mark.parametrize("assignment, key", [
     ("resolution=1e9", "'resolution' = 1000000000.0"),
     ("domain.x=[-0.2, 2e6]", "domain x = [-0.2, 2000000.0]"),
     ("depth=1e-5", "'depth' = 1e-05"),
 ])
 def test_a_problem_too_large_for_the_machine_is_refused_before_allocation(tmp_path, assignment, key):
-    """Refused in seconds, naming the numbers and the keys (before: a MemoryError traceback
-    asking for up to PiB, or the kernel's out-of-memory killer). Beyond 10^8 lattice cells the
-    validator refuses (its own geometry checks build the lattice); below, the problem size
-    against the machine's memory (next test)."""
+    """Refused naming the numbers and the keys, before anything of the run is built (before: a
+    MemoryError traceback asking for up to PiB, or the kernel's out-of-memory killer). Beyond
+    10^8 lattice cells the validator refuses (its own geometry checks build the lattice);
+    below, the problem size against the machine's memory (next test).  The refusal comes
+    under a 4 GiB address-space limit, far below what any of these problems takes, so an
+    attempt to allocate one would end in a MemoryError instead; nothing is printed on stdout
+    (the first line comes once the run is built) and no directory is made."""
     out = tmp_path / "D"
-    start = time.monotonic()
-    proc = run_cli("run", "hydrostatic_tank", "--set", assignment, "--out", out)
-    assert time.monotonic() - start < 30
-    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    proc = subprocess.run([*weirsph_cmd(), "run", "hydrostatic_tank", "--set", assignment, "--out", str(out)],
+                          capture_output=True, text=True, env=ENV, preexec_fn=_address_space_limit(4 * 2**30),
+                          timeout=120)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr and "MemoryError" not in proc.stderr, proc.stderr
+    assert proc.stderr.count("\n") == 1 and proc.stdout == ""
     assert key in proc.stderr and "lattice cells" in proc.stderr and "lower the resolution" in proc.stderr
     assert not out.exists()
 
@@ -417,7 +499,6 @@ def test_the_memory_limits_are_read_from_their_files():
     assert solver.meminfo_available("MemTotal: 1 kB\n") == float("inf")
     assert solver.cgroup_room("max\n", "123\n") == float("inf")
     assert solver.cgroup_room("4294967296\n", "1073741824\n") == 3 * 2**30
-    import resource
     assert solver.address_space_room(resource.RLIM_INFINITY, STATUS) == float("inf")
     assert solver.address_space_room(4 * 2**30, STATUS) == 4 * 2**30 - 812344 * 1024
 
@@ -425,14 +506,10 @@ def test_the_memory_limits_are_read_from_their_files():
 def test_an_address_space_limit_refuses_the_problem_by_name(tmp_path):
     """Under ``ulimit -v`` 4 GiB the tank at resolution 1500 (about 4.7 GiB) is refused naming
     the limit, before anything is allocated (before: a numpy _ArrayMemoryError traceback)."""
-    import resource
-
-    def limit():
-        resource.setrlimit(resource.RLIMIT_AS, (4 * 2**30, 4 * 2**30))
-
     out = tmp_path / "D"
     proc = subprocess.run([*weirsph_cmd(), "run", "hydrostatic_tank", "--set", "resolution=1500", "--out", str(out)],
-                          capture_output=True, text=True, env=ENV, preexec_fn=limit, timeout=120)
+                          capture_output=True, text=True, env=ENV, preexec_fn=_address_space_limit(4 * 2**30),
+                          timeout=120)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
     assert "the address-space limit (ulimit -v)" in proc.stderr and "lower 'resolution'" in proc.stderr
     assert not out.exists()

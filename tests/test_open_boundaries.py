@@ -1,9 +1,8 @@
 """Open boundaries together (METHOD §5-7): a channel between an inflow and an outflow
-buffer, the bookkeeping, the scene checks of open boundaries, and the coarse weir and
-draining-tank cases against the imposed q and the Gamma solution.  Each effect on its own:
-tests/test_effects_*.py."""
+buffer, the bookkeeping, the scene checks of open boundaries, and the coarse draining tank
+against the Gamma solution.  The weir against its references: tests/test_weir_references.py;
+each effect on its own: tests/test_effects_*.py."""
 
-import math
 
 import numpy as np
 import pytest
@@ -65,45 +64,32 @@ def test_inflow_deeper_than_domain_is_refused():
         weirsph.load_scene("open_channel", **{"inflow.depth": 0.8})
 
 
-def test_coarse_weir_reaches_steady_discharge(tmp_path):
-    """The sharp-crested weir at H/dx = 20 from the Rehbock start reaches the steady-state
-    stop with the discharge over the weir within 3 % of the imposed q = 0.203 m^2/s, and the
-    water leaving downstream balances it within 3 %.
-
-    The stop may not fire before 3 s (``after``): until then the downstream pool is still
-    filling, which the exact bookkeeping shows (over 2 to 3 s, 0.19 m^2/s deleted against
-    0.20 to 0.21 injected, q_out 4 to 6 % below q_up); from 3 s on, q_out and the deletion
-    rate stay within 2 % of q_up."""
-    scene = weirsph.load_scene("sharp_crested_weir", resolution=20, t_end=5.5, **{"steady_stop.after": 3.0})
-    r = weirsph.run(scene, out=tmp_path, quiet=True)
-    assert r.status == "complete"
-    import h5py
-
-    with h5py.File(r.path) as f:
-        t_steady = float(f.attrs["steady_time"])
-    assert math.isfinite(t_steady) and 3.0 < t_steady < 5.5
-    t = r.series["time"]
-    steady = (t > t_steady - 1.0) & (t <= t_steady)  # the steady window
-    q = r.series["q_up"][steady].mean()  # approach flow = the discharge over the weir
-    assert abs(q / 0.203 - 1) < 0.03, q
-    # downstream, the supercritical jet is only 2-3 particles thick at this resolution
-    q_out = r.series["q_out"][steady].mean()
-    assert abs(q_out / q - 1) < 0.03, (q, q_out)
-    _bookkeeping_exact(r.series)
-
-
 def test_coarse_draining_tank_follows_gamma(tmp_path):
-    """h(t) of the tank draining over the weir stays within 20 % of delta = 0.1 m of the
-    Gamma solution (METHOD §7.2) after the start-up transient."""
+    """The head of the tank draining over the weir (H/dx = 20, to t = 4 s), averaged over one
+    period of the first sloshing mode as the accuracy-cost study does (Gamma assumes a level
+    surface), within 12 % of Gamma's h(t) averaged the same way, at every time (METHOD §7.2).
+
+    Gamma integrates Rehbock's law, h = (A/t)^2 late on with A proportional to 1/Cd: a Cd off
+    by e moves h by about 2 e of itself, and the method's Cd at H/dx = 20 is within 3.5 % of
+    Rehbock's (tests/test_weir_references.py): 7 %. The run starts from rest, and the nappe
+    takes about its fall time, sqrt(2 delta / g) = 0.14 s, to form: a lag of 0.1 s behind
+    Gamma's instantaneous start is 5 % of the head at 0.6 s (dh/dt = -q/L = -0.043 m/s at
+    h = 0.08 m), the first time a whole period can be averaged. 7 + 5 = 12 %. Measured: -0.3
+    to +9.7 %; without the hydrostatic correction the spurious residual head above the crest
+    (README) puts it 13 to 84 % above Gamma's."""
+    from weirsph.hydraulics import sloshing_period
+    from weirsph.studies.accuracy_cost import _window_means
+
     scene = weirsph.load_scene("draining_tank", resolution=20, t_end=4.0)
     r = weirsph.run(scene, out=tmp_path, quiet=True)
-    t = r.series["time"]
-    h = r.series["level"] - 0.4
-    ha = draining_tank_head(t, 1.0, 0.4, 0.1)
-    sel = t > 0.5
-    assert np.abs(h[sel] - ha[sel]).max() < 0.02
-    # the head keeps falling towards zero
-    assert h[-50:].mean() < 0.35 * 0.1
+    t = np.asarray(r.series["time"], dtype=float)
+    period = float(sloshing_period(1.0, 0.4))
+    ts, h = _window_means(t, r.series["level"] - 0.4, period)
+    _, h_gamma = _window_means(t, draining_tank_head(t, 1.0, 0.4, 0.1), period)
+    ok = np.isfinite(h)
+    assert ok.sum() > 100 and ts[ok][-1] > 3.0  # from 0.6 s to the end, less half a period
+    err = h[ok] / h_gamma[ok] - 1.0
+    assert np.abs(err).max() < 0.12, (err.min(), err.max())
     _bookkeeping_exact(r.series)
 
 

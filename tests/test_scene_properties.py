@@ -16,6 +16,8 @@ particles (they end, go unstable or are refused by an effect's start; nothing el
 
 The default suite runs a bounded number of examples (about 15 s); ``-m slow`` runs the long
 profile and prints the counts of examples tried, refused and accepted (``-s`` shows them).
+Both draw their examples derandomized, the same ones on every run and machine, under the "ci"
+profile that tests/conftest.py loads by default; ``HYPOTHESIS_PROFILE=dev`` draws fresh ones.
 """
 
 from __future__ import annotations
@@ -390,6 +392,26 @@ def _check_cli(scene, key, text, capsys):
         assert "Traceback" not in captured.err and captured.out == ""
         assert not out.exists() and list(Path(tmp).iterdir()) == []
     count("cli", "refused, exit 2")
+
+
+def test_properties_take_derandomize_and_the_database_from_the_profile():
+    """Every property above runs with the derandomize and database settings of the profile
+    tests/conftest.py loads (HYPOTHESIS_PROFILE, default "ci": derandomized, no database):
+    its own @settings change examples, deadlines and health checks only, so a default run
+    tries the same examples everywhere and a failure found in CI reproduces."""
+    import os
+
+    name = os.environ.get("HYPOTHESIS_PROFILE", "ci")
+    profile = settings.get_profile(name)
+    props = {k: v for k, v in globals().items() if k.startswith("test_") and hasattr(v, "hypothesis")}
+    assert len(props) == 5, sorted(props)
+    for k, t in props.items():
+        own = t._hypothesis_internal_use_settings
+        assert own.derandomize == profile.derandomize, k
+        assert (own.database is None) == (profile.database is None), k
+    if name == "ci":
+        assert profile.derandomize and profile.database is None
+        assert settings().derandomize  # the profile in force, which the long profile's settings inherit
 
 
 # ---------------------------------------------------------------------------- the long profile

@@ -9,7 +9,9 @@ import io
 import math
 import re
 import shutil
+import struct
 
+import matplotlib
 import numpy as np
 import pytest
 
@@ -27,7 +29,9 @@ SETTINGS = [(r, c, i) for r in (10.0, 12.0) for c in (True, False) for i in ("rk
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
     out = tmp_path_factory.mktemp("study")
-    return S.run_study(out, serial=True, progress=False, stream=io.StringIO(), **TINY)
+    # the figure saved at its own size, whatever a matplotlibrc says (savefig.bbox: tight changes it)
+    with matplotlib.rc_context({"savefig.bbox": "standard"}):
+        return S.run_study(out, serial=True, progress=False, stream=io.StringIO(), **TINY)
 
 
 def _csv(path):
@@ -46,10 +50,12 @@ def test_tiny_study_writes_one_row_per_run_with_its_settings_and_error(tiny):
         assert r["case"] == "tank" and r["status"] == "complete" and r["message"] == ""
         assert r["metric"] == "epot_drift" and r["unit"] == "fraction"
         assert float(r["t_star"]) == 0.5 and abs(float(r["t_star_reached"]) - 0.5) < 1e-9
-        assert r["threads"] == "1" and float(r["cpu_s"]) == float(r["wall_s"]) > 0
-        assert 0 < float(r["process_cpu_s"]) <= 1.1 * float(r["wall_s"]) + 0.05  # one thread: CPU <= wall
         # the run directory holds the run the row describes: the settings went where they should
         run = weirsph.Result(tiny.out / r["run"])
+        # the cost is the run's own record of its time loop's wall time (run.h5), on its one thread
+        assert r["threads"] == "1" and float(r["wall_s"]) == run.wall_seconds > 0
+        assert float(r["cpu_s"]) == run.wall_seconds * int(r["threads"])
+        assert 0 < float(r["process_cpu_s"]) <= 1.1 * float(r["wall_s"]) + 0.05  # one thread: CPU <= wall
         prm = run.parameters
         assert prm["resolution"] == res and bool(prm["hydrostatic_correction"]) == corr
         assert prm["integrator"] == integ
@@ -94,9 +100,22 @@ def test_tiny_study_markdown_marks_the_front_and_states_t_star(tiny):
 
 
 def test_tiny_study_figure(tiny):
+    """study.png is a PNG of the figure's size (one panel: 4.6 x 4.0 in at 90 dpi) that
+    decodes to that many pixels, with the filled markers of the runs with the correction on
+    (rk4 tab:blue, symplectic tab:orange) drawn in their colours."""
     png = tiny.out / "study.png"
     data = png.read_bytes()
-    assert data[:8] == PNG_MAGIC and 5_000 < len(data) < 150_000
+    assert data[:8] == PNG_MAGIC and data[12:16] == b"IHDR"
+    width, height = struct.unpack(">II", data[16:24])
+    assert abs(width - 4.6 * 90) <= 1 and abs(height - 4.0 * 90) <= 1, (width, height)
+    from matplotlib import colors, image
+
+    pixels = image.imread(png)
+    assert pixels.shape[:2] == (height, width)
+    rgb = pixels[..., :3]
+    for name in ("tab:blue", "tab:orange"):
+        near = np.all(np.abs(rgb - np.array(colors.to_rgb(name), dtype=rgb.dtype)) < 0.02, axis=-1)
+        assert near.sum() >= 10, name  # a marker's inside, not a stray antialiased pixel
 
 
 # ---------------------------------------------------------------------------- Pareto front

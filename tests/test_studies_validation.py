@@ -11,10 +11,35 @@ from helpers import run_cli
 from weirsph.studies import validation as V
 
 
+#: front-speed errors against Ritter's 2 sqrt(g h0) at h0/dx = 10, 20, 40 (README, "Dam break
+#: against Ritter and Stoker")
+FRONT_ERRORS = {10: -0.211, 20: -0.090, 40: -0.019}
+
+
+def front_speed_bracket(n: float) -> tuple[float, float]:
+    """The front-speed error at a resolution h0/dx = n coarser than the README's runs, from
+    their trend: the error is negative (the front lags Ritter's) and grows in size at every
+    coarsening (-1.9, -9.0, -21.1 %), so at n < 10 it lies beyond the h0/dx = 10 error; and it
+    grows at most with the steepest order the table shows, p = log2(9.0 / 1.9) = 2.24 (from 20
+    to 40; 1.23 from 10 to 20), so by at most (10/n)^p from h0/dx = 10.  At n = 6: -66 % to
+    -21.1 %."""
+    e10 = FRONT_ERRORS[10]
+    p = max(math.log2(FRONT_ERRORS[a] / FRONT_ERRORS[b]) for a, b in ((10, 20), (20, 40)))
+    return e10 * (10 / n) ** p, e10
+
+
+#: regression band, not a goal: the h0/dx = 6 front-speed error as measured (-30.7 %, order
+#: 0.73 from h0/dx = 10), +-3 points for other compilers and flags
+FRONT_ERROR_6 = (-0.307, 0.03)
+
+
 def test_a_tiny_validation_writes_its_table_and_figure(tmp_path):
     """dam_break_ritter at h0/dx = 6 (a couple of seconds): three quantities with their
     references (0, 0 and 2 sqrt(g h0) = 3.431 m/s) and errors, CSV and Markdown agreeing, a PNG;
-    run again, the complete run is read, not run again (same wall time recorded)."""
+    run again, the complete run is read, not run again (same wall time recorded).  The front's
+    speed error lies in the bracket the README's convergence table gives at h0/dx = 6
+    (:func:`front_speed_bracket`) and in the regression band FRONT_ERROR_6 about its measured
+    value."""
     res = V.run_validation(tmp_path, cases=["dam_break_ritter"], resolutions={"dam_break_ritter": [6]}, serial=True,
                            progress=False)
     assert not res.failed
@@ -23,6 +48,10 @@ def test_a_tiny_validation_writes_its_table_and_figure(tmp_path):
     speed = rows[2]
     assert speed["reference"] == pytest.approx(2 * math.sqrt(9.81 * 0.3))
     assert speed["error"] == pytest.approx(speed["weirsph"] / speed["reference"] - 1)
+    lo, hi = front_speed_bracket(6)
+    assert lo == pytest.approx(-0.66, abs=0.01)
+    assert lo < speed["error"] < hi, (speed["error"], lo, hi)
+    assert abs(speed["error"] - FRONT_ERROR_6[0]) < FRONT_ERROR_6[1], speed["error"]  # regression band
     assert 0 < rows[1]["weirsph"] < rows[0]["weirsph"] < 0.3  # RMS below the largest, both finite
     with open(tmp_path / "validation.csv", encoding="utf-8") as fh:
         table = list(csv.DictReader(fh))

@@ -115,6 +115,17 @@ def _libc():
     return lib
 
 
+def _file_size_limit() -> int | None:
+    """The process's file-size limit in bytes (RLIMIT_FSIZE, ``ulimit -f``); None where there
+    is none."""
+    try:
+        import resource
+    except ImportError:
+        return None
+    soft = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+    return None if soft == resource.RLIM_INFINITY else int(soft)
+
+
 def _mib(n: int) -> str:
     return f"{n / 2**20:.2f} MiB"
 
@@ -238,7 +249,16 @@ class RunWriter:
         run.h5 keeps its blocks allocated beyond its end for the write and for closing it
         (:data:`CLOSE_ROOM`, fallocate without changing its size): space no other process can
         take, however fast it fills the disk; where the file system cannot do that, the free
-        space is checked instead (and a racing writer may still take it)."""
+        space is checked instead (and a racing writer may still take it).  A file-size limit
+        (``ulimit -f``, which allocated blocks do not count against) is checked the same way:
+        the write and the closing room must end below it."""
+        limit = _file_size_limit()
+        if limit is not None:
+            end = max(os.stat(self.path).st_size, self.file.id.get_filesize())  # HDF5's end, its cache's blocks too
+            need = end + nbytes + ROOM_MARGIN + (0 if self.failed else CLOSE_ROOM)
+            if need > limit:
+                self._no_room(what, f"{os.strerror(errno.EFBIG)} (the file-size limit, ulimit -f, is {limit} bytes; "
+                                    f"writing and closing run.h5 take up to {need})")
         if self.keeps_room:
             need = nbytes + ROOM_MARGIN
             try:

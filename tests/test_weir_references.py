@@ -1,0 +1,238 @@
+"""The paper's main case against its references (METHOD §7.4): the sharp-crested weir's head
+and Cd against Rehbock, its nappes against the Lodomez polynomials, the rating curve against
+Rehbock, and the weir with its gate (METHOD §7.3) against the orifice discharge.
+
+Every bound here is derived from a reference and the method's known error, the derivation in
+the test's docstring; where a goal of the README is not met yet the test is a strict
+expected failure whose reason carries the measured gap (it turns red the day the goal is met,
+so that the mark is taken off). The default test runs the weir at H/dx = 20 to its steady
+stop (about 2 minutes on one core); ``-m slow`` runs H/dx = 40, the rating curve and the
+weir with its gate.
+
+The figures quoted were measured with the committed code on the runs these tests make
+(``weirsph run sharp_crested_weir --set resolution=R`` and ``python benchmarks/weir_study.py
+analyse DIR/run.h5``; the README's "Sharp-crested weir" section gives the ladder to H/dx = 80).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import weirsph
+from weirsph.compile import lattice_crest
+from weirsph.hydraulics import discharge_coefficient, orifice_discharge, rehbock_cd
+from weirsph.studies.weir import weir_measures
+
+#: the README's goals for the converged weir (METHOD §7.4)
+CD_GOAL = 0.01          # Cd within 1 % of Rehbock's
+NAPPE_GOAL = 0.02       # each nappe within 0.02 h0 (RMS) of Lodomez's fit where the jet is free
+
+
+def _bookkeeping_exact(series):
+    lhs = series["n_injected"] - series["n_deleted"]
+    rhs = series["n_present"] - series["n_present"][0]
+    np.testing.assert_array_equal(lhs, rhs)
+
+
+def _weir_run(resolution, tmp_path_factory, **overrides):
+    scene = weirsph.load_scene("sharp_crested_weir", resolution=resolution, **overrides)
+    r = weirsph.run(scene, out=tmp_path_factory.mktemp(f"weir{resolution}"), quiet=True)
+    return r, weir_measures(r)
+
+
+def _dcd(m):
+    return m["cd"] / m["cd_rehbock"] - 1.0
+
+
+# ---------------------------------------------------------------------------- H/dx = 20 (default)
+@pytest.fixture(scope="module")
+def weir20(tmp_path_factory):
+    return _weir_run(20, tmp_path_factory)  # the built-in scene's t_end, 6 s
+
+
+def test_coarse_weir_stops_steady_in_mass_balance(weir20):
+    """The weir at H/dx = 20 from the Rehbock start stops as steady (the scene's
+    [steady_stop], which may not fire before 1 s) within its t_end, and over the last second
+    before the stop the discharge upstream of the weir is the imposed q = 0.203 m^2/s and the
+    water leaving downstream balances it, each within the stop's balance tolerance (1 %); the
+    particle bookkeeping is exact at every sample."""
+    r, m = weir20
+    assert r.status == "complete"
+    assert math.isfinite(r.steady_time) and 1.0 < r.steady_time < r.scene["t_end"], r.steady_time
+    tol = float(r.scene["steady_stop"]["balance_tolerance"])
+    assert abs(m["q_error"]) < tol, m["q_error"]
+    assert abs(m["balance"]) < tol, m["balance"]
+    _bookkeeping_exact(r.series)
+
+
+def test_coarse_weir_cd_against_rehbock(weir20):
+    """Cd from the steady head over the crest as built and the discharge upstream, within
+    3.5 % of Rehbock's Cd = 0.611 + 0.075 h0/w at H/dx = 20.
+
+    The bound is the method's converged gap plus its error at this spacing plus the sampling
+    error of the mean, each from the convergence runs (README, H/dx = 20 to 80): the finest
+    runs sit 1.3, 1.4 and 0.9 % below Rehbock (H/dx = 40, 60, 80): 1.4 %; Cd rises by 1.4 to
+    1.8 % of Rehbock's from H/dx = 20 to 80 (0.649 and 0.652 at 20, 0.661 at 80): 1.8 %; one
+    sample's Cd scatters by 1.6 % about the window's mean and 0.1 s block means by 1.0 %, so
+    the 1 s mean is known to about 0.3 %. 1.4 + 1.8 + 0.3 = 3.5 %. Measured: -1.9 %
+    (Cd 0.652 against 0.665)."""
+    _, m = weir20
+    assert abs(_dcd(m)) < 0.035, (m["cd"], m["cd_rehbock"])
+    # Cd as the scene's own gauge and the crest as the lattice builds it give it: one crest
+    r, _ = weir20
+    assert m["crest_z"] == lattice_crest(r.scene)[1]
+    assert m["cd"] == pytest.approx(float(discharge_coefficient(m["q_up"], m["head_m"])), rel=1e-12)
+
+
+def test_coarse_weir_nappes_against_lodomez(weir20):
+    """Both nappes, time-averaged over the last second before the stop, within the goal plus
+    one sample's scatter of Lodomez's fits where the jet is free (at least 2 dx above the pool
+    under the nappe: beyond, Lodomez's free nappe would run below the pool's surface).
+
+    The converged runs (H/dx = 40 to 80) sit at the goal, 0.02 h0 (upper 0.023, 0.019, 0.022;
+    lower 0.020, 0.026, 0.020); at H/dx = 20 one sample's envelope scatters about the window's
+    mean by 0.017 h0 (upper) and 0.046 h0 (lower), RMS over the free bins: a mean further from
+    the fit than the goal plus that scatter (0.037 and 0.066 h0) has moved by more than any
+    sample does. Measured: 0.026 and 0.040 h0. Over the whole ranges of the fits (the jet
+    meeting the pool included) the lower envelope is no comparison (0.13 h0)."""
+    _, m = weir20
+    assert m["rms_upper_free"] < NAPPE_GOAL + 0.017, m["rms_upper_free"]
+    assert m["rms_lower_free"] < NAPPE_GOAL + 0.046, m["rms_lower_free"]
+    # the free part is most of each fit's range, not a few bins near the crest
+    assert m["upper_free_X_max"] > 1.0 and m["lower_free_X_max"] > 0.6
+
+
+# ---------------------------------------------------------------------------- H/dx = 40 (slow)
+@pytest.fixture(scope="module")
+def weir40(tmp_path_factory):
+    return _weir_run(40, tmp_path_factory, t_end=8.0)
+
+
+#: the H/dx = 40 run's figures that miss a goal (runs of the committed code), for the marks below
+WEIR40_MEASURED = {"cd": None, "upper": None, "lower": None}
+
+
+def _goal(name, value, goal, what):
+    """A strict expected failure where the measured ``value`` misses ``goal`` (None: met)."""
+    if value is None or abs(value) < goal:
+        return []
+    return [pytest.mark.xfail(strict=True, reason=f"H/dx = 40: {what} {value:+.4f} against the goal {goal:g}")]
+
+
+@pytest.mark.slow
+def test_weir_h40_stops_steady_in_mass_balance(weir40):
+    """H/dx = 40 stops as steady, the discharge over the weir and out of the flume within 1 %
+    of the imposed q over the last second, the bookkeeping exact."""
+    r, m = weir40
+    assert r.status == "complete" and math.isfinite(r.steady_time)
+    assert abs(m["q_error"]) < 0.01 and abs(m["balance"]) < 0.01, (m["q_error"], m["balance"])
+    _bookkeeping_exact(r.series)
+
+
+def _marked(marks):
+    def decorate(test):
+        for mark in marks:
+            test = mark(test)
+        return test
+    return decorate
+
+
+@pytest.mark.slow
+@_marked(_goal("cd", WEIR40_MEASURED["cd"], CD_GOAL, "Cd/Rehbock - 1"))
+def test_weir_h40_cd_within_one_percent_of_rehbock(weir40):
+    """The README's goal: Cd within 1 % of Rehbock's at H/dx = 40."""
+    _, m = weir40
+    assert abs(_dcd(m)) < CD_GOAL, _dcd(m)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("side", [
+    pytest.param(k, marks=_goal(k, WEIR40_MEASURED[k], NAPPE_GOAL, f"the {k} nappe's RMS [h0] above the pool"))
+    for k in ("upper", "lower")])
+def test_weir_h40_nappes_within_goal_of_lodomez(side, weir40):
+    """The README's goal: each nappe within 0.02 h0 (RMS) of Lodomez's fit where the jet is
+    free (at least 2 dx above the pool)."""
+    _, m = weir40
+    assert m[f"rms_{side}_free"] < NAPPE_GOAL, m[f"rms_{side}_free"]
+
+
+# ---------------------------------------------------------------------------- weir and gate (slow)
+#: free-streamline contraction of a two-dimensional slot in a wall, pi / (pi + 2) (Kirchhoff)
+SLOT_CONTRACTION = math.pi / (math.pi + 2.0)
+
+
+@pytest.fixture(scope="module")
+def weir_gate(tmp_path_factory):
+    scene = weirsph.load_scene("weir_gate")  # H/dx = 60: the opening a = 0.02 m is 4 dx high
+    return weirsph.run(scene, out=tmp_path_factory.mktemp("weir_gate"), quiet=True)
+
+
+@pytest.mark.slow
+def test_weir_gate_opening_discharges_as_an_orifice(weir_gate):
+    """The water under the gate (METHOD §7.3, the ``q_under`` probe 0.05 m past it) against the
+    orifice discharge q = Cd a sqrt(2 g H_c) for the tank's level over the opening's centre:
+    Cd within 5 % of the free-streamline contraction of a slot in a wall, pi/(pi + 2) = 0.611
+    (an inviscid jet loses no head: Cd = Cc), over 0.05 to 0.5 s (from the jet's forming to
+    the run's end, the level falling from 0.29 to 0.21 m).
+
+    The 5 % is the bound the sluice gate's jet holds at the same resolution of its opening
+    (tests/test_studies_sluice.py: Cc within 5 % of 0.61 at a/dx = 5; here a/dx = 4). A single
+    sample scatters by 35 to 45 % (the jet is 2 to 3 particles thick), so the comparison is of
+    means over the window. Measured: Cd 0.594 (-2.7 %; 0.611 over 0.05 to 0.3 s, 0.571 over
+    0.3 to 0.5 s).
+
+    The overflow is not compared with Rehbock's law: the 0.2 m tank empties over the crest in
+    about 0.5 s, a flow far from the quasi-steady approach that Rehbock's Cd describes."""
+    from weirsph.analysis.geometry import gate_geometry
+
+    r = weir_gate
+    assert r.status == "complete"
+    geo = gate_geometry(r)
+    (z0, z1), = geo["openings"]
+    zc, a = 0.5 * (z0 + z1), z1 - z0
+    s = r.series
+    t = np.asarray(s["time"], dtype=float)
+    sel = (t > 0.05) & (t <= 0.5)
+    q_orifice = orifice_discharge(np.clip(s["level"][sel] - zc, 0.0, None), a, 1.0)
+    cd = float(np.mean(s["q_under"][sel]) / np.mean(q_orifice))
+    assert abs(cd / SLOT_CONTRACTION - 1.0) < 0.05, cd
+
+
+# ---------------------------------------------------------------------------- rating curve (slow)
+RATING_GOAL = 0.02      # Cd within 2 % of Rehbock's over 0.1 <= h0/w <= 1.0 (README, rating curve)
+RATING_RESOLUTION = 12  # h0/dx
+#: measured misfits that miss the goal, h0/w: Cd/Rehbock - 1 (runs of the committed code)
+RATING_MISSED = {1.0: -0.0223}
+
+
+def _rating_param(head):
+    if head in RATING_MISSED:
+        gap = RATING_MISSED[head]
+        return pytest.param(head, marks=pytest.mark.xfail(
+            strict=True, reason=f"h0/w = {head:g} at h0/dx = 12: Cd {100 * gap:+.2f} % from Rehbock against the "
+                                f"goal of 2 % (the weir only {12 / head:.0f} dx high)"))
+    return head
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("head", [_rating_param(h) for h in (0.4, 0.7, 1.0)])
+def test_rating_curve_against_rehbock_at_steady_state(head, tmp_path):
+    """One point of the rating curve (``weirsph rating-curve --resolution 12 --heads H``): the
+    discharge imposed, the level free, run to its steady stop (in mass balance: the flux
+    through the falling nappe within 1 % of the imposed q), Cd from the measured head within
+    the README's goal of 2 % of Rehbock's. The heads h0/w = 0.1 and 0.2 need H/dx = 132 and
+    72 at h0/dx = 12 (2,800 and 450 s on one core) and are left to ``weirsph rating-curve``."""
+    import io
+
+    from weirsph.studies.rating import run_rating_curve
+
+    res = run_rating_curve(tmp_path, heads=[head], resolution=RATING_RESOLUTION, serial=True, progress=False,
+                           stream=io.StringIO())
+    (m,) = res.rows
+    assert m["status"] == "complete", m
+    assert m["steady"], "the steady stop did not fire"
+    assert abs(m["q"] / m["q_imposed"] - 1.0) < 0.01, (m["q"], m["q_imposed"])
+    assert abs(m["Cd"] / m["Cd_Rehbock"] - 1.0) < RATING_GOAL, m["dCd_Rehbock_percent"]
