@@ -174,15 +174,17 @@ def weir_gate(tmp_path_factory):
 def test_weir_gate_opening_discharges_as_an_orifice(weir_gate):
     """The water under the gate (METHOD §7.3, the ``q_under`` probe 0.05 m past it) against the
     orifice discharge q = Cd a sqrt(2 g H_c) for the tank's level over the opening's centre:
-    Cd within 5 % of the free-streamline contraction of a slot in a wall, pi/(pi + 2) = 0.611
+    Cd within 10 % of the free-streamline contraction of a slot in a wall, pi/(pi + 2) = 0.611
     (an inviscid jet loses no head: Cd = Cc), over 0.05 to 0.5 s (from the jet's forming to
     the run's end, the level falling from 0.29 to 0.21 m).
 
-    The 5 % is the bound the sluice gate's jet holds at the same resolution of its opening
-    (tests/test_studies_sluice.py: Cc within 5 % of 0.61 at a/dx = 5; here a/dx = 4). A single
-    sample scatters by 35 to 45 % (the jet is 2 to 3 particles thick), so the comparison is of
-    means over the window. Measured: Cd 0.594 (-2.7 %; 0.611 over 0.05 to 0.3 s, 0.571 over
-    0.3 to 0.5 s).
+    The 10 %: the sluice gate's goal for its jet's contraction, 3 % at a/dx = 5
+    (tests/test_studies_sluice.py), taken as first order in dx/a to this opening's a/dx = 4
+    (3.75 %), plus the standard error of the window's mean: a single sample scatters by 35 to
+    45 % (the jet is 2 to 3 particles thick, and the probe counts them through one section),
+    and the 91 samples are nearly independent (their autocorrelation integrates to 1.6
+    samples: 58 independent ones), 45 % / sqrt(58) = 6 %. Measured: Cd 0.594 (-2.7 %; 0.611
+    over 0.05 to 0.3 s, 0.571 over 0.3 to 0.5 s).
 
     The overflow is not compared with Rehbock's law: the 0.2 m tank empties over the crest in
     about 0.5 s, a flow far from the quasi-steady approach that Rehbock's Cd describes."""
@@ -198,7 +200,7 @@ def test_weir_gate_opening_discharges_as_an_orifice(weir_gate):
     sel = (t > 0.05) & (t <= 0.5)
     q_orifice = orifice_discharge(np.clip(s["level"][sel] - zc, 0.0, None), a, 1.0)
     cd = float(np.mean(s["q_under"][sel]) / np.mean(q_orifice))
-    assert abs(cd / SLOT_CONTRACTION - 1.0) < 0.05, cd
+    assert abs(cd / SLOT_CONTRACTION - 1.0) < 0.10, cd
 
 
 # ---------------------------------------------------------------------------- rating curve (slow)
