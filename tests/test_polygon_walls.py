@@ -2,7 +2,9 @@
 boundary (compile.boundary_dummies): on rectangles they are the lattice's own cells; along a
 straight wall at any angle they and the water form one rotated lattice, so the kernel's sum
 is the interior's; the scene's checks refuse what cannot be built; the Fortran sums on them
-match the NumPy reference; and still water against a sloped wall stays at rest."""
+match the NumPy reference; and still water against sloped and curved walls, held to its
+goals (hydrostatic pressure along the wall, E_pot's drift, rest), strictly expected to fail
+where a goal is missed, with regression bands around what was measured there."""
 
 import math
 
@@ -199,45 +201,117 @@ def _still(data, tmp_path):
     return out
 
 
+STILL = {"1:2": lambda: sloped_tank(math.degrees(math.atan(0.5)), 20), "10": lambda: sloped_tank(10.0, 20),
+         "30": lambda: sloped_tank(30.0, 20), "60": lambda: sloped_tank(60.0, 20),
+         "trapezoid": lambda: trapezoidal_channel(1.5, 20), "round": lambda: round_channel(resolution=20)}
+
+#: the goals for still water against polygon walls (README, "Polygon walls"): the pressure along
+#: the wall within 2 % of rho0 g H of hydrostatic (its largest error), E_pot's drift at t* = 13
+#: within 0.05 %, and the water at rest to 1e-3 sqrt(g H) (its largest speed)
+GOALS = {"pressure": 0.02, "drift": 5e-4, "speed": 1e-3}
+
+#: measured at H/dx = 20, t* = 13, by case: the pressure's largest error along the wall
+#: [rho0 g H], E_pot's drift at t* = 13 and the largest speed [sqrt(g H)] of the last frame,
+#: from the lattice start and over the t* = 13 after settling SETTLE seconds
+MEASURED = {
+    "unsettled": {"1:2": (0.0167, +2.69e-4, 0.0440), "10": (0.0055, -1.298e-3, 0.0161),
+                  "30": (0.0058, -2.03e-4, 0.0153), "60": (0.0082, -5.79e-4, 0.0206),
+                  "trapezoid": (0.0385, -1.943e-3, 0.0545), "round": (0.0416, -3.801e-3, 0.0670)},
+    "settled": {"1:2": (0.0085, +5.81e-4, 0.0259), "10": (0.0035, +3.21e-4, 0.0138),
+                "30": (0.0028, +2.84e-4, 0.0059), "60": (0.0036, -1.2e-5, 0.0139),
+                "trapezoid": (0.0107, -4.25e-4, 0.0276), "round": (0.0108, -5.14e-4, 0.0246)},
+}
+
+#: a regression band: at most this many times the measured figure (MEASURED), for a goal missed
+BAND = 1.5
+
+SETTLE = 3.0   #: [s], t* = 13
+
+
+def _text(quantity, value, goal=False):
+    drift = f"{100 * value:.2f} %" if goal else f"{100 * value:+.4f} %"
+    return {"pressure": f"{100 * value:.2f} % of rho0 g H", "drift": drift, "speed": f"{value:.4g} sqrt(g H)"}[quantity]
+
+
+def _missed(state, case, quantity):
+    return abs(MEASURED[state][case][list(GOALS).index(quantity)]) >= GOALS[quantity]
+
+
+def _goal_params(state):
+    """(case, quantity) for every goal, slow but for the unsettled 1:2 tank (the default
+    suite's), strictly expected to fail where MEASURED misses the goal, the figure in the reason."""
+    params = []
+    for case in STILL:
+        for q, goal in GOALS.items():
+            marks = [] if (state, case) == ("unsettled", "1:2") else [pytest.mark.slow]
+            if _missed(state, case, q):
+                value = MEASURED[state][case][list(GOALS).index(q)]
+                reason = f"measured {_text(q, value)} against the goal {_text(q, goal, goal=True)}"
+                marks.append(pytest.mark.xfail(strict=True, reason=reason))
+            params.append(pytest.param(case, q, marks=marks, id=f"{case}-{q}"))
+    return params
+
+
+def _band_params(state):
+    """(case, quantity) for every goal MEASURED misses: its regression band."""
+    return [pytest.param(case, q, marks=[] if (state, case) == ("unsettled", "1:2") else [pytest.mark.slow], id=f"{case}-{q}")
+            for case in STILL for q in GOALS if _missed(state, case, q)]
+
+
+def _figure(t, quantity):
+    if quantity == "pressure":
+        return float(np.abs(t["slope_p_error"]).max())
+    if quantity == "drift":
+        return float(t["result"].energy_drift()[-1])
+    return float(t["speed"].max()) / math.sqrt(G * H)
+
+
 @pytest.fixture(scope="module")
-def tank_1_2(tmp_path_factory):
-    return _still(sloped_tank(math.degrees(math.atan(0.5)), resolution=20), tmp_path_factory.mktemp("slope"))
+def still(tmp_path_factory):
+    """The still-water runs, each made once for the module: ``still(case)`` from the lattice,
+    ``still(case, SETTLE)`` after settling."""
+    runs = {}
+
+    def get(case, settle=0.0):
+        if (case, settle) not in runs:
+            data = STILL[case]()
+            if settle:
+                data["settle"] = settle
+            runs[case, settle] = _still(data, tmp_path_factory.mktemp(f"still_{case.replace(':', '_')}_{settle:g}"))
+        return runs[case, settle]
+
+    return get
 
 
-def test_still_water_against_a_1_to_2_slope(tank_1_2):
-    """The 1:2 tank (H/dx = 20) to t* = 13: the pressure of the water along the slope within
-    2 % of rho0 g H of hydrostatic (1.7 % measured), E_pot drift below 0.05 % (+0.027 %), no
-    particle behind the first layer or below the bed's, and the water at rest to a few cm/s
-    (RMS 0.025 m/s, largest 0.094 m/s measured; the rectangular tank: 0.02 m/s largest)."""
-    t = tank_1_2
-    assert t["slope_p_error"].size > 40 and np.abs(t["slope_p_error"]).max() < 0.02
-    assert abs(t["result"].energy_drift()[-1]) < 5e-4
+@pytest.mark.parametrize("case", [pytest.param(c, marks=[] if c == "1:2" else [pytest.mark.slow]) for c in STILL])
+def test_still_water_stays_behind_polygon_walls(still, case):
+    """Still water against the 1:2 slope (the default suite's), slopes at 10, 30 and 60 degrees,
+    the trapezoidal channel (both sides 1:1.5, one polygon) and the half-circle channel (one
+    arc, r = H), H/dx = 20 to t* = 13: no particle behind the first layer or below the bed's."""
+    t = still(case)
+    assert t["slope_p_error"].size > 25
     assert t["through"] == 0 and t["below_bed"] > 0.0
-    assert math.sqrt(np.mean(t["speed"] ** 2)) < 0.05 and t["speed"].max() < 0.15
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("angle", [10.0, 30.0, 60.0])
-def test_still_water_against_slopes(angle, tmp_path):
-    """Slopes at 10, 30 and 60 degrees (H/dx = 20, t* = 13): the pressure along the slope within
-    2 % of hydrostatic (measured 0.6, 0.6, 0.8 %) and no particle through the wall; E_pot's
-    drift below 0.2 % (measured -0.13, -0.02, -0.06 %: the goal of 0.05 % holds at 30 degrees
-    only, README)."""
-    t = _still(sloped_tank(angle, resolution=20), tmp_path)
-    assert np.abs(t["slope_p_error"]).max() < 0.02
-    assert t["through"] == 0 and t["below_bed"] > 0.0
-    assert abs(t["result"].energy_drift()[-1]) < 2e-3
+@pytest.mark.parametrize("case, quantity", _goal_params("unsettled"))
+def test_still_water_against_polygon_walls_goal(still, case, quantity):
+    """Still water H = 0.5 m against every sloped or curved wall (STILL; H/dx = 20, t* = 13 from
+    the lattice start) holds the goals (GOALS): the pressure along the wall within 2 % of
+    rho0 g H of hydrostatic, E_pot's drift within 0.05 %, at rest to 1e-3 sqrt(g H); where a
+    goal is missed (MEASURED) the test is expected to fail, the measured figure in the
+    reason.  The water settles a little into the staircase between the lattice and the row
+    along a sloped wall, most along a curve (README)."""
+    value = _figure(still(case), quantity)
+    assert abs(value) < GOALS[quantity], _text(quantity, value)
 
 
-@pytest.mark.slow
-def test_still_water_in_a_trapezoidal_channel(tmp_path):
-    """Both sides sloped 1:1.5 (one polygon wall, H/dx = 20, t* = 13): no particle through the
-    wall, the pressure along the sides within 5 % of hydrostatic (3.9 % measured), the drift
-    below 0.3 % (-0.19 % measured; README)."""
-    t = _still(trapezoidal_channel(1.5, resolution=20), tmp_path)
-    assert t["through"] == 0 and t["below_bed"] > 0.0
-    assert np.abs(t["slope_p_error"]).max() < 0.05
-    assert abs(t["result"].energy_drift()[-1]) < 3e-3
+@pytest.mark.parametrize("case, quantity", _band_params("unsettled"))
+def test_still_water_against_polygon_walls_regression_band(still, case, quantity):
+    """A regression band around the measured value, not a goal: where a goal is missed (the
+    test above), the figure stays within BAND = 1.5 times what was measured (MEASURED)."""
+    value = _figure(still(case), quantity)
+    measured = MEASURED["unsettled"][case][list(GOALS).index(quantity)]
+    assert abs(value) < BAND * abs(measured), (_text(quantity, value), _text(quantity, measured))
 
 
 def _front_speed(result, angle):
@@ -315,17 +389,6 @@ def test_arcs_draw_circles_and_bad_arcs_are_refused():
             validate(bad)
 
 
-@pytest.mark.slow
-def test_still_water_in_a_round_channel(tmp_path):
-    """A half-circle channel (one arc, radius 0.5 m, H/dx = 20, t* = 13): no particle through the
-    wall, the pressure along it within 5 % of hydrostatic (4.0 % measured), E_pot's drift below
-    0.5 % (-0.38 % measured: the water settles into the staircase along the curve, README)."""
-    t = _still(round_channel(resolution=20), tmp_path)
-    assert t["through"] == 0 and t["below_bed"] > -0.5
-    assert np.abs(t["slope_p_error"]).max() < 0.05
-    assert abs(t["result"].energy_drift()[-1]) < 5e-3
-
-
 def test_settling_starts_the_clock_again(tmp_path):
     """``settle``: the half-circle channel (H/dx = 10) settles for 0.5 s, damped, before t = 0:
     the run's first frame is at t = 0 with the blocks' velocities (at rest) but the water no
@@ -350,28 +413,35 @@ def test_settling_starts_the_clock_again(tmp_path):
         validate(open_scene)
 
 
-SETTLED = {"1:2": lambda: sloped_tank(math.degrees(math.atan(0.5)), 20), "10": lambda: sloped_tank(10.0, 20),
-           "30": lambda: sloped_tank(30.0, 20), "60": lambda: sloped_tank(60.0, 20),
-           "trapezoid": lambda: trapezoidal_channel(1.5, 20), "round": lambda: round_channel(resolution=20)}
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize("case", sorted(SETTLED))
-def test_settled_still_water_against_sloped_and_curved_walls(case, tmp_path):
-    """After settling 3 s (t* = 13, H/dx = 20) still water against every sloped or curved wall
-    keeps its pressure along the wall within 2 % of hydrostatic (0.3 to 1.5 % measured), E_pot
-    within 0.1 % over the next t* = 13 (0.001 to 0.058 %, README; the goal of 0.05 % is missed
-    at 1:2 and, at 0.0505 %, in the half circle), with no particle through a wall; and settling
-    is what calms it: the largest speed at t* = 13 after it is below that of the same
-    scene started unsettled (0.006 to 0.031 against 0.015 to 0.068 sqrt(g H), README)."""
-    data = SETTLED[case]()
-    data["settle"] = 3.0
-    t = _still(data, tmp_path / "settled")
-    assert np.abs(t["slope_p_error"]).max() < 0.02
-    assert abs(t["result"].energy_drift()[-1]) < 1e-3
-    assert t["through"] == 0
-    raw = _still(SETTLED[case](), tmp_path / "unsettled")
+@pytest.mark.parametrize("case", list(STILL))
+def test_settling_calms_the_water_behind_the_walls(still, case):
+    """After settling 3 s (t* = 13, H/dx = 20), over the next t* = 13: no particle through a
+    wall, and settling is what calms it: the largest speed at t* = 13 after it is below that
+    of the same scene started unsettled (0.006 to 0.028 against 0.015 to 0.067 sqrt(g H),
+    MEASURED)."""
+    t, raw = still(case, SETTLE), still(case)
+    assert t["through"] == 0 and t["below_bed"] > 0.0
     assert t["speed"].max() < raw["speed"].max()
+
+
+@pytest.mark.parametrize("case, quantity", _goal_params("settled"))
+def test_settled_still_water_goal(still, case, quantity):
+    """Settled 3 s, the same goals as from the lattice (GOALS) over the next t* = 13: the
+    pressure along every wall within 2 % (0.3 to 1.1 % measured), the drift within 0.05 %
+    (missed at 1:2 and, just, in the half circle), at rest to 1e-3 sqrt(g H) (missed
+    everywhere); expected to fail where MEASURED misses the goal."""
+    value = _figure(still(case, SETTLE), quantity)
+    assert abs(value) < GOALS[quantity], _text(quantity, value)
+
+
+@pytest.mark.parametrize("case, quantity", _band_params("settled"))
+def test_settled_still_water_regression_band(still, case, quantity):
+    """A regression band around the measured value, not a goal: where a goal is missed after
+    settling, the figure stays within BAND = 1.5 times what was measured (MEASURED)."""
+    value = _figure(still(case, SETTLE), quantity)
+    measured = MEASURED["settled"][case][list(GOALS).index(quantity)]
+    assert abs(value) < BAND * abs(measured), (_text(quantity, value), _text(quantity, measured))
 
 
 def test_a_polygon_scene_with_a_gate_checkpoints_and_continues_bitwise(tmp_path):

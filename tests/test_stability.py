@@ -6,7 +6,8 @@ Every case asserts, over its whole run:
   * no water particle through a wall: the run completes (the solver stops at the first
     particle past a first dummy layer or across a thin plate) and the last frame's water lies
     inside the domain;
-  * |rho/rho0 - 1| < 3 % at every /series sample (METHOD §1's 1 % rule, with margin);
+  * |rho/rho0 - 1| < 3 % at every /series sample (DRHO_LIMIT: a threshold that tells a
+    stable run from an unstable one, not a bound on the accuracy; below);
   * energy: the water's total mechanical energy E = E_pot + E_kin never rises above
     E(0) + E_in(t) + 0.5 % of its initial potential energy above its lowest particle.  An
     inviscid flow gains energy only through an inflow (outflow buffers and sinks only take
@@ -15,9 +16,9 @@ Every case asserts, over its whole run:
     kinetic energy carried in, rho q g (H/2 + z_bed - datum) + rho q U^2/2, plus the work of
     the hydrostatic pressure at the section, rho g U H^2/2), plus the energy of one column
     of it, rho dx H (g (z_bed + H/2 - datum) + U^2/2), as the buffer releases its water a
-    whole lattice column at a time (all rows cross at once); the 0.5 % leaves room for the
-    elastic energy of the weakly compressible water, ~ (drho/rho)^2 c0^2/2 per unit mass,
-    and for the sampling;
+    whole lattice column at a time (all rows cross at once); the 0.5 % is the elastic
+    energy the weakly compressible water can give back (ENERGY_LIMIT, derived below), and
+    it leaves room for the sampling;
   * exact particle bookkeeping: injected - deleted = present - initial at every sample.
 
 Short versions run in the default suite; `bash scripts/test.sh -m slow` runs the long ones.
@@ -30,9 +31,34 @@ import pytest
 
 import weirsph
 from helpers import run_cli
+from weirsph.scene.schema import reference_depth
 from weirsph.solver import InstabilityError
 
+#: |rho/rho0 - 1| that no water particle of a stable run reaches: a threshold of instability
+#: detection, not of accuracy.  A stable run's deviation is set by its sound speed: the
+#: hydrostatic compression g H_ref/c0^2 (0.5 % with c0 = "auto", 10 sqrt(2 g H_ref)) plus
+#: about Ma^2 from the flow, Ma = |u|max/c0 (1 % at METHOD §1's design Ma = 0.1), and an impact
+#: adds its peak to it.  Measured over the short cases (/series maximum; Ma from the frames'
+#: largest speed): tank 0.47 % (g H_ref/c0^2 = 0.50 %), high-Froude inflow 0.15 % (Ma = 0.10),
+#: weir gate 0.65 % (Ma = 0.086), coarse dam break 1.38 % (Ma = 0.089), dam break 1.90 %,
+#: thin plate struck 2.23 % and weir jet on the dry bed 2.33 % (Ma = 0.12), 1.15 to 1.35 times
+#: g H_ref/c0^2 + Ma^2 where the water strikes a solid.  An instability grows without bound:
+#: 3 % lies above every stable peak and below the detector's own default (5 %,
+#: stability.max_density_deviation), so a run that passes it is failing, not inaccurate.
 DRHO_LIMIT = 0.03
+
+#: the rise of E_pot + E_kin, as a fraction of the initial potential energy above the lowest
+#: particle (ref), that the elastic energy of the weakly compressible water can account for:
+#: derived.  Per unit mass the water stores c0^2 delta^2/2 at delta = rho/rho0 - 1, at most
+#: delta = g H_ref/c0^2 (still water's compression at the bed), so it holds at most
+#: (g H_ref)^2/(2 c0^2) per unit mass against ref's g H_ref/2 (the water's mean height above
+#: its lowest particle is about H_ref/2): a fraction g H_ref/c0^2, which is 1/200 at the
+#: softest sound speed these cases use, c0 = 10 sqrt(2 g H_ref) ("auto"; a stiffer c0 stores
+#: less, checked in assert_stable).  Energy the flow compresses into the water comes from E
+#: and goes back to it, so E can rise above E(0) + E_in by at most this store.  The
+#: hydrostatic start holds a third of it (g H_ref/(3 c0^2)); the rest is room for the sampling
+#: and the scheme's own drift (measured over the short cases: at most 0.087 % of ref, the
+#: coarse still tank; 0.057 to 0.073 % elsewhere, or a fall).
 ENERGY_LIMIT = 0.005
 
 
@@ -74,6 +100,8 @@ def assert_stable(result):
     rho0 = result.parameters["rho0"]
     dx = result.parameters["dx"]
     ref = g * rho0 * dx * dx * np.sum(f0.z[w0] - f0.z[w0].min())  # lattice mass, within 0.5 %
+    # the premise of ENERGY_LIMIT: a sound speed no softer than "auto"'s
+    assert g * reference_depth(sc.data) / result.parameters["c0"] ** 2 <= ENERGY_LIMIT * (1 + 1e-9)
     e = s["E_pot"] + s["E_kin"]
     power, column = inflow_energy_bound(sc, rho0, g, dx)
     allowed = e[0] + power * s["time"] + column + ENERGY_LIMIT * ref

@@ -47,12 +47,23 @@ def test_the_depth_at_the_dam_tends_to_four_ninths(ritter):
     assert s["h_dam"][0] == pytest.approx(0.3, abs=0.015)
 
 
+#: the front's speed against Ritter's 2 c0 at h0/dx = 20 and 40 (README's validation table)
+FRONT_ERROR = {20: -0.090, 40: -0.019}
+
+
 def test_the_front_runs_below_ritters_speed(ritter):
     """Ritter's front runs at 2 c0 = 3.43 m/s with h -> 0 at its tip; a tip one spacing thick
     runs slower, by less at finer spacing (README: -21, -9.0 and -1.9 % at h0/dx = 10, 20, 40).
-    Here between 0.7 and 1.0 of 2 c0."""
+    The bound at h0/dx = 10 follows from that convergence towards 2 c0: the error's observed
+    order is p = log2(9.0/1.9) = 2.24 between h0/dx = 20 and 40, and at coarser spacing it is
+    no higher than that and no lower than first order (1.23 between 10 and 20), so doubling dx
+    from h0/dx = 20 multiplies the -9.0 % by 2^1 to 2^2.24: at h0/dx = 10 the front runs
+    between 1 - 0.090 * 4.74 = 0.574 and 1 - 0.090 * 2 = 0.820 of 2 c0 (measured 0.789)."""
     _, m = ritter
-    assert 0.7 < m["speed"] / m["speed_reference"] < 1.0
+    e20, e40 = FRONT_ERROR[20], FRONT_ERROR[40]
+    order = math.log2(e20 / e40)
+    slowest, fastest = 1 + e20 * 2.0**order, 1 + e20 * 2.0
+    assert slowest < m["speed"] / m["speed_reference"] < fastest, (m["speed"] / m["speed_reference"], slowest, fastest)
 
 
 @pytest.fixture(scope="module")

@@ -102,19 +102,37 @@ def test_a_rectangle_with_an_ogee_key_is_refused():
 
 def test_the_ogee_scene_builds_its_dummies_along_the_crest():
     """The built-in scene compiles: the crest's first dummy layer lies dx/2 inside its
-    surface everywhere along the crest (within 0.05 dx), no water starts within dx/2 of it."""
+    surface everywhere along the crest (within 0.05 dx); the compiled store holds exactly
+    those dummies (count, positions and kinds), and its water lies outside the crest, none
+    closer than dx/2 to its surface (the row along the vertical face at dx/2) nor than one
+    spacing to a dummy."""
     from weirsph.compile import boundary_dummies
+    from weirsph.particles import FLUID, WALL, WALL_FIRST
     sc = weirsph.load_scene("ogee_spillway")
     dx = sc.dx
     x, z, kind = boundary_dummies(sc)[:3]
     out, _, _ = _outline()
     poly = shapely.Polygon(out)
-    first = (kind == 2) & (x > APEX[0] - 0.25 * HD) & (x < APEX[0] + 0.8 * HD) & (z > APEX[1] - 0.1 * HD)
+    first = (kind == WALL_FIRST) & (x > APEX[0] - 0.25 * HD) & (x < APEX[0] + 0.8 * HD) & (z > APEX[1] - 0.1 * HD)
     d = shapely.distance(poly.exterior, shapely.points(x[first], z[first]))
     assert first.sum() > 10
     assert np.abs(d - 0.5 * dx).max() < 0.05 * dx
-    store = weirsph.compile_scene(sc)
-    assert store is not None
+    s = weirsph.compile_scene(sc).store
+    walls = np.isin(s.kinds, (WALL, WALL_FIRST))
+    assert walls.sum() == x.size
+    np.testing.assert_array_equal(s.x[walls], x)
+    np.testing.assert_array_equal(s.z[walls], z)
+    np.testing.assert_array_equal(s.kinds[walls], kind)
+    water = s.kinds == FLUID
+    assert water.sum() + walls.sum() == s.n
+    xw, zw = s.x[water], s.z[water]
+    assert not shapely.contains_xy(poly, xw, zw).any()
+    dw = shapely.distance(poly, shapely.points(xw, zw))
+    assert dw.min() > (0.5 - 1e-9) * dx
+    assert ((dw < 0.75 * dx) & (xw < APEX[0] - 0.28 * HD)).sum() > 20     # the row along the face
+    near = (dw < 2 * dx) | (zw < 2 * dx)      # every dummy lies in the crest or below the bed
+    gap = np.hypot(xw[near, None] - s.x[walls][None, :], zw[near, None] - s.z[walls][None, :]).min(axis=1)
+    assert near.sum() > 100 and gap.min() > 0.99 * dx
 
 
 def test_reference_coefficient():
@@ -219,23 +237,46 @@ def test_coarse_ogee_reaches_a_steady_state_in_mass_balance(coarse_low_head):
 
 
 def test_coarse_ogee_discharge_coefficient_is_the_reference(coarse_low_head):
-    """At He/Hd = 0.5 Cd is within 3 % of USBR's C0 times Hager's head ratio (measured -1.7 %
-    at Hd/dx = 10, -1.5 % at 20: README); and the approach velocity head counts, as it must
-    (the static head alone gives a larger Cd)."""
+    """At He/Hd = 0.5 Cd is within 3 % of USBR's C0 times Hager's head ratio (measured -2.3 %
+    at Hd/dx = 10 here; README: -1.7 % at 10, -1.5 % at 20); and the approach velocity head
+    counts, as it must (the static head alone gives a larger Cd)."""
     _, m = coarse_low_head
     assert abs(m["dCd_percent"]) < 3.0, m["dCd_percent"]
     static = og.ogee_cd(m["q_in"], m["level"] - 0.2)
     assert static > m["Cd"]
 
 
+def _crest_surface_z(xs):
+    """The crest's surface seen from above: the outline's highest point at each x [m]."""
+    out, _, _ = _outline()
+    ring = shapely.Polygon(out).exterior
+    return np.array([max(pt[1] for pt in shapely.get_coordinates(
+        ring.intersection(shapely.LineString([(x, -1.0), (x, 1.0)])))) for x in xs])
+
+
 def test_coarse_ogee_below_its_design_head_presses_on_its_crest(coarse_low_head):
     """Below the design head the water falls more slowly than the crest's shape, which is the
-    lower nappe at Hd: it presses on the crest, 0.1 to 0.4 rho g Hd over |x| <= 0.5 Hd of the
-    apex (measured 0.20 to 0.28 at Hd/dx = 10)."""
+    lower nappe at Hd: it presses on the crest, p > 0 over |x| <= 0.5 Hd of the apex.  And no
+    more than Bernoulli allows: the water next to the wall has at most the upstream total
+    head He above the apex (it can lose head, not gain it), so its pressure head there is at
+    most He + z_apex - z_wall, 0.5 Hd at the apex rising to 0.64 Hd at 0.5 Hd downstream
+    (measured 0.16 to 0.34 Hd at Hd/dx = 10)."""
     _, m = coarse_low_head
-    top = np.abs(m["crest_x_over_Hd"]) <= 0.5
+    X = m["crest_x_over_Hd"]
+    top = np.abs(X) <= 0.5
     p = m["crest_p"][top]
-    assert np.isfinite(p).all() and (p > 0.1).all() and (p < 0.4).all(), p
+    most = m["He_over_Hd"] + (APEX[1] - _crest_surface_z(APEX[0] + HD * X[top])) / HD
+    assert top.sum() >= 15 and np.isfinite(p).all()
+    assert (p > 0).all() and (p < most).all(), (p, most)
+
+
+def test_coarse_ogee_crest_pressure_regression_band(coarse_low_head):
+    """A regression band around the measured value, not a goal: over |x| <= 0.5 Hd of the apex
+    the pressure on the crest is 0.16 to 0.34 rho g Hd at He/Hd = 0.5, Hd/dx = 10 (0.21 at
+    the apex), and stays within 0.1 to 0.4 (the bound the physics sets is the test above)."""
+    _, m = coarse_low_head
+    p = m["crest_p"][np.abs(m["crest_x_over_Hd"]) <= 0.5]
+    assert (p > 0.1).all() and (p < 0.4).all(), p
 
 
 def test_wall_suction_is_compiled_only_when_asked():
