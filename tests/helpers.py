@@ -178,6 +178,14 @@ def hydrostatic_block(phys: Physics, nx: int, nz: int, balanced: bool):
     return store
 
 
+# --------------------------------------------------------------------------- open boundaries
+def assert_bookkeeping_exact(series) -> None:
+    """Particles injected less deleted equal those present less those at the start, at every
+    series sample: an open boundary neither loses nor invents a particle."""
+    np.testing.assert_array_equal(series["n_injected"] - series["n_deleted"],
+                                  series["n_present"] - series["n_present"][0])
+
+
 # --------------------------------------------------------------------------- OpenMP threads
 def omp_thread_limit() -> int | None:
     """The environment's OMP_THREAD_LIMIT, the most OpenMP threads the process may run at once;

@@ -13,17 +13,13 @@ import numpy as np
 import pytest
 
 import weirsph
+from helpers import assert_bookkeeping_exact
 from weirsph.compile import compile_scene
 from weirsph.io import checkpoint
 from weirsph.particles import FLUID, OUTFLOW
 from weirsph.solver import Simulation
 
 G = 9.81
-
-
-def _bookkeeping_exact(series):
-    np.testing.assert_array_equal(series["n_injected"] - series["n_deleted"],
-                                  series["n_present"] - series["n_present"][0])
 
 
 def _still(depth=0.2, tailwater=0.2, **over):
@@ -81,7 +77,7 @@ def test_the_water_out_is_the_count_removed(held_channel):
     times their area, is the inflow's 0.1 m^2/s within 3 % over t = 0.5 to 2 s; the particle
     bookkeeping (injected - deleted = present - initial) is exact at every sample."""
     s = held_channel.series
-    _bookkeeping_exact(s)
+    assert_bookkeeping_exact(s)
     t, removed = s["time"], s["outflow_removed"]
     k0, k1 = np.searchsorted(t, 0.5), len(t) - 1
     dx = 0.02
@@ -102,7 +98,7 @@ def test_still_water_against_its_own_depth_stays_still(tmp_path):
         assert np.abs(r.series[name] - 0.2).max() < 0.5 * 0.02
     assert r.series["outflow_velocity"].max() < 0.01
     assert r.series["outflow_removed"][-1] == 0
-    _bookkeeping_exact(r.series)
+    assert_bookkeeping_exact(r.series)
 
 
 def test_a_lower_tailwater_drains_the_channel(tmp_path):
@@ -122,7 +118,7 @@ def test_a_lower_tailwater_drains_the_channel(tmp_path):
     f0, f1 = r.frame(0), r.frame(len(r.frame_times) - 1)
     lost = int(np.sum(f0.kind == FLUID) - np.sum(f1.kind == FLUID))
     assert lost > 0 and lost == int(s["outflow_removed"][-1])
-    _bookkeeping_exact(s)
+    assert_bookkeeping_exact(s)
 
 
 def test_a_rising_tailwater_fills_the_buffer_to_its_level(tmp_path):
@@ -140,7 +136,7 @@ def test_a_rising_tailwater_fills_the_buffer_to_its_level(tmp_path):
     assert np.any(np.abs(f1.z[buf] - 0.23) < 0.1 * 0.02)  # sites of the 12th row filled
     assert f1.z[buf].max() < 0.25 + 0.02  # water entering from upstream may stand a little higher
     assert s["n_injected"][-1] > 0
-    _bookkeeping_exact(s)
+    assert_bookkeeping_exact(s)
 
 
 @pytest.mark.parametrize("over, message", [
@@ -211,7 +207,7 @@ def test_an_absorbing_tailwater_lets_a_wave_out(tmp_path):
         t, ek = s["time"], s["E_kin"]
         start = ek[(t > 0.2) & (t <= 0.8)].mean()
         kept[absorbing] = ek[(t > 2.0) & (t <= 2.5)].mean() / start
-        _bookkeeping_exact(s)
+        assert_bookkeeping_exact(s)
     assert kept[True] < 0.5 * kept[False]
     assert kept[True] < 1 / 3
 
@@ -325,4 +321,4 @@ def test_a_held_jump_is_pushed_towards_its_place(tmp_path, free_jump, target, si
 
     assert -sign * (position(held) - position(free)) > 0.02
     assert s["jump_position"][-1] == pytest.approx(position(held), abs=0.1)
-    _bookkeeping_exact(s)
+    assert_bookkeeping_exact(s)

@@ -8,13 +8,8 @@ import numpy as np
 import pytest
 
 import weirsph
+from helpers import assert_bookkeeping_exact
 from weirsph.hydraulics import draining_tank_head
-
-
-def _bookkeeping_exact(series):
-    lhs = series["n_injected"] - series["n_deleted"]
-    rhs = series["n_present"] - series["n_present"][0]
-    np.testing.assert_array_equal(lhs, rhs)
 
 
 @pytest.fixture(scope="module")
@@ -50,7 +45,7 @@ def test_outflow_sends_no_wave_upstream(channel):
 
 
 def test_bookkeeping_is_exact(channel):
-    _bookkeeping_exact(channel.series)
+    assert_bookkeeping_exact(channel.series)
     assert channel.series["n_deleted"][-1] > 100
 
 
@@ -90,7 +85,7 @@ def test_coarse_draining_tank_follows_gamma(tmp_path):
     assert ok.sum() > 100 and ts[ok][-1] > 3.0  # from 0.6 s to the end, less half a period
     err = h[ok] / h_gamma[ok] - 1.0
     assert np.abs(err).max() < 0.124, (err.min(), err.max())
-    _bookkeeping_exact(r.series)
+    assert_bookkeeping_exact(r.series)
 
 
 def test_rehbock_start_sets_the_inflow_depth():

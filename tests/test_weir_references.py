@@ -10,8 +10,9 @@ stop (about 2 minutes on one core); ``-m slow`` runs H/dx = 40, the rating curve
 weir with its gate.
 
 The figures quoted were measured with the committed code on the runs these tests make
-(``weirsph run sharp_crested_weir --set resolution=R`` and ``python benchmarks/weir_study.py
-analyse DIR/run.h5``; the README's "Sharp-crested weir" section gives the ladder to H/dx = 80).
+(``weirsph run sharp_crested_weir --set resolution=R``, measured by
+:func:`weirsph.studies.weir.weir_measures` as ``python benchmarks/weir_study.py analyse``
+does; the README's "Sharp-crested weir" section gives the ladder to H/dx = 80).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import numpy as np
 import pytest
 
 import weirsph
+from helpers import assert_bookkeeping_exact
 from weirsph.compile import lattice_crest
 from weirsph.hydraulics import discharge_coefficient, orifice_discharge, rehbock_cd
 from weirsph.studies.weir import weir_measures
@@ -29,12 +31,6 @@ from weirsph.studies.weir import weir_measures
 #: the README's goals for the converged weir (METHOD §7.4)
 CD_GOAL = 0.01          # Cd within 1 % of Rehbock's
 NAPPE_GOAL = 0.02       # each nappe within 0.02 h0 (RMS) of Lodomez's fit where the jet is free
-
-
-def _bookkeeping_exact(series):
-    lhs = series["n_injected"] - series["n_deleted"]
-    rhs = series["n_present"] - series["n_present"][0]
-    np.testing.assert_array_equal(lhs, rhs)
 
 
 def _weir_run(resolution, tmp_path_factory, **overrides):
@@ -65,7 +61,7 @@ def test_coarse_weir_stops_steady_in_mass_balance(weir20):
     tol = float(r.scene["steady_stop"]["balance_tolerance"])
     assert abs(m["q_error"]) < tol, m["q_error"]
     assert abs(m["balance"]) < tol, m["balance"]
-    _bookkeeping_exact(r.series)
+    assert_bookkeeping_exact(r.series)
 
 
 def test_coarse_weir_cd_against_rehbock(weir20):
@@ -73,9 +69,10 @@ def test_coarse_weir_cd_against_rehbock(weir20):
     3.7 % of Rehbock's Cd = 0.611 + 0.075 h0/w at H/dx = 20.
 
     The bound is the method's converged gap plus its error at this spacing plus the sampling
-    error of the mean, each from the convergence runs (README, H/dx = 20 to 80): the finer runs
-    sit 2.0 (H/dx = 40, this code), 1.4 (60) and 0.9 % (80) below Rehbock: 2.0 %; Cd rises by
-    1.4 % of Rehbock's from H/dx = 20 (0.652) to 80 (0.661): 1.4 %; one sample's Cd scatters by
+    error of the mean, each from the convergence runs (H/dx = 20 and 40 with this code; 60 and
+    80 from the README's ladder, runs of commits 68dae2d and 7e962a0): the finer runs sit 2.0
+    (H/dx = 40), 1.4 (60) and 0.9 % (80) below Rehbock: 2.0 %; Cd rises by 1.4 % of Rehbock's
+    from H/dx = 20 (0.652) to 80 (0.661): 1.4 %; one sample's Cd scatters by
     1.6 % about the window's mean and 0.1 s block means by 1.0 %, so the 1 s mean is known to
     about 0.3 %. 2.0 + 1.4 + 0.3 = 3.7 %. Measured: -1.9 % (Cd 0.652 against 0.665)."""
     _, m = weir20
@@ -92,8 +89,8 @@ def test_coarse_weir_nappes_against_lodomez(weir20):
     under the nappe: beyond, Lodomez's free nappe would run below the pool's surface).
 
     The converged runs (H/dx = 40 to 80) sit at the goal, 0.02 h0 (upper 0.022, 0.019, 0.022;
-    lower 0.020, 0.026, 0.020; H/dx = 40 with this code); at H/dx = 20 one sample's envelope scatters about the window's
-    mean by 0.017 h0 (upper) and 0.046 h0 (lower), RMS over the free bins: a mean further from
+    lower 0.020, 0.026, 0.020; H/dx = 40 with this code, 60 and 80 the README's); at H/dx = 20
+    one sample's envelope scatters about the window's mean by 0.017 h0 (upper) and 0.046 h0 (lower), RMS over the free bins: a mean further from
     the fit than the goal plus that scatter (0.037 and 0.066 h0) has moved by more than any
     sample does. Measured: 0.026 and 0.040 h0. Over the whole ranges of the fits (the jet
     meeting the pool included) the lower envelope is no comparison (0.13 h0)."""
@@ -129,7 +126,7 @@ def test_weir_h40_stops_steady_in_mass_balance(weir40):
     r, m = weir40
     assert r.status == "complete" and math.isfinite(r.steady_time)
     assert abs(m["q_error"]) < 0.01 and abs(m["balance"]) < 0.01, (m["q_error"], m["balance"])
-    _bookkeeping_exact(r.series)
+    assert_bookkeeping_exact(r.series)
 
 
 def _marked(marks):
@@ -226,7 +223,8 @@ def test_rating_curve_against_rehbock_at_steady_state(head, tmp_path):
     discharge imposed, the level free, run to its steady stop (in mass balance: the flux
     through the falling nappe within 1 % of the imposed q), Cd from the measured head within
     the README's goal of 2 % of Rehbock's. The heads h0/w = 0.1 and 0.2 need H/dx = 132 and
-    72 at h0/dx = 12 (2,800 and 450 s on one core) and are left to ``weirsph rating-curve``."""
+    72 at h0/dx = 12 (2,793 and 449 s on one core in the README's runs) and are left to
+    ``weirsph rating-curve``."""
     import io
 
     from weirsph.studies.rating import run_rating_curve
