@@ -14,7 +14,7 @@ cells: a scene asking for more is the problem-size estimate's to refuse, not the
 The long profile also takes three time steps of each accepted scene of at most MAX_STEPPED
 particles (they end, go unstable or are refused by an effect's start; nothing else).
 
-The default suite runs a bounded number of examples (about 15 s); ``-m slow`` runs the long
+The default suite runs a bounded number of examples (139 s on a 2-core AMD EPYC); ``-m slow`` runs the long
 profile and prints the counts of examples tried, refused and accepted (``-s`` shows them).
 Both draw their examples derandomized, the same ones on every run and machine, under the "ci"
 profile that tests/conftest.py loads by default; ``HYPOTHESIS_PROFILE=dev`` draws fresh ones.

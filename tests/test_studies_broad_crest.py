@@ -98,6 +98,7 @@ def coarse(tmp_path_factory):
     return r, broad_crest_measures(r)
 
 
+@pytest.mark.slow
 def test_coarse_weir_reaches_a_steady_state_in_mass_balance(coarse):
     """At H/dx = 5 the run stops steady (mass balance within 1 % over the window) before t_end,
     and the head found itself at H1/L within Bos's band of a constant Cd."""
@@ -108,6 +109,7 @@ def test_coarse_weir_reaches_a_steady_state_in_mass_balance(coarse):
     assert m["in_bos_range"], m["H1_over_L"]
 
 
+@pytest.mark.slow
 def test_coarse_weir_discharge_coefficient_is_bos(coarse):
     """Cd from q (imposed, passed in mass balance) and the total head within 5 % of Bos's 0.848
     at H/dx = 5 (measured: +1.6 %; the crest's stream is three particles deep, and 1 % in the
@@ -118,6 +120,7 @@ def test_coarse_weir_discharge_coefficient_is_bos(coarse):
     assert m["cd_static"] > m["cd"]
 
 
+@pytest.mark.slow
 def test_coarse_weir_passes_the_critical_depth_on_the_crest(coarse):
     """The crest is the control: the water enters it deeper than y_c (subcritical), is within
     25 % of y_c over its middle third, and leaves it at the brink shallower than the middle

@@ -1,12 +1,15 @@
 """The hydraulic jump (hydraulic_jump, weirsph.studies.jump) at its coarsest: y1/dx = 3 to
 t = 3 s (about a minute and a half here), measured over 1.5 to 3 s.  The held jump takes
 15 s and more to settle (README), so this checks the momentum balance of a young jump, not its
-settled figures."""
+settled figures.  Under ``-m slow``: a long physics run, kept out of the default suite's
+15 minutes."""
 
 import pytest
 
 import weirsph
 from weirsph.studies.jump import jump_measures
+
+pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")

@@ -166,6 +166,7 @@ def _pool_over_crest(level, dx, rng=None, noise=0.0, gap=None):
     return x, z, p, np.zeros(x.size, dtype=int)
 
 
+@pytest.mark.slow
 def test_crest_pressure_of_still_water_is_hydrostatic_at_the_wall():
     """Still water 0.05 m over the apex: the pressure extrapolated to the wall is
     rho g (level - z_wall) at every station from the face to 0.8 Hd downstream, within 0.4 % of
@@ -229,6 +230,7 @@ def coarse_low_head(tmp_path_factory):
     return r, og.ogee_measures(r)
 
 
+@pytest.mark.slow
 def test_coarse_ogee_reaches_a_steady_state_in_mass_balance(coarse_low_head):
     r, m = coarse_low_head
     assert r.status == "complete" and m["steady"]
@@ -236,6 +238,7 @@ def test_coarse_ogee_reaches_a_steady_state_in_mass_balance(coarse_low_head):
     assert m["He_over_Hd"] == pytest.approx(0.5, abs=0.05)
 
 
+@pytest.mark.slow
 def test_coarse_ogee_discharge_coefficient_is_the_reference(coarse_low_head):
     """At He/Hd = 0.5 Cd is within 3 % of USBR's C0 times Hager's head ratio (measured -2.3 %
     at Hd/dx = 10 here; README: -1.7 % at 10, -1.5 % at 20); and the approach velocity head
@@ -254,6 +257,7 @@ def _crest_surface_z(xs):
         ring.intersection(shapely.LineString([(x, -1.0), (x, 1.0)])))) for x in xs])
 
 
+@pytest.mark.slow
 def test_coarse_ogee_below_its_design_head_presses_on_its_crest(coarse_low_head):
     """Below the design head the water falls more slowly than the crest's shape, which is the
     lower nappe at Hd: it presses on the crest, p > 0 over |x| <= 0.5 Hd of the apex.  And no
@@ -270,6 +274,7 @@ def test_coarse_ogee_below_its_design_head_presses_on_its_crest(coarse_low_head)
     assert (p > 0).all() and (p < most).all(), (p, most)
 
 
+@pytest.mark.slow
 def test_coarse_ogee_crest_pressure_regression_band(coarse_low_head):
     """A regression band around the measured value, not a goal: over |x| <= 0.5 Hd of the apex
     the pressure on the crest is 0.16 to 0.34 rho g Hd at He/Hd = 0.5, Hd/dx = 10 (0.21 at

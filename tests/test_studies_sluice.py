@@ -58,6 +58,7 @@ def test_upstream_depth_is_the_energy_equations():
     assert gate_discharge(0.61, 0.05, y0) == pytest.approx(0.0638, rel=1e-12)
 
 
+@pytest.mark.slow
 def test_the_jet_contracts_to_cc_a(coarse):
     """At a/dx = 5 (the opening five particles high) the jet 2 to 4 a past the gate is Cc a
     with Cc within the goal, 3 % of the published 0.61 (measured: 0.619 at a/dx = 5; README: 0.613 at
@@ -73,6 +74,7 @@ def test_the_jet_contracts_to_cc_a(coarse):
     assert low < m["y0_over_a"] < high, (m["y0_over_a"], low, high)
 
 
+@pytest.mark.slow
 def test_the_water_under_the_gate_is_the_water_in(coarse):
     """Over the last second the jet carries the imposed q within 3 % (the reservoir upstream is
     still settling at t = 2.5 s), and no particle crosses the gate."""
