@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import reference as ref
-from helpers import KAPPA, Physics, grid_around, hydrostatic_block, random_scene, sweep
+from helpers import KAPPA, Physics, grid_around, hydrostatic_block, random_scene, require_omp_threads, sweep
 from weirsph import core
 from weirsph.particles import FLUID, INFLOW, OUTFLOW, WALL, WALL_FIRST
 
@@ -197,6 +197,7 @@ def test_independent_of_particle_order_and_grid(cell_factor):
 
 def test_threads_bitwise_identical(threads):
     """One and two OpenMP threads give bitwise-identical sweeps (each particle gathers its own sum)."""
+    require_omp_threads(2)
     phys = Physics()
     base = random_scene(np.random.default_rng(12), phys, nx=24, nz=14)
     results = []
