@@ -106,6 +106,8 @@ py.install_sources(
   'python/weirsph/io/output.py',
   'python/weirsph/io/checkpoint.py',
   'python/weirsph/io/rundir.py',
+  'python/weirsph/io/units.py',
+  'python/weirsph/io/export.py',
   subdir: 'weirsph/io',
 )
 py.install_sources(
@@ -143,6 +145,7 @@ py.install_sources(
   'python/weirsph/analysis/interpolate.py',
   'python/weirsph/analysis/geometry.py',
   'python/weirsph/analysis/measures.py',
+  'python/weirsph/analysis/convergence.py',
   subdir: 'weirsph/analysis',
 )
 py.install_sources(
@@ -170,6 +173,8 @@ py.install_sources(
   'python/weirsph/studies/rating.py',
   'python/weirsph/studies/accuracy_cost.py',
   'python/weirsph/studies/weir.py',
+  'python/weirsph/studies/answer.py',
+  'python/weirsph/studies/scene_ladder.py',
   'python/weirsph/studies/jump.py',
   'python/weirsph/studies/dambreak.py',
   'python/weirsph/studies/sluice.py',

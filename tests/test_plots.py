@@ -1,5 +1,6 @@
 """The hydraulics figures (weirsph.plots: head_history, nappe_profiles, weir_profiles, streamlines,
-discharges), the GIF animation (`weirsph animate`), and the run measurements they draw.
+discharges), draw_figures (what `weirsph plot` draws, skipping what a run cannot show), the units
+on every axis, the GIF animation (`weirsph animate`), and the run measurements they draw.
 
 The runs are short and coarse (a few seconds in all): they check that every figure is drawn
 from real run files and reads as a picture, not that the physics has converged.
@@ -8,10 +9,12 @@ from real run files and reads as a picture, not that the physics has converged.
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
 import pytest
+from matplotlib.figure import Figure
 from PIL import Image, ImageSequence
 
 import weirsph
@@ -41,7 +44,8 @@ def assert_image(path: Path, min_size: int = 300) -> np.ndarray:
 # ---------------------------------------------------------------------------- runs
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
-    """Short coarse runs of the four hydraulics scenes (the tank twice: correction on and off)."""
+    """Short coarse runs of the four hydraulics scenes (the tank twice: correction on and off)
+    and of a closed tank (the hydrostatic tank: no inflow, outflow or sink)."""
     root = tmp_path_factory.mktemp("figs")
     out = {}
     specs = {
@@ -50,6 +54,7 @@ def runs(tmp_path_factory):
         "gate": ("weir_gate", dict(resolution=20, t_end=0.1)),
         "weir": ("sharp_crested_weir", dict(resolution=20, t_end=0.3)),
         "channel": ("open_channel", dict(resolution=10, t_end=0.3)),
+        "closed": ("hydrostatic_tank", dict(resolution=10, t_end=0.1, output_interval=0.05)),
     }
     for tag, (name, values) in specs.items():
         out[tag] = weirsph.run(weirsph.load_scene(name, **values), out=root / tag, quiet=True)
@@ -139,19 +144,173 @@ def test_scene_figures_are_known_and_plot_draws_them(runs, tmp_path):
     for name in ("draining_tank", "weir_gate", "sharp_crested_weir", "open_channel"):
         figs = weirsph.load_scene(name)["figures"]
         assert set(figs) <= set(FIGURES) and len(figs) > 2, (name, figs)
-    # the CLI draws every listed figure; head_history once for both tank runs
-    tank_on, tank_off, weir = runs["tank_on"].path, runs["tank_off"].path, runs["weir"].path
+    # the CLI draws every listed figure it can; head_history once for both tank runs, the energy
+    # drift only for the closed tank (the draining tank has a sink, the weir an inflow and an outflow)
+    tank_on, tank_off, weir, closed = (runs[k].path for k in ("tank_on", "tank_off", "weir", "closed"))
     out = tmp_path / "plot"
-    proc = run_cli("plot", tank_on, tank_off, weir, "--out", out)
+    proc = run_cli("plot", tank_on, tank_off, weir, closed, "--out", out)
     assert proc.returncode == 0, proc.stderr
     names = sorted(Path(line).name for line in proc.stdout.split())
     assert names == sorted([
         "tank_on_pressure_snapshot.png", "tank_off_pressure_snapshot.png", "weir_pressure_snapshot.png",
-        "energy_drift.png", "head_history.png", "weir_nappe_profiles.png", "weir_weir_profiles.png",
-        "weir_streamlines.png", "weir_streamlines_weir.png", "weir_discharges.png",
+        "closed_pressure_snapshot.png", "energy_drift.png", "head_history.png", "weir_nappe_profiles.png",
+        "weir_weir_profiles.png", "weir_streamlines.png", "weir_streamlines_weir.png", "weir_discharges.png",
     ])
     for name in names:
         assert_image(out / name)
+
+
+# ---------------------------------------------------------------------------- draw_figures
+@pytest.fixture
+def drawn(monkeypatch):
+    """Every matplotlib Figure saved while the test runs, with its file, in order (a hook on savefig)."""
+    seen = []
+    original = Figure.savefig
+
+    def savefig(self, fname, *args, **kwargs):
+        seen.append((Path(fname), self))
+        return original(self, fname, *args, **kwargs)
+
+    monkeypatch.setattr(Figure, "savefig", savefig)
+    return seen
+
+
+def unitless_labels(fig: Figure) -> list[str]:
+    """The axis and colour-bar labels of a figure that are missing or give no unit in brackets
+    (outside any $...$ mathtext), as 'axes title: x/y: label'; hidden axes (an empty panel) aside."""
+    bad = []
+    for ax in fig.axes:
+        if not ax.axison:
+            continue
+        colorbar = ax.get_label() == "<colorbar>" or getattr(ax, "_colorbar", None) is not None
+        labels = [("x", ax.get_xlabel()), ("y", ax.get_ylabel())]
+        if colorbar:  # one label, along the bar
+            labels = [(w, lab) for w, lab in labels if lab] or [("bar", "")]
+        for which, lab in labels:
+            if not re.search(r"\[[^\[\]]+\]", re.sub(r"\$[^$]*\$", "", lab)):
+                bad.append(f"{'colour bar' if colorbar else ax.get_title()[:40]!r}: {which}: {lab!r}")
+    return bad
+
+
+def test_every_axis_of_every_figure_has_a_unit(runs, tmp_path, drawn):
+    """Each standard figure once, from the cheapest run that has it: every axis and colour bar
+    is labelled with a unit in brackets."""
+    closed, tank, channel, weir = runs["closed"], runs["tank_on"], runs["channel"], runs["weir"]
+    files = (plots.pressure_snapshot(closed, out_dir=tmp_path) + plots.energy_drift(closed, out_dir=tmp_path)
+             + plots.head_history(tank, out_dir=tmp_path) + plots.streamlines(closed, out_dir=tmp_path)
+             + plots.discharges(channel, out_dir=tmp_path) + plots.nappe_profiles(weir, out_dir=tmp_path)
+             + plots.weir_profiles(weir, out_dir=tmp_path))
+    assert [p for p, _ in drawn] == files
+    assert {p.stem for p in files} == set(plots.FIGURES)
+    for path, fig in drawn:
+        assert len([ax for ax in fig.axes if ax.axison]) >= 1, path
+        assert unitless_labels(fig) == [], path.name
+    # the pressure snapshot and the streamlines have a colour bar, and it was checked
+    assert sum(ax.get_label() == "<colorbar>" for _, fig in drawn for ax in fig.axes) == 2
+
+
+def test_unitless_labels_catches_a_bare_label():
+    """The unit check itself: a bracket inside mathtext or no label at all is not a unit."""
+    fig = Figure()
+    ax = fig.add_subplot()
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(r"$E_{[pot]}$")
+    assert len(unitless_labels(fig)) == 1
+    ax.set_ylabel("")
+    assert len(unitless_labels(fig)) == 1
+    ax.set_ylabel(r"$X/h_0$ [-]")
+    assert unitless_labels(fig) == []
+
+
+def test_draw_figures_skips_a_figure_the_scene_has_no_probe_for(runs, tmp_path):
+    tank = runs["tank_on"]
+    names = ["pressure_snapshot", "nappe_profiles", "weir_profiles", "discharges", "head_history"]
+    report = plots.draw_figures(tank, out_dir=tmp_path, figures=names)
+    assert isinstance(report, plots.FigureReport)
+    assert report.paths == [tmp_path / "pressure_snapshot.png", tmp_path / "head_history.png"]
+    for p in report.paths:
+        assert_image(p)
+    run = str(tank.path)
+    assert report.skipped == [
+        ("nappe_profiles", run, "the scene has no nappe probe"),
+        ("weir_profiles", run, "the scene has no profile probe of u or p"),
+        ("discharges", run, "the scene has no discharge probe"),
+    ]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["head_history.png", "pressure_snapshot.png"]
+    assert report.skipped_lines()[0] == f"nappe_profiles not drawn for {run}: the scene has no nappe probe"
+
+
+def test_draw_figures_energy_drift_only_for_closed_scenes(runs, tmp_path, drawn):
+    closed, channel, tank = runs["closed"], runs["channel"], runs["tank_on"]
+    report = plots.draw_figures([channel, closed, tank], out_dir=tmp_path, figures=["energy_drift"])
+    assert report.paths == [tmp_path / "energy_drift.png"]
+    assert_image(report.paths[0])
+    assert report.skipped == [
+        ("energy_drift", str(channel.path),
+         "energy drift is drawn only for closed scenes (this one has an inflow and an outflow)"),
+        ("energy_drift", str(tank.path), "energy drift is drawn only for closed scenes (this one has a sink)"),
+    ]
+    # the figure overlays the closed run alone
+    (path, fig), = drawn
+    assert path == report.paths[0]
+    legend = fig.axes[0].get_legend()
+    assert [t.get_text() for t in legend.get_texts()] == [plots.run_label(closed)]
+    # the open channel's scene lists energy_drift: the standard figures skip it, draw the rest
+    assert "energy_drift" in channel.scene["figures"]
+    report = plots.draw_figures(channel, out_dir=tmp_path / "channel")
+    assert [p.name for p in report.paths] == ["pressure_snapshot.png", "discharges.png"]
+    assert [(name, run) for name, run, _ in report.skipped] == [("energy_drift", str(channel.path))]
+    # and draw_standard_figures, the same without the report, does not raise either
+    paths = plots.draw_standard_figures([channel, tank], out_dir=tmp_path / "std")
+    assert "energy_drift.png" not in {p.name for p in paths} and len(paths) == 4
+
+
+def test_draw_figures_draws_only_the_figures_asked_for(runs, tmp_path):
+    channel, closed = runs["channel"], runs["closed"]
+    report = plots.draw_figures([channel, closed], out_dir=tmp_path, figures=["discharges"])
+    assert report.paths == [tmp_path / "channel_discharges.png"]
+    assert_image(report.paths[0])
+    assert report.skipped == [("discharges", str(closed.path), "the scene has no discharge probe")]
+    assert [p.name for p in tmp_path.iterdir()] == ["channel_discharges.png"]
+
+
+def test_draw_figures_unknown_name_is_an_error_naming_the_known_ones(runs, tmp_path):
+    with pytest.raises(RunFileError, match="unknown figure 'pressure'; known: pressure_snapshot, energy_drift, "
+                                           "head_history, nappe_profiles, weir_profiles, streamlines, discharges"):
+        plots.draw_figures(runs["channel"], out_dir=tmp_path, figures=["discharges", "pressure"])
+    assert not tmp_path.exists() or not any(tmp_path.iterdir())  # checked before anything is drawn
+
+
+def test_draw_figures_records_a_figure_that_fails(runs, tmp_path, monkeypatch):
+    """A figure that passes the checks up front and still fails is skipped with its own message
+    (less the run path, which the report gives); the other figures are drawn."""
+    channel = runs["channel"]
+
+    def broken(result, out_dir=None, prefix=""):
+        raise RunFileError(f"{result.path}: the series 'q_mid' is all NaN")
+
+    monkeypatch.setitem(plots.FIGURES, "discharges", broken)
+    report = plots.draw_figures(channel, out_dir=tmp_path, figures=["discharges", "pressure_snapshot"])
+    assert report.paths == [tmp_path / "pressure_snapshot.png"]
+    assert report.skipped == [("discharges", str(channel.path), "the series 'q_mid' is all NaN")]
+
+    def buggy(result, out_dir=None, prefix=""):
+        raise TypeError("a bug")
+
+    monkeypatch.setitem(plots.FIGURES, "discharges", buggy)
+    with pytest.raises(TypeError):  # a bug is not a figure that does not apply
+        plots.draw_figures(channel, out_dir=tmp_path, figures=["discharges"])
+
+
+def test_nappe_title_says_h0_is_the_rehbock_estimate(runs, tmp_path, drawn):
+    weir = runs["weir"]
+    assert weir.scene["probe"][[p["name"] for p in weir.scene["probe"]].index("nappe")]["h0"] is None
+    plots.nappe_profiles(weir, out_dir=tmp_path)
+    (_, fig), = drawn
+    title = fig.axes[0].get_title()
+    h0 = hydraulics.rehbock_head(0.203, 0.3)
+    assert f"h0 = {h0:.4g} m, the Rehbock head of the inflow q = 0.203" in title
+    assert "not the head the run measured" in title and "measured head: h_up - crest" in title
 
 
 # ---------------------------------------------------------------------------- animation

@@ -97,7 +97,13 @@ CASES = {
 #: profile by weirsph.portable instead of libm or NumPy's dispatched ufuncs, the Tait
 #: inverse by eos.f90's seventh_root instead of pow, the series' energies by correctly
 #: rounded sums instead of BLAS, the probes' kernel and line fits by NumPy's adds instead of
-#: BLAS and LAPACK (each within 2 ulp of what it replaces: tests/test_portable.py)
+#: BLAS and LAPACK (each within 2 ulp of what it replaces: tests/test_portable.py);
+#: sharp_crested_weir and weir_gate updated when the lattice's origin began to follow the
+#: structures (weirsph.scene.geometry.lattice_origin): the weir's crest 0.3 m and its face
+#: 1.5 m (46.15 and 57.69 dx at H/dx = 20) and the weir_gate's plates at x = 0.2 m (13.3 dx)
+#: now stand on lattice lines, where the scene draws them, so every particle of these two
+#: scenes moved by the origin's shift; every other digest is unchanged, bit for bit (their
+#: structures lay on lattice lines from (0, 0), or their dummies follow the outline)
 DIGESTS = {
     "bevelled_weir": "0af377d2176bf57d",
     "broad_crested_weir": "3d001109264a5d15",
@@ -111,11 +117,11 @@ DIGESTS = {
     "hydrostatic_tank_uncorrected": "bcccc61bea0a0a02",
     "ogee_spillway": "d9ddc1d232eb3f43",
     "open_channel": "5380740e718fcd9e",
-    "sharp_crested_weir": "3a7a5b7da6b92962",
+    "sharp_crested_weir": "e9f0d02e60adef72",
     "sloped_tank": "58fdd08d949a6a84",
     "sluice_gate": "0b24afa87ad0d8e1",
     "tank_with_step": "a8ec1c33bab4fffc",
-    "weir_gate": "82accf9abc79ca44",
+    "weir_gate": "d3d6c240e1360163",
 }
 
 #: the committed moments of each case's state (python tests/test_regression.py --moments)

@@ -5,8 +5,10 @@
     weirsph run SCENE --out DIR [--set KEY=VALUE ...] [--threads N] [--checkpoint-every SECONDS]
                 [--progress | --no-progress] [--overwrite]
     weirsph resume DIR [--t-end T] [--threads N] [--checkpoint-every SECONDS] [--progress | --no-progress]
-    weirsph scenes
-    weirsph plot DIR/run.h5 [MORE_RUNS ...] [--out DIR] [--time T]
+    weirsph scenes [--show NAME]
+    weirsph analyse DIR [--window T0 T1] [--json] [--no-write]
+    weirsph export DIR [--csv] [--out DIR] [--frames]
+    weirsph plot DIR/run.h5 [MORE_RUNS ...] [--out DIR] [--time T] [--figures NAME ...]
     weirsph animate DIR/run.h5 [--out FILE.gif] [--fps N] [--every K]
     weirsph sweep SWEEP.toml --out DIR [--scheduler ADDRESS | --workers N | --serial]
     weirsph sweep SCENE --axis KEY=V1,V2,... [--axis ...] [--set KEY=VALUE ...] --out DIR
@@ -23,7 +25,11 @@ overrides any scene value, e.g. ``--set resolution=30 --set t_end=2.5
 --set hydrostatic_correction=false`` (resolution means H/dx, t_end is in seconds).
 ``run`` claims DIR (a second run into it while one is going is refused, and so is a run into
 a DIR that holds one already, unless ``--overwrite``), prints the problem's size (particles,
-memory, frames, output), writes DIR/run.h5 and DIR/run.xdmf and ends with one summary line; with
+memory, frames, output), writes DIR/run.h5 and DIR/run.xdmf and ends with one summary line and the
+run's answer (steady or not and when, q in and out, the levels, each structure's head and Cd
+against its reference: :mod:`weirsph.studies.answer`), which it also writes to DIR/results.json
+and DIR/results.csv, as ``analyse`` does for any finished run; a structure the lattice cannot
+put where the scene draws it is named in a warning first, with the resolutions that fit; with
 ``--checkpoint-every`` it also keeps DIR/checkpoint.h5 (the whole state, rewritten
 atomically that many wall-clock seconds apart and at the end), from which ``resume``
 continues the run after a kill or a crash, appending to DIR/run.h5.  An unstable run leaves
@@ -145,10 +151,40 @@ def build_parser() -> argparse.ArgumentParser:
     rs.add_argument("--profile", action="store_true",
                     help="after the summary line, print where the continued run's time went")
 
-    sub.add_parser("scenes", help="list the built-in scenes", description="List the built-in scenes, one per line.")
+    sc = sub.add_parser("scenes", help="list the built-in scenes (or print one's TOML)",
+                        description="List the built-in scenes, one per line; with --show NAME print that scene's "
+                                    "TOML file, e.g. 'weirsph scenes --show sharp_crested_weir > my_weir.toml' to "
+                                    "start a scene of one's own from it.")
+    sc.add_argument("--show", metavar="NAME", default=None, help="print the built-in scene NAME's TOML")
+
+    ay = sub.add_parser("analyse", help="a finished run's answer: steady or not, q, levels, head and Cd",
+                        description="Measure a run over its steady window (the steady stop's last half-window, "
+                                    "or the run's last second) or --window: whether and when it was steady, q in "
+                                    "and out and the mass balance, every gauge's level, and for each structure "
+                                    "of the scene (a weir, a gate, a broad crest, an ogee, a jump) as the lattice "
+                                    "built it the head and Cd against the reference's, each mean with its "
+                                    "standard error (batch means); writes DIR/results.json and DIR/results.csv "
+                                    "(weirsph.studies.answer).")
+    ay.add_argument("run", metavar="RUN", help="run file (DIR/run.h5) or run directory")
+    ay.add_argument("--window", metavar=("T0", "T1"), type=_time, nargs=2, default=None,
+                    help="average over T0 < t <= T1 [s] instead of the steady window")
+    ay.add_argument("--json", action="store_true", help="print the answer as JSON instead of lines")
+    ay.add_argument("--no-write", action="store_true", help="do not write results.json and results.csv")
+
+    ex = sub.add_parser("export", help="a run's series (and frames) as CSV files with a units row",
+                        description="Write the run's /series as DIR/series.csv (a header row of names, a row of "
+                                    "units, then one row per sample; a probe's profile or nappe columns one "
+                                    "per point) and, with --frames, every frame as DIR/frames/frame_NNNNN.csv "
+                                    "(x, z, u, w, rho, p, kind).")
+    ex.add_argument("run", metavar="RUN", help="run file (DIR/run.h5) or run directory")
+    ex.add_argument("--csv", action="store_true", default=True, help="CSV files (the one format; the default)")
+    ex.add_argument("--out", "-o", metavar="DIR", default=None, help="where to write (default: the run's directory)")
+    ex.add_argument("--frames", action="store_true", help="also write every frame as a CSV file")
 
     pl = sub.add_parser("plot", help="draw a run's standard figures as PNG",
-                        description="Draw the figures named in each run's scene (its 'figures' list) as PNG. "
+                        description="Draw the figures named in each run's scene (its 'figures' list, or --figures) as "
+                                    "PNG, each that the run can have (energy_drift only for closed scenes); the "
+                                    "others are named on stderr with the reason. "
                                     "energy_drift and head_history: all runs overlaid; every other figure "
                                     "(pressure_snapshot, nappe_profiles, weir_profiles, streamlines, discharges): "
                                     "one per run.")
@@ -158,6 +194,10 @@ def build_parser() -> argparse.ArgumentParser:
                          "figures of several runs go next to the first)")
     pl.add_argument("--time", "-t", metavar="T", type=_time, default=None,
                     help="also draw a pressure snapshot of the frame nearest to time T [s]")
+    pl.add_argument("--figures", "-f", metavar="NAME", nargs="+", default=None,
+                    help="draw these figures instead of those the scenes list (pressure_snapshot, energy_drift, "
+                         "head_history, nappe_profiles, weir_profiles, streamlines, discharges); a figure a run "
+                         "cannot have is skipped and named, with why, on stderr")
 
     an = sub.add_parser("animate", help="write a GIF of a run's particles coloured by pressure",
                         description="Write a GIF of the particles coloured by p/(rho0 g H), colour limits fixed "
@@ -218,6 +258,17 @@ def build_parser() -> argparse.ArgumentParser:
                     "CPU time, log-log, the Pareto front as a step line). CPU time = wall time of the "
                     "single-threaded run.")
     ac.add_argument("--out", "-o", metavar="DIR", required=True, help="output directory (created if needed)")
+    ac.add_argument("--scene", metavar="SCENE", default=None,
+                    help="the user's own scene (a TOML file or a built-in name) instead of the benchmark cases: "
+                         "run it at each --resolutions and --integrators, measure --measure with 'weirsph "
+                         "analyse', and report the observed order, the extrapolated value, its uncertainty "
+                         "(Roache's grid convergence index, ASME V&V 20) and the cost of halving it; writes "
+                         "DIR/ladder.csv, DIR/ladder.md and DIR/ladder.png")
+    ac.add_argument("--measure", metavar="QUANTITY", default="cd",
+                    help="with --scene: the quantity 'weirsph analyse' reports to measure, e.g. cd, head, "
+                         "structures.gate.cd, levels.h_up, discharges.balance (default cd)")
+    ac.add_argument("--set", "-s", metavar="KEY=VALUE", action="append", default=[], dest="assignments",
+                    help="with --scene: override a scene value in every run, as for 'weirsph run'; repeatable")
     ac.add_argument("--cases", metavar="CASE", nargs="+", default=None,
                     help="cases to run: tank, drain, weir (default: all three)")
     ac.add_argument("--resolutions", "-r", metavar="R", nargs="+", default=None,
@@ -362,6 +413,37 @@ def _add_cluster_options(sp) -> None:
 
 
 # ---------------------------------------------------------------------------- commands
+def geometry_warnings(scene) -> list[str]:
+    """One line per structure line the scene's lattice cannot put where it is drawn: the
+    shift, and the nearest resolutions at which every structure stands where drawn."""
+    from .scene.geometry import fitting_resolutions, lattice_fit
+
+    misfits = lattice_fit(scene.data)
+    if not misfits:
+        return []
+    below, above = fitting_resolutions(scene.data)
+    fits = " and ".join(f"{r:.4g}" for r in (below, above) if r is not None)
+    advice = (f"resolutions at which every structure stands where drawn: {fits}" if fits else
+              "no resolution within a factor 2 puts every structure where drawn")
+    dx = scene.dx
+    return [f"{ln.label} is built at {ln.axis} = {ln.value + sh:.6g} m, {1000 * sh:+.3g} mm ({sh / dx:+.2f} dx) "
+            f"from where it is drawn, at resolution {float(scene['resolution']):g} (dx = {dx:.4g} m); {advice}"
+            for ln, sh in misfits]
+
+
+def _answer(result) -> None:
+    """The run's answer: its lines on stdout, results.json and results.csv beside run.h5."""
+    from .studies.answer import analyse, summary_lines, write_results
+
+    if result is None or result.status != "complete" or len(result.series.get("time", ())) < 2:
+        return
+    answer = analyse(result)
+    for line in summary_lines(answer):
+        print(line)
+    js, cs = write_results(answer, result.path.parent)
+    print(f"results: {js} and {cs}")
+
+
 def _cmd_run(args) -> int:
     from .scene import apply_overrides, load_scene
     from .solver import run
@@ -369,22 +451,70 @@ def _cmd_run(args) -> int:
     scene = load_scene(args.scene)
     if args.assignments:
         scene = apply_overrides(scene, args.assignments)
-    run(scene, args.out, progress=args.progress, threads=args.threads,
-        checkpoint_every=args.checkpoint_every, overwrite=args.overwrite, profile=args.profile)  # prints the summary line
+    for line in geometry_warnings(scene):
+        print(f"weirsph: warning: {line}", file=sys.stderr, flush=True)
+    result = run(scene, args.out, progress=args.progress, threads=args.threads,
+                 checkpoint_every=args.checkpoint_every, overwrite=args.overwrite,
+                 profile=args.profile)  # prints the summary line
+    _answer(result)
     return EXIT_OK
 
 
 def _cmd_resume(args) -> int:
     from .solver import resume
 
-    resume(args.dir, t_end=args.t_end, progress=args.progress, threads=args.threads,
-           checkpoint_every=args.checkpoint_every, profile=args.profile)  # prints the summary line
+    result = resume(args.dir, t_end=args.t_end, progress=args.progress, threads=args.threads,
+                    checkpoint_every=args.checkpoint_every, profile=args.profile)  # prints the summary line
+    _answer(result)
+    return EXIT_OK
+
+
+def _cmd_analyse(args) -> int:
+    from .analysis import Result
+    from .io.output import RunFileError
+    from .studies.answer import analyse, summary_lines, write_results
+
+    result = Result(args.run)
+    if len(result.series.get("time", ())) < 2:
+        raise RunFileError(f"{result.path}: the run holds fewer than two series samples: nothing to analyse")
+    try:
+        answer = analyse(result, window=args.window)
+    except ValueError as e:
+        raise RunFileError(f"{result.path}: {e}") from None
+    if args.json:
+        import json
+
+        from .studies.answer import _plain
+        print(json.dumps(_plain(answer), indent=1))
+    else:
+        print(f"{result.path}: status {result.status}")
+        for line in summary_lines(answer):
+            print(line)
+    if not args.no_write:
+        js, cs = write_results(answer, result.path.parent)
+        print(f"results: {js} and {cs}", file=sys.stderr if args.json else sys.stdout)
+    return EXIT_OK
+
+
+def _cmd_export(args) -> int:
+    from .analysis import Result
+    from .io.export import export_csv
+
+    result = Result(args.run)
+    for path in export_csv(result, args.out, frames=args.frames):
+        print(path)
     return EXIT_OK
 
 
 def _cmd_scenes(args) -> int:
-    from .scene import builtin_scenes
+    from .scene import SceneError, builtin_scenes
 
+    if args.show:
+        scenes = builtin_scenes()
+        if args.show not in scenes:
+            raise SceneError(f"no built-in scene {args.show!r}; built-in scenes: {', '.join(sorted(scenes))}")
+        sys.stdout.write(scenes[args.show].read_text(encoding="utf-8"))
+        return EXIT_OK
     for name, path in sorted(builtin_scenes().items()):
         try:
             description = tomllib.loads(path.read_text(encoding="utf-8")).get("description", "")
@@ -396,13 +526,15 @@ def _cmd_scenes(args) -> int:
 
 def _cmd_plot(args) -> int:
     from .analysis import Result
-    from .plots import draw_standard_figures
+    from .plots import draw_figures
 
     results = [Result(path) for path in args.runs]
-    paths = draw_standard_figures(results, out_dir=args.out, time=args.time)
-    for path in paths:
+    report = draw_figures(results, out_dir=args.out, time=args.time, figures=args.figures)
+    for path in report.paths:
         print(path)
-    if not paths:
+    for line in report.skipped_lines():
+        print(f"weirsph: skipped: {line}", file=sys.stderr)
+    if not report.paths and not report.skipped:
         print("weirsph: no figures listed in the runs' scenes", file=sys.stderr)
     return EXIT_OK
 
@@ -472,6 +604,47 @@ def _cmd_rating_curve(args) -> int:
     return _sweep_exit(result)
 
 
+def _cmd_scene_ladder(args) -> int:
+    from .scene import INTEGRATORS, SceneError, apply_overrides, load_scene
+    from .studies.scene_ladder import ladder_markdown, run_ladder
+
+    if args.cases or args.t_star is not None:
+        raise SceneError("--cases and --t-star are the built-in cases'; with --scene the ladder runs that scene")
+    scene = load_scene(args.scene)
+    if args.assignments:
+        scene = apply_overrides(scene, args.assignments)
+    resolutions = []
+    for text in args.resolutions or []:
+        for v in text.split(","):
+            try:
+                r = float(v)
+            except ValueError:
+                r = math.nan
+            if not (r > 0 and math.isfinite(r)):
+                raise SceneError(f"--resolutions {text!r}: {v.strip()!r} is not a resolution > 0")
+            resolutions.append(r)
+    if not resolutions:
+        raise SceneError("--scene: give the ladder's --resolutions (three or more for the grid convergence index), "
+                         "e.g. --resolutions 20 30 40")
+    integrators = list(dict.fromkeys(args.integrators or ["rk4"]))
+    for i in integrators:
+        if i not in INTEGRATORS:
+            raise SceneError(f"--integrators: unknown integrator {i!r}; integrators: {', '.join(INTEGRATORS)}")
+    for r in resolutions:
+        for line in geometry_warnings(scene.with_values(resolution=r)):
+            print(f"weirsph: warning: {line}", file=sys.stderr, flush=True)
+    result = run_ladder(scene, args.out, resolutions, integrators, quantity=args.measure, scheduler=args.scheduler,
+                        workers=args.workers, serial=args.serial, progress=args.progress)
+    print("\n".join(ladder_markdown(result)))
+    for path in result.paths:
+        print(path)
+    if result.failed:
+        for r in result.failed:
+            print(f"weirsph: run {r['run']} {r.get('status')}: {r.get('error', '')}", file=sys.stderr)
+        return EXIT_RUNS_FAILED
+    return EXIT_OK
+
+
 def _cmd_study(args) -> int:
     from .scene import INTEGRATORS, SceneError
     from .studies.accuracy_cost import CASES, DEFAULT_T_STAR, run_study
@@ -483,6 +656,10 @@ def _cmd_study(args) -> int:
         return _cmd_validation(args)
     if args.study == "ogee":
         return _cmd_ogee(args)
+    if args.scene is not None:
+        return _cmd_scene_ladder(args)
+    if args.assignments or args.measure != "cd":
+        raise SceneError("--set and --measure go with --scene (the user's scene); the built-in cases take neither")
     cases = list(dict.fromkeys(args.cases or CASES))
     for c in cases:
         if c not in CASES:
@@ -526,6 +703,7 @@ def _cmd_validation(args) -> int:
 
 
 COMMANDS = {"run": _cmd_run, "resume": _cmd_resume, "scenes": _cmd_scenes, "plot": _cmd_plot,
+            "analyse": _cmd_analyse, "export": _cmd_export,
             "animate": _cmd_animate, "sweep": _cmd_sweep, "rating-curve": _cmd_rating_curve,
             "study": _cmd_study}
 

@@ -24,7 +24,7 @@ from .portable import power
 from .particles import FLUID, WALL, WALL_FIRST, ParticleStore
 from .scene import INTEGRATORS, Scene, SceneError, nappe_h0, reference_depth, required_c0
 from .scene.geometry import (FluidReach, FluidShape, PolygonSolid, Rect, backing, boundary_layers, dilate,
-                             lattice_axes, ring_points, solid_union)
+                             built_line, lattice_axes, ring_points, solid_union)
 
 
 @dataclass(frozen=True)
@@ -103,6 +103,7 @@ class Compiled:
             "n_wall": self.n_initial.get("wall", 0),
             "effects": ",".join(self.effects),
             "grid": [self.grid.xmin, self.grid.zmin, self.grid.cell_size, self.grid.ncx, self.grid.ncz],
+            "lattice_origin": list(s.lattice_origin),
         }
 
 
@@ -222,17 +223,19 @@ def lattice(scene: Scene, pad: int = 0):
     """Cell centres (xc, zc, 2-D arrays indexed [i, k]) of the scene's lattice, ``pad`` cells
     beyond the domain on every side.
 
-    Cell centres sit at (i + 1/2) dx and (k + 1/2) dx from the origin (0, 0), so an edge at
-    x = 0 or z = 0 (a bed, an inflow section) is a lattice line at every resolution; other
-    edges fall on the nearest lattice line (:func:`weirsph.scene.geometry.lattice_axes`).
+    Cell centres sit at (i + 1/2) dx and (k + 1/2) dx from the scene's lattice origin
+    (:attr:`weirsph.scene.Scene.lattice_origin`: the weir's crest, or the first structure's
+    line, on a lattice line; else (0, 0), where an edge at x = 0 or z = 0 is one); other edges
+    fall on the nearest lattice line (:func:`weirsph.scene.geometry.lattice_axes`).
     """
-    xc, zc = lattice_axes(Rect(*scene["domain"]["x"], *scene["domain"]["z"]), scene.dx, pad)
+    xc, zc = lattice_axes(Rect(*scene["domain"]["x"], *scene["domain"]["z"]), scene.dx, pad,
+                          scene.lattice_origin)
     return np.meshgrid(xc, zc, indexing="ij")
 
 
-def snap(v: float, dx: float) -> float:
-    """The lattice line nearest to v [m]."""
-    return round(v / dx) * dx
+def snap(v: float, dx: float, origin: float = 0.0) -> float:
+    """The lattice line nearest to v [m] on a lattice whose lines are origin + k dx."""
+    return built_line(v, dx, origin)
 
 
 def lattice_crest(scene: Scene) -> tuple[float, float] | None:

@@ -35,7 +35,7 @@ from .effects import build_effects
 from .particles import FLUID, INFLOW, OUTFLOW, WALL, WALL_FIRST
 from .progress import ProgressBar
 from .scene import INTEGRATORS, RESERVED_SERIES, Scene
-from .scene.geometry import PolygonSolid
+from .scene.geometry import PolygonSolid, built_line
 
 SMALL_RUN = 20000  #: particles below which a run defaults to one OpenMP thread
 
@@ -185,8 +185,12 @@ class Simulation:
     def refresh_walls(self) -> None:
         """Walls present now, for the containment check (a fluid particle past the first
         dummy layer has leaked)."""
-        half = 0.5 * self.c.dx
-        self._wall_cores = [(r.x0 + half, r.x1 - half, r.z0 + half, r.z1 - half)
+        dx = self.c.dx
+        half = 0.5 * dx
+        ox, oz = self.c.scene.lattice_origin
+        # each rectangle as the lattice builds it (its edges on the nearest lattice lines)
+        self._wall_cores = [(built_line(r.x0, dx, ox) + half, built_line(r.x1, dx, ox) - half,
+                             built_line(r.z0, dx, oz) + half, built_line(r.z1, dx, oz) - half)
                             for r in (s.bounds() for s in self.c.scene.solids(self.t) if not isinstance(s, PolygonSolid))]
         self._refresh_polygon_core()
 
@@ -730,6 +734,19 @@ def run(scene: Scene, out: str | os.PathLike, progress: bool | None = None, thre
         claim.release()
 
 
+def _run_lattice_origin(path: Path) -> tuple[float, float]:
+    """The lattice origin a run was built on, from its run file's parameters: (0, 0) for a
+    file written before the origin followed the structures (or none to read)."""
+    from .io.output import open_run
+
+    try:
+        with open_run(path) as f:
+            v = f["parameters"].attrs.get("lattice_origin")
+    except (OSError, KeyError, RunFileError):
+        v = None
+    return (0.0, 0.0) if v is None else (float(v[0]), float(v[1]))
+
+
 def resume(directory: str | os.PathLike, t_end: float | None = None, progress: bool | None = None,
            threads: int | None = None, quiet: bool = False, checkpoint_every: float | None = None,
            profile: bool = False):
@@ -750,6 +767,7 @@ def resume(directory: str | os.PathLike, t_end: float | None = None, progress: b
     scene = ckpt.scene()
     if t_end is not None:
         scene = scene.with_values(t_end=float(t_end))
+    scene.built_origin = _run_lattice_origin(directory / "run.h5")
     out_dt = float(scene["output_interval"])
     new_end = float(scene["t_end"])
     if ckpt.t >= new_end - 1e-9 * out_dt:

@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from ..compile import lattice_crest
 from ..io.output import RunFileError
 from ..scene import nappe_h0 as scene_nappe_h0
 from ..scene import plate_rect, table_value
@@ -29,12 +30,15 @@ def probes(result, kind: str) -> list[dict]:
 
 
 def weir(result) -> dict | None:
-    """The scene's weir as x (upstream face = crest edge), bed, height w and crest_z [m], or None."""
+    """The scene's weir as the lattice builds it (:func:`weirsph.compile.lattice_crest`, the
+    one crest of every output): x (upstream face = crest edge), bed (as drawn), height w =
+    crest_z - bed and crest_z [m], or None."""
     w = result.scene["weir"]
     if not w:
         return None
-    return {"x": float(w["x"]), "bed": float(w["bed"]), "height": float(w["height"]),
-            "crest_z": float(w["bed"]) + float(w["height"])}
+    x, crest_z = lattice_crest(result.scene)
+    return {"x": float(x), "bed": float(w["bed"]), "height": float(crest_z) - float(w["bed"]),
+            "crest_z": float(crest_z)}
 
 
 def need_weir(result, figure: str) -> dict:

@@ -85,6 +85,10 @@ class Result:
         self.parameters = {k: _plain(v) for k, v in f["parameters"].attrs.items()}
         self.series = {k: f["series"][k][()] for k in f["series"]}
         self.series_attrs = {k: np.asarray(v) for k, v in f["series"].attrs.items()}
+        #: the unit of each series as the run file states it ('' where a file written before
+        #: units were stored states none: weirsph.io.units.series_unit derives them)
+        self.series_units = {k: str(f["series"][k].attrs.get("unit", "")) for k in f["series"]}
+        self.kind_codes = str(f.attrs.get("kind_codes", ""))
         # a frame cut short by a hard kill (no time attribute or a missing field) is skipped
         frames = f["frames"]
         self.frame_names = [
@@ -102,9 +106,13 @@ class Result:
             raise RunFileError(f"{self.path}: the run's stored scene (/scene resolved_toml) is not valid TOML "
                                f"({e}); the file is damaged or was not written by weirsph") from None
         try:
-            return validate(_upgrade(data), source=self.scene_source, origin=self.scene_origin)
+            scene = validate(_upgrade(data), source=self.scene_source, origin=self.scene_origin)
         except SceneError as e:
             raise RunFileError(f"{self.path}: the run's scene does not validate ({e})") from None
+        # the lattice the run was built on: files written before the origin followed the
+        # structures record none, and ran on (0, 0)
+        scene.built_origin = tuple(self.parameters.get("lattice_origin", (0.0, 0.0)))
+        return scene
 
     def __len__(self) -> int:
         return len(self.frame_names)

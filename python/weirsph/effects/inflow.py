@@ -52,8 +52,8 @@ class InflowBuffer(Effect):
         spec = compiled.scene["inflow"]
         dx = compiled.dx
         self.dx = dx
-        self.x_in = snap(spec["x"], dx)
-        self.bed = snap(spec["bed"], dx)
+        self.x_in = snap(spec["x"], dx, compiled.scene.lattice_origin[0])
+        self.bed = snap(spec["bed"], dx, compiled.scene.lattice_origin[1])
         self.layers = int(spec["layers"])
         self.length = self.layers * dx
         self.spec = spec

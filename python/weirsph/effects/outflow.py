@@ -22,7 +22,7 @@ class OutflowBuffer(Effect):
         super().__init__(compiled)
         spec = compiled.scene["outflow"]
         dx = compiled.dx
-        self.x_out = snap(spec["x"], dx)
+        self.x_out = snap(spec["x"], dx, compiled.scene.lattice_origin[0])
         self.layers = int(spec["layers"])
         self.x_end = self.x_out + self.layers * dx
         self.injected = 0

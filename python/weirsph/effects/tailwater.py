@@ -92,8 +92,8 @@ class TailwaterOutflow(Effect):
         dx = compiled.dx
         self.dx = dx
         self.spec = spec
-        self.x_out = snap(spec["x"], dx)
-        self.bed = snap(spec["bed"], dx)
+        self.x_out = snap(spec["x"], dx, compiled.scene.lattice_origin[0])
+        self.bed = snap(spec["bed"], dx, compiled.scene.lattice_origin[1])
         self.layers = int(spec["layers"])
         self.x_end = self.x_out + self.layers * dx
         self.g = compiled.g

@@ -65,6 +65,7 @@ import h5py
 import numpy as np
 
 from ..particles import output_kinds
+from .units import KIND_CODES, series_unit
 
 FORMAT = "weirsph-run"
 VERSION = 1
@@ -172,12 +173,14 @@ class RunWriter:
         f.create_group("frames")
         ser = f.create_group("series")
         widths = series_widths or {}
+        f.attrs["kind_codes"] = KIND_CODES
         for name in series_names:
             k = widths.get(name)
             if k is None:
-                ser.create_dataset(name, shape=(0,), maxshape=(None,), chunks=(1024,), dtype="f8")
+                ds = ser.create_dataset(name, shape=(0,), maxshape=(None,), chunks=(1024,), dtype="f8")
             else:  # a profile or envelope: one row per sample
-                ser.create_dataset(name, shape=(0, k), maxshape=(None, k), chunks=(64, k), dtype="f8")
+                ds = ser.create_dataset(name, shape=(0, k), maxshape=(None, k), chunks=(64, k), dtype="f8")
+            ds.attrs["unit"] = series_unit(name, compiled.scene)
         for name, value in (constants or {}).items():
             ser.attrs[name] = np.asarray(value, dtype=float)
         self.frames: list[tuple[str, float, int]] = []

@@ -32,9 +32,13 @@ Modules: :mod:`.snapshots` (pressure_snapshot, streamlines), :mod:`.tank` (energ
 :mod:`.drain` (head_history), :mod:`.weir` (nappe_profiles, weir_profiles, discharges),
 :mod:`.animation` (animate), :mod:`.common` (what they share).
 
-Every function takes :class:`weirsph.Result` objects and returns the paths of the PNG files
-it wrote.  Files go next to the run file unless ``out_dir`` is given.  Nothing here touches
-pyplot's global state, so plotting is safe inside scripts and servers without a display.
+Every figure function takes :class:`weirsph.Result` objects and returns the paths of the PNG
+files it wrote, and raises where it cannot draw a run.  :func:`draw_figures` (what ``weirsph plot``
+draws) draws every figure it can for several runs and reports the ones it skipped, with the
+reason (:func:`not_drawable` says when each figure applies).  Every axis and colour bar is
+labelled with its unit in brackets, ``[-]`` for a dimensionless quantity.  Files go next to the
+run file unless ``out_dir`` is given.  Nothing here touches pyplot's global state, so plotting
+is safe inside scripts and servers without a display.
 """
 
 from __future__ import annotations
@@ -42,6 +46,7 @@ from __future__ import annotations
 import os
 import re
 import tempfile
+from dataclasses import dataclass, field
 from pathlib import Path
 
 
@@ -76,7 +81,8 @@ from .weir import discharges, nappe_profiles, weir_profiles  # noqa: E402
 
 __all__ = [
     "pressure_snapshot", "energy_drift", "head_history", "nappe_profiles", "weir_profiles", "streamlines",
-    "discharges", "animate", "run_label", "draw_standard_figures", "FIGURES", "OVERLAID", "color_limits",
+    "discharges", "animate", "run_label", "draw_figures", "FigureReport", "draw_standard_figures", "FIGURES",
+    "OVERLAID", "color_limits", "not_drawable",
 ]
 
 
@@ -85,36 +91,191 @@ FIGURES = {"pressure_snapshot": pressure_snapshot, "energy_drift": energy_drift,
            "discharges": discharges}
 #: figures drawn once with every run that lists them (the runs overlaid); the others once per run
 OVERLAID = ("energy_drift", "head_history")
+#: the errors a figure raises for a run it cannot draw (RunFileError is a ValueError); anything
+#: else is a bug and propagates
+_CANNOT_DRAW = (ValueError, KeyError, IndexError, RunFileError)
+
+
+@dataclass
+class FigureReport:
+    """What :func:`draw_figures` did: the PNG files it wrote, in drawing order, and the figures it
+    skipped as (figure name, run path as text, the reason in words)."""
+
+    paths: list[Path] = field(default_factory=list)
+    skipped: list[tuple[str, str, str]] = field(default_factory=list)
+
+    def skipped_lines(self) -> list[str]:
+        """One line of text per skipped figure: ``<figure> not drawn for <run>: <reason>``."""
+        return [f"{name} not drawn for {run}: {reason}" for name, run, reason in self.skipped]
+
+
+def not_drawable(name: str, result) -> str | None:
+    """Why figure ``name`` cannot be drawn for ``result`` (a reason in words), or None if it applies.
+
+    Decided from the run's scene and series before drawing:
+
+    - pressure_snapshot, streamlines: the run holds a particle frame;
+    - energy_drift: a closed scene (no [inflow], no [outflow] (free or tailwater), no [[sink]])
+      whose run holds the E_pot series: with water coming in or going out the drift measures
+      the water that crossed the boundaries, not the scheme;
+    - head_history: a draining tank: a [weir], no [inflow] and a level gauge (the probe 'level',
+      the steady stop's level gauge or the first gauge); :func:`draw_figures` also asks
+      :func:`weirsph.analysis.measures.head_times` (the initial level above the crest, ...);
+    - nappe_profiles: a [weir], a nappe probe and a particle frame;
+    - weir_profiles: a [weir] and a u or p profile probe;
+    - discharges: a discharge probe whose series the run holds.
+    """
+    from ..analysis import geometry as geo
+
+    scene = result.scene
+    if name in ("pressure_snapshot", "streamlines", "nappe_profiles") and len(result) == 0:
+        return "the run holds no particle frame"
+    if name == "energy_drift":
+        open_parts = [what for what, there in (
+            ("an inflow", scene["inflow"]),
+            ("a tailwater" if scene["outflow"] and scene["outflow"]["depth"] is not None else "an outflow",
+             scene["outflow"]),
+            ("a sink", scene["sink"]),
+        ) if there]
+        if open_parts:
+            parts = open_parts[0] if len(open_parts) == 1 else (
+                ", ".join(open_parts[:-1]) + " and " + open_parts[-1])
+            return f"energy drift is drawn only for closed scenes (this one has {parts})"
+        e = result.series.get("E_pot")
+        if e is None or e.size == 0:
+            return "the run has no E_pot series"
+        return None
+    if name == "head_history":
+        if geo.weir(result) is None:
+            return "head history is drawn only for a draining tank, and the scene has no [weir]"
+        if scene["inflow"]:
+            return "head history is drawn only for a draining tank (this scene has an inflow)"
+        if geo.level_gauge(result) is None:
+            return "head history needs a level gauge, and the scene has no gauge probe"
+        return None
+    if name == "nappe_profiles":
+        if not geo.probes(result, "nappe"):
+            return "the scene has no nappe probe"
+        if geo.weir(result) is None:
+            return "the scene has no [weir]"
+        return None
+    if name == "weir_profiles":
+        if not [p for p in geo.probes(result, "profile") if p.get("quantity", "u") in ("u", "p")]:
+            return "the scene has no profile probe of u or p"
+        if geo.weir(result) is None:
+            return "the scene has no [weir]"
+        return None
+    if name == "discharges":
+        if not geo.probes(result, "discharge"):
+            return "the scene has no discharge probe"
+        if not any(p["name"] in result.series for p in geo.probes(result, "discharge")):
+            return "the run holds no discharge-probe series"
+        return None
+    return None
+
+
+def _reason(error: BaseException, result) -> str:
+    """The message of a figure's error, without the run path it starts with (the report names it)."""
+    text = str(error) if not isinstance(error, KeyError) else f"missing {error}"
+    head = f"{result.path}: "
+    return text[len(head):] if text.startswith(head) else (text or type(error).__name__)
+
+
+def _selected(results, figures) -> dict[str, list]:
+    """{figure name: the runs to draw it for}, in the order the names are met; unknown names raise."""
+    wanted: dict[str, list] = {}
+    if figures is None:
+        for r in results:
+            for name in r.scene["figures"]:
+                if name not in FIGURES:
+                    raise RunFileError(f"unknown figure {name!r} in the scene of {r.path}; "
+                                       f"known: {', '.join(FIGURES)}")
+                wanted.setdefault(name, []).append(r)
+        return wanted
+    if isinstance(figures, str):
+        figures = [figures]
+    unknown = [name for name in figures if name not in FIGURES]
+    if unknown:
+        raise RunFileError(f"unknown figure{'s' if len(unknown) > 1 else ''} "
+                           f"{', '.join(repr(n) for n in unknown)}; known: {', '.join(FIGURES)}")
+    return {name: list(results) for name in dict.fromkeys(figures)}
+
+
+def draw_figures(results, out_dir: str | os.PathLike | None = None, time: float | None = None,
+                 figures=None) -> FigureReport:
+    """Draw every figure that can be drawn for the runs, skip (and report) those that cannot.
+
+    Parameters
+    ----------
+    results : a weirsph.Result or a list of them.
+    out_dir : directory of the PNG files (default: next to each run file; next to the first run of
+        an overlaid figure).  With ``out_dir`` and several runs, the single-run figures' files are
+        prefixed by their run directory's name.
+    time : also draw the pressure snapshot of the frame nearest to this time [s].
+    figures : None: each run's scene's ``figures`` list; else a list of figure names (of
+        :data:`FIGURES`) drawn for every run, whatever its scene lists.  An unknown name raises a
+        RunFileError naming the known ones, before anything is drawn.
+
+    ``energy_drift`` and ``head_history`` are drawn once with all the runs they apply to (overlaid),
+    the other figures once per run.  Whether a figure applies to a run is decided up front
+    (:func:`not_drawable`); a figure that still fails with a ValueError, KeyError, IndexError or
+    RunFileError is skipped with its error's message as the reason.
+
+    Returns
+    -------
+    FigureReport: ``paths`` (the files written) and ``skipped`` ((figure, run path, reason), ...).
+    """
+    from ..analysis.measures import head_times
+
+    if not isinstance(results, (list, tuple)):
+        results = [results]
+    results = list(results)
+    wanted = _selected(results, figures)
+    prefixes = _prefixes(results) if out_dir is not None and len(results) > 1 else {}
+    report = FigureReport()
+
+    def skip(name, r, reason):
+        report.skipped.append((name, str(r.path), reason))
+
+    for name, runs in wanted.items():
+        fig = FIGURES[name]
+        drawable = []
+        for r in runs:
+            why = not_drawable(name, r)
+            if why is None and name == "head_history":
+                try:  # the draining tank's own checks (an initial level above the crest, ...)
+                    head_times(r)
+                except _CANNOT_DRAW as e:
+                    why = _reason(e, r)
+            if why is None:
+                drawable.append(r)
+            else:
+                skip(name, r, why)
+        if name in OVERLAID:
+            if not drawable:
+                continue
+            try:
+                report.paths += fig(drawable, out_dir=out_dir)
+            except _CANNOT_DRAW as e:
+                for r in drawable:
+                    skip(name, r, _reason(e, r))
+            continue
+        for r in drawable:
+            kwargs = {"out_dir": out_dir, "prefix": prefixes.get(id(r), "")}
+            if name == "pressure_snapshot":
+                kwargs["time"] = time
+            try:
+                report.paths += fig(r, **kwargs)
+            except _CANNOT_DRAW as e:
+                skip(name, r, _reason(e, r))
+    return report
 
 
 def draw_standard_figures(results, out_dir: str | os.PathLike | None = None,
                           time: float | None = None) -> list[Path]:
-    """Every figure listed in the runs' scenes (their ``figures`` key): what ``weirsph plot`` draws.
-
-    ``pressure_snapshot`` and the other single-run figures are drawn once per run, ``energy_drift``
-    and ``head_history`` once with all runs that list them.
-    With ``out_dir`` and several runs, snapshot files are prefixed by their run directory's name.
-    """
-    if not isinstance(results, (list, tuple)):
-        results = [results]
-    wanted = {}
-    for r in results:
-        for name in r.scene["figures"]:
-            wanted.setdefault(name, []).append(r)
-    prefixes = _prefixes(results) if out_dir is not None and len(results) > 1 else {}
-    paths: list[Path] = []
-    for name, runs in wanted.items():
-        if name == "pressure_snapshot":
-            for r in runs:
-                paths += pressure_snapshot(r, out_dir=out_dir, time=time, prefix=prefixes.get(id(r), ""))
-        elif name in OVERLAID:
-            paths += FIGURES[name](runs, out_dir=out_dir)
-        elif name in FIGURES:
-            for r in runs:
-                paths += FIGURES[name](r, out_dir=out_dir, prefix=prefixes.get(id(r), ""))
-        else:
-            raise RunFileError(f"unknown figure {name!r} in the scene of {runs[0].path}; known: {', '.join(FIGURES)}")
-    return paths
+    """Every figure listed in the runs' scenes (their ``figures`` key) that can be drawn: the paths
+    of :func:`draw_figures` (which also says which figures it skipped, and why)."""
+    return draw_figures(results, out_dir=out_dir, time=time).paths
 
 
 def _prefixes(results) -> dict:

@@ -49,7 +49,7 @@ def pressure_scale(result):
     prm = result.parameters
     scale = float(prm["rho0"]) * geo.gravity(result) * result.reference_depth
     if scale > 0:
-        return scale, r"$p\,/\,(\rho_0\, g\, H)$"
+        return scale, r"$p\,/\,(\rho_0\, g\, H)$ [-]"
     return 1.0, "p [Pa]"
 
 

@@ -46,7 +46,7 @@ def energy_drift(results, out_dir: str | os.PathLike | None = None,
             continue
         n = min(e.size, r.series["time"].size)  # equal unless a run was killed mid-write
         ax.plot(r.t_star[:n], 100.0 * r.energy_drift()[:n], label=lab + ("" if r.status == "complete" else f" [{r.status}]"))
-    ax.set_xlabel(r"$t^* = t\,\sqrt{g/H}$")
+    ax.set_xlabel(r"$t^* = t\,\sqrt{g/H}$ [-]")
     ax.set_ylabel(r"$(E_{pot} - E_{pot,0})\,/\,E_{pot,0}$ [%]")
     names = sorted({r.scene_name for r in results})
     ax.set_title(f"Potential-energy drift: {', '.join(names)}", fontsize=10)

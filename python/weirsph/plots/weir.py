@@ -22,6 +22,7 @@ from ..hydraulics import (
 )
 from ..io.output import RunFileError
 from ..particles import GHOST
+from ..scene import table_value
 from .common import is_wall, output_dir, run_label, save, window_label
 
 __all__ = ["nappe_profiles", "weir_profiles", "discharges"]
@@ -37,6 +38,10 @@ def nappe_profiles(result, out_dir: str | os.PathLike | None = None, prefix: str
     :func:`weirsph.analysis.series.steady_window`): their mean per bin with a band of one
     frame-to-frame standard deviation and their median, the RMS misfit of the mean
     (:func:`weirsph.hydraulics.nappe_rms`) in the legend, over the particles of the last frame.
+    The title says where h0 comes from (:func:`weirsph.analysis.geometry.nappe_h0`): the probe's
+    own h0, or else the Rehbock head of the imposed inflow discharge at t = 0, an estimate the
+    probe's bins were scaled by during the run and not a measured head; the head the level gauge
+    measured over the window (level - crest) is given beside it.
 
     Returns
     -------
@@ -97,15 +102,47 @@ def nappe_profiles(result, out_dir: str | os.PathLike | None = None, prefix: str
         ax.set_xlim(xlo, xhi)
         ax.set_ylim(zlo, zhi)
         ax.set_aspect("equal")
-        ax.set_xlabel(r"$X = (x - x_{crest})\,/\,h_0$")
-        ax.set_ylabel(r"$Z = (z - z_{crest})\,/\,h_0$")
-        ax.set_title(f"{result.scene_name}: nappe envelopes ({window_label(result, m)}), h0 = {h0:.4g} m\n"
-                     f"{run_label(result)}, dx/h0 = {dx / h0:.3g}; RMS in units of h0", fontsize=10)
+        ax.set_xlabel(r"$X = (x - x_{crest})\,/\,h_0$ [-]")
+        ax.set_ylabel(r"$Z = (z - z_{crest})\,/\,h_0$ [-]")
+        source, estimated = _h0_source(result, probe)
+        measured = _measured_head(result, mask, weir)
+        note = "(an estimate that the probe's bins were scaled by, not the head the run measured)\n" if estimated else ""
+        if measured:
+            note += f"measured head: {measured[0]} - crest = {measured[1]:.4g} m over the window; "
+        ax.set_title(f"{result.scene_name}: nappe envelopes ({window_label(result, m)})\n"
+                     f"X, Z scaled by h0 = {h0:.4g} m, {source}\n{note}"
+                     f"{run_label(result)}, dx/h0 = {dx / h0:.3g}; RMS in units of h0", fontsize=9)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8, loc="upper right")
         fname = f"{prefix}nappe_profiles.png" if name == "nappe" else f"{prefix}nappe_profiles_{name}.png"
         paths.append(save(fig, output_dir(result, out_dir) / fname))
     return paths
+
+
+def _h0_source(result, probe: dict | None) -> tuple[str, bool]:
+    """Where the h0 of the nappe units comes from (:func:`weirsph.analysis.geometry.nappe_h0`), in
+    words, and whether it is an estimate: the probe's own h0 (given), else the Rehbock head of the
+    imposed inflow discharge at t = 0 over the weir, which the scene implies and the run never measured."""
+    if probe is not None and probe["h0"] is not None:
+        return "the nappe probe's h0 given in the scene", False
+    inflow, weir = result.scene["inflow"], result.scene["weir"]
+    if not inflow or inflow["discharge"] is None or not weir:
+        return "the nappe probe's h0", False
+    q = table_value(inflow["discharge"], 0.0)  # as scene.nappe_h0: the scene's weir height, not the lattice's
+    return f"the Rehbock head of the inflow q = {q:.4g} m$^2$/s at t = 0 over w = {float(weir['height']):.4g} m", True
+
+
+def _measured_head(result, mask, weir) -> tuple[str, float] | None:
+    """(level gauge, mean level - crest [m] over ``mask``), or None without a gauge or samples."""
+    name = geo.level_gauge(result)
+    level = result.series.get(name) if name else None
+    if level is None or level.size == 0:
+        return None
+    sel = np.asarray(mask[: level.size], dtype=bool)
+    vals = np.asarray(level, dtype=float)[: sel.size][sel]
+    if not np.isfinite(vals).any():
+        return None
+    return name, float(np.nanmean(vals)) - weir["crest_z"]
 
 
 def _pick_profile(result, quantity: str, preferred: str) -> dict | None:
@@ -150,6 +187,7 @@ def weir_profiles(result, out_dir: str | os.PathLike | None = None, prefix: str 
     for ax, probe, what in ((axes[0], pu, "u"), (axes[1], pp, "p")):
         if probe is None:
             ax.text(0.5, 0.5, f"no {what} profile probe", ha="center", va="center", transform=ax.transAxes)
+            ax.set_axis_off()  # an empty panel: no axes to label
             continue
         name = probe["name"]
         data = geo.need_series(result, name, "weir_profiles")
@@ -183,8 +221,8 @@ def weir_profiles(result, out_dir: str | os.PathLike | None = None, prefix: str 
                 ax.plot(np.sqrt(np.clip(E_up - zb, 0.0, None) / h0), (zb - base) / depth, color="k", linestyle="--",
                         linewidth=1.0, label=f"free-surface speed, Bernoulli from E = {E_up:.4g} m upstream")
             ax.axvline(0.0, color="0.6", linewidth=0.8)
-            ax.set_xlabel(r"$U\,/\,\sqrt{2 g h_0}$")
-            ax.set_ylabel(r"$z\,/\,H_m$ (z above the bed)")
+            ax.set_xlabel(r"$U\,/\,\sqrt{2 g h_0}$ [-]")
+            ax.set_ylabel(r"$z\,/\,H_m$ [-] (z above the bed)")
             ax.set_title(f"velocity: $H_m$ = {depth:.4g} m ({source})", fontsize=10)
             notes.append(f"H_m = {depth:.4g} m")
         else:
@@ -200,8 +238,8 @@ def weir_profiles(result, out_dir: str | os.PathLike | None = None, prefix: str 
             zl = np.linspace(0.0, 1.0, 50)
             ax.plot(1.0 - zl, zl, color="k", linestyle="--", linewidth=1.0, label="hydrostatic, 1 - z/$H_w$")
             ax.axvline(0.0, color="0.6", linewidth=0.8)
-            ax.set_xlabel(r"$p\,/\,(\rho_0\, g\, H_w)$")
-            ax.set_ylabel(r"$z\,/\,H_w$ (z above the crest)")
+            ax.set_xlabel(r"$p\,/\,(\rho_0\, g\, H_w)$ [-]")
+            ax.set_ylabel(r"$z\,/\,H_w$ [-] (z above the crest)")
             ax.set_title(f"pressure: $H_w$ = {depth:.4g} m ({source})", fontsize=10)
         for k, (pz0, pz1) in enumerate(geo.plates_at(result, x0)):
             a, b = (max(pz0, base) - base) / depth, (pz1 - base) / depth
@@ -211,8 +249,10 @@ def weir_profiles(result, out_dir: str | os.PathLike | None = None, prefix: str 
         ax.axhline(1.0, color="0.6", linewidth=0.8, linestyle=":")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8, loc="best")
-    fig.suptitle(f"{result.scene_name}: profiles at the weir ({window_label(result, mask)}), h0 = {h0:.4g} m; "
-                 f"{run_label(result)}", fontsize=10)
+    source, estimated = _h0_source(result, (geo.probes(result, "nappe") or [None])[0])
+    fig.suptitle(f"{result.scene_name}: profiles at the weir ({window_label(result, mask)}); {run_label(result)}\n"
+                 f"U scaled by h0 = {h0:.4g} m, {source}" + (" (an estimate, not the run's head)" if estimated else ""),
+                 fontsize=9)
     return [save(fig, output_dir(result, out_dir) / f"{prefix}weir_profiles.png")]
 
 

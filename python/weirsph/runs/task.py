@@ -29,7 +29,8 @@ __all__ = ["Task", "run_task", "is_finished", "run_facts", "measure_run"]
 
 def measure_run(result) -> dict:
     """Numbers of any run: the mean of every gauge and discharge probe over the last steady
-    window (:func:`weirsph.analysis.series.steady_window`), the final E_pot drift [%] and max |rho/rho0 - 1|."""
+    window (:func:`weirsph.analysis.series.steady_window`), the final E_pot drift [%] (closed scenes
+    only: no inflow, outflow or sink) and max |rho/rho0 - 1|."""
     s = result.series
     row = {}
     if s.get("time") is not None and s["time"].size:
@@ -38,8 +39,11 @@ def measure_run(result) -> dict:
             if p["type"] in ("gauge", "discharge") and p["name"] in s:
                 v = s[p["name"]][m]
                 row[p["name"]] = float(np.nanmean(v)) if np.isfinite(v).any() else math.nan
-        e = result.energy_drift()
-        row["drift_percent"] = float(100.0 * e[-1]) if np.isfinite(e[-1]) else math.nan
+        sc = result.scene
+        if sc["inflow"] is None and sc["outflow"] is None and not sc["sink"]:
+            # a closed scene's energy drift; an open channel's E_pot follows its inflow instead
+            e = result.energy_drift()
+            row["drift_percent"] = float(100.0 * e[-1]) if np.isfinite(e[-1]) else math.nan
         row["max_drho"] = float(np.nanmax(s["max_drho"]))
     return row
 

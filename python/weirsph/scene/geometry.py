@@ -32,7 +32,8 @@ import shapely
 from .. import portable as pm
 
 __all__ = ["Rect", "Solid", "RectSolid", "PolygonSolid", "FluidShape", "solids_of", "plate_rect", "backing",
-           "polygon_area", "FluidReach", "lattice_axes", "narrowest_width", "boundary_layers", "ring_points",
+           "polygon_area", "FluidReach", "lattice_axes", "lattice_origin", "structure_lines", "StructureLine",
+           "lattice_fit", "fitting_resolutions", "built_line", "STRUCTURE_TOLERANCE", "narrowest_width", "boundary_layers", "ring_points",
            "solid_union", "CORNER_ANGLE", "outline_points", "ARC_SAGITTA", "ogee_outline", "wes_crest_z",
            "WES_UPSTREAM", "wall_outline", "wes_upstream", "bevelled_plate_points"]
 
@@ -484,16 +485,153 @@ def solids_of(data: dict, t: float | None = 0.0) -> list[Solid]:
     return out if t is None else [s for s in out if s.present(t)]
 
 
-def lattice_axes(domain: Rect, dx: float, pad: int = 0) -> tuple[np.ndarray, np.ndarray]:
+def lattice_axes(domain: Rect, dx: float, pad: int = 0,
+                 origin: tuple[float, float] = (0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
     """Cell centres (1-D, x and z) of the lattice over a domain, ``pad`` cells beyond it.
 
-    Cell centres sit at (i + 1/2) dx from the origin (0, 0), so an edge at x = 0 or z = 0 (a
-    bed, an inflow section) is a lattice line at every resolution.  A centre depends only on
-    its index i, so padding leaves the centres of the domain's cells as they are.
+    Cell centres sit at (i + 1/2) dx from the lattice's origin (:func:`lattice_origin`: (0, 0)
+    unless a structure needs another), so its lines are the origin's coordinates plus whole
+    spacings; every edge falls on the nearest lattice line.  A centre depends only on its
+    index i, so padding leaves the centres of the domain's cells as they are.  An origin of
+    zero gives the bits of ``(i + 1/2) dx`` itself.
     """
-    i0, i1 = math.floor(domain.x0 / dx + 1e-9) - pad, math.ceil(domain.x1 / dx - 1e-9) + pad
-    k0, k1 = math.floor(domain.z0 / dx + 1e-9) - pad, math.ceil(domain.z1 / dx - 1e-9) + pad
-    return (np.arange(i0, i1) + 0.5) * dx, (np.arange(k0, k1) + 0.5) * dx
+    ox, oz = origin
+    i0, i1 = math.floor((domain.x0 - ox) / dx + 1e-9) - pad, math.ceil((domain.x1 - ox) / dx - 1e-9) + pad
+    k0, k1 = math.floor((domain.z0 - oz) / dx + 1e-9) - pad, math.ceil((domain.z1 - oz) / dx - 1e-9) + pad
+    return ox + (np.arange(i0, i1) + 0.5) * dx, oz + (np.arange(k0, k1) + 0.5) * dx
+
+
+@dataclass(frozen=True)
+class StructureLine:
+    """A line a structure is defined by: the crest of a weir, the lip of a gate, the top of a
+    sill, a plate's upstream face.  The lattice puts an edge on the nearest lattice line, so a
+    structure stands where it is drawn only where its lines are lattice lines."""
+
+    axis: str        #: "x" (a vertical line) or "z" (a horizontal one)
+    value: float     #: where the scene draws it [m]
+    label: str       #: how messages name it: "the weir's crest (z = 0.3 m)"
+    size: float      #: the structure's size [m]: a line within 1e-3 of it is honoured
+
+    def shift(self, dx: float, origin: tuple[float, float]) -> float:
+        """Where the lattice builds the line minus where it is drawn [m]."""
+        return built_line(self.value, dx, origin[0 if self.axis == "x" else 1]) - self.value
+
+    def honoured(self, dx: float, origin: tuple[float, float]) -> bool:
+        return abs(self.shift(dx, origin)) <= STRUCTURE_TOLERANCE * self.size
+
+
+#: a structure's line stands where drawn when the lattice builds it within this fraction of
+#: the structure's size
+STRUCTURE_TOLERANCE = 1e-3
+
+
+def built_line(v: float, dx: float, origin: float = 0.0) -> float:
+    """The lattice line nearest to v [m] on a lattice whose lines are origin + k dx: where an
+    edge drawn at v is built (cells are solid where their centre is inside)."""
+    return origin + round((v - origin) / dx) * dx
+
+
+def structure_lines(data: dict) -> list[StructureLine]:
+    """The lines that define the scene's structures, the most important first: the [weir]'s
+    crest and crest edge, then each rectangular plate's top, lower edge (a gate's lip) and
+    upstream face, then the top of each rectangular wall that stands inside the domain clear
+    of its sides (a sill, a step, a broad crest; not the bed, not a channel's end wall).  None in a scene with a
+    polygon wall or a bevelled plate: every dummy there follows the solids' outline, so
+    every line stands where drawn (:func:`weirsph.compile.boundary_dummies`)."""
+    if any(isinstance(s, PolygonSolid) for s in solids_of(data, None)):
+        return []
+    dom = Rect(*data["domain"]["x"], *data["domain"]["z"])
+    tol = 1e-9 * max(dom.x1 - dom.x0, dom.z1 - dom.z0)
+    lines: list[StructureLine] = []
+
+    def inside(v, lo, hi):
+        return lo + tol < v < hi - tol
+
+    weir = data.get("weir")
+    if weir:
+        crest, w = float(weir["bed"]) + float(weir["height"]), float(weir["height"])
+        lines.append(StructureLine("z", crest, f"the weir's crest (z = {crest:g} m)", w))
+        lines.append(StructureLine("x", float(weir["x"]), f"the weir's crest edge (x = {float(weir['x']):g} m)", w))
+    solids = solids_of(data, None)
+
+    def free(s, x, z):  # no solid that stays holds the point: the edge there meets water
+        return not any(o is not s and o.remove_at is None and bool(o.contains(x, z)) for o in solids)
+
+    for s in solids:
+        if not isinstance(s, RectSolid):
+            continue
+        r = s.bounds()
+        size = max(min(r.z1, dom.z1) - max(r.z0, dom.z0), min(r.x1, dom.x1) - max(r.x0, dom.x0))
+        xm, eps = 0.5 * (r.x0 + r.x1), 1e-6 * size
+        if s.kind == "plate":
+            if inside(r.z1, dom.z0, dom.z1) and free(s, xm, r.z1 + eps):
+                lines.append(StructureLine("z", r.z1, f"the top of {s.label} (z = {r.z1:g} m)", size))
+            if inside(r.z0, dom.z0, dom.z1) and free(s, xm, r.z0 - eps):
+                lines.append(StructureLine("z", r.z0, f"the lower edge of {s.label} (z = {r.z0:g} m)", size))
+            if inside(r.x0, dom.x0, dom.x1):
+                lines.append(StructureLine("x", r.x0, f"the upstream face of {s.label} (x = {r.x0:g} m)", size))
+            continue
+        if r.x0 <= dom.x0 + tol or r.x1 >= dom.x1 - tol:
+            continue                                   # a bed or an end wall: at the domain's side
+        if inside(r.z1, dom.z0, dom.z1):
+            lines.append(StructureLine("z", r.z1, f"the top of {s.label} (z = {r.z1:g} m)", size))
+    return lines
+
+
+def lattice_origin(data: dict, dx: float | None = None) -> tuple[float, float]:
+    """The origin of the scene's lattice: on each axis, the first of
+    :func:`structure_lines` (the weir's crest first) falls on a lattice line; (0, 0), on
+    which an edge at x = 0 or z = 0 is a lattice line, where that line is one already (to
+    one part in 1e9 of dx) or the scene has none.  Returned in [-dx/2, dx/2)."""
+    if dx is None:
+        dx = data["depth"] / data["resolution"]
+    origin = [0.0, 0.0]
+    for axis, k in (("x", 0), ("z", 1)):
+        line = next((ln for ln in structure_lines(data) if ln.axis == axis), None)
+        if line is None:
+            continue
+        off = line.value - round(line.value / dx) * dx
+        if abs(off) > 1e-9 * dx:
+            origin[k] = off
+    return origin[0], origin[1]
+
+
+def lattice_fit(data: dict, dx: float | None = None) -> list[tuple[StructureLine, float]]:
+    """(line, shift [m]) of every structure line the lattice does not honour (shift beyond
+    :data:`STRUCTURE_TOLERANCE` of its size): the scene's structure stands elsewhere."""
+    if dx is None:
+        dx = data["depth"] / data["resolution"]
+    origin = lattice_origin(data, dx)
+    return [(ln, ln.shift(dx, origin)) for ln in structure_lines(data) if not ln.honoured(dx, origin)]
+
+
+def fitting_resolutions(data: dict, span: float = 1.0) -> tuple[float | None, float | None]:
+    """The nearest resolutions below and above the scene's at which every structure line is
+    honoured (within ``span`` of the resolution, relative; None where there is none)."""
+    res = float(data["resolution"])
+    dx = data["depth"] / res
+    lines = structure_lines(data)
+    candidates = set()
+    for axis in ("x", "z"):
+        on = [ln for ln in lines if ln.axis == axis]
+        for ln in on[1:]:
+            d = abs(ln.value - on[0].value)
+            if d <= 0:
+                continue
+            for n in range(max(1, math.floor(d / (dx * (1 + span)))), math.ceil(d / (dx / (1 + span))) + 1):
+                candidates.add(data["depth"] * n / d)
+    below = above = None
+    for r in sorted(candidates):
+        if not res / (1 + span) <= r <= res * (1 + span) or abs(r - res) < 1e-9 * res:
+            continue
+        d2 = dict(data, resolution=r)
+        if lattice_fit(d2):
+            continue
+        if r < res:
+            below = r
+        elif above is None:
+            above = r
+    return below, above
 
 
 def dilate(mask: np.ndarray) -> np.ndarray:
@@ -524,7 +662,7 @@ class FluidReach:
     def mask(self) -> np.ndarray:
         if self._mask is None:
             d, dx = self.data, self.dx
-            xc, zc = lattice_axes(self.domain, dx)
+            xc, zc = lattice_axes(self.domain, dx, origin=lattice_origin(d, dx))
             X, Z = np.meshgrid(xc, zc, indexing="ij")
             barrier = np.zeros(X.shape, dtype=bool)
             for s in solids_of(d, None):

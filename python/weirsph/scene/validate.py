@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import shapely
 
-from .geometry import (FluidReach, FluidShape, PolygonSolid, Rect, Solid, wes_upstream, backing, outline_points,
+from .geometry import (FluidReach, FluidShape, PolygonSolid, Rect, Solid, wes_upstream, backing, outline_points, lattice_origin,
                        plate_rect, polygon_area, wall_outline,
                        solid_union, solids_of)
 from .overrides import set_key
@@ -41,6 +41,10 @@ class Scene:
     #: keys the scene left out whose defaults depend on other keys (courant on the
     #: integrator): overrides re-derive them instead of keeping the old default
     derived: tuple = ()
+    #: the lattice origin a run was built on, where it is not the one the scene gives today
+    #: (a run file written before the origin followed the structures: (0, 0)); set by
+    #: :class:`weirsph.Result`, so that a run is measured on the lattice it ran on
+    built_origin: tuple | None = None
 
     # derived
     @property
@@ -51,6 +55,15 @@ class Scene:
     def dx(self) -> float:
         """Particle spacing = smoothing length d [m]: depth / resolution."""
         return self.data["depth"] / self.data["resolution"]
+
+    @property
+    def lattice_origin(self) -> tuple[float, float]:
+        """(x, z) [m] of the lattice's origin: its lines are these plus whole spacings, chosen
+        so that the weir's crest (or the first structure's line) is one
+        (:func:`weirsph.scene.geometry.lattice_origin`)."""
+        if self.built_origin is not None:
+            return (float(self.built_origin[0]), float(self.built_origin[1]))
+        return lattice_origin(self.data, self.dx)
 
     @property
     def effects(self) -> dict:
@@ -638,6 +651,14 @@ def _resolve_start(top: dict) -> None:
         w = weir["height"]
         if b["start"] == "rehbock":
             h0 = float(rehbock_head(q, w, g))
+            z_top = top["domain"]["z"][1]
+            if not weir["bed"] + w + h0 < z_top:
+                raise SceneError(
+                    f"fluid[{top['fluid'].index(b)}] start = 'rehbock': the inflow discharge q = {q:g} m^2/s over the "
+                    f"weir (w = {w:g} m) needs a head h0 = {h0:.4g} m by Rehbock, a reservoir up to z = "
+                    f"{weir['bed'] + w + h0:.4g} m, above the domain's top z = {z_top:g} m; raise the domain's top, "
+                    f"or check the discharge (it is per metre of width, in m^2/s, not litres)"
+                )
             b["z"] = [weir["bed"], weir["bed"] + w + h0]
             b["velocity"] = [q / (w + h0), 0.0]
             if isinstance(inflow["depth"], (int, float)):
@@ -691,8 +712,8 @@ def validate(data: dict, source: str = "", origin: str = "<python>") -> Scene:
             f"{MAX_LATTICE_CELLS:.0e} (MAX_LATTICE_CELLS); lower the resolution or shrink the domain"
         )
     _check_courant(top)
+    _resolve_start(top)         # first: a head beyond the domain is named as such, not by a probe
     _check_open_boundaries(top)
-    _resolve_start(top)
     if top["series_interval"] is None:
         top["series_interval"] = top["output_interval"] / 20.0
     _check_cadence(top)

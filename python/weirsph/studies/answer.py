@@ -1,0 +1,470 @@
+"""The engineer's answer of a run: what ``weirsph run`` prints at its end and ``weirsph
+analyse DIR`` gives for any finished run, from the scene's own probes and geometry.
+
+:func:`analyse` measures, over a window (the steady stop's last half-window before the stop,
+or the run's end where it was resumed past it; without a steady stop the last second, at most
+a quarter of the run; or the window given):
+
+* whether and when the run was steady: the time the steady stop fired and the time the flow
+  settled (:func:`weirsph.studies.weir.settled_time`: the stop's test replayed on the series);
+* the discharges: the imposed q_in and every discharge probe's mean, the mass balance
+  q_out/q_in - 1 (q_out: the steady stop's discharge probe, else the last discharge probe);
+* the levels: every gauge's mean;
+* each structure the scene has, as the lattice builds it:
+
+  ``weir``  a [weir]: crest (x, z) as built (:func:`weirsph.compile.lattice_crest`), w, the
+            head h = level - crest at the level gauge upstream (the steady stop's, else the
+            gauge nearest upstream of the crest), Cd = q/((2/3) sqrt(2 g) h^1.5) against
+            Rehbock's Cd(h/w) (METHOD §7.4);
+  ``gate``  a plate that stays, whose lower edge (its lip) stands above the bed with water
+            upstream: the opening a, the upstream depth y0, Cd = q/(a sqrt(2 g y0)) and the
+            Cc the energy equation gives (:func:`weirsph.studies.sluice.
+            contraction_from_discharge`) against Cc = 0.61, and Cd from it;
+  ``broad_crest``  a rectangular wall standing clear of the domain's sides with its top below
+            the water: H1 = h1 + V1^2/(2 g), Cd = q/((2/3)^(3/2) sqrt(g) H1^(3/2)) against
+            Bos's 0.848;
+  ``ogee``  a wall of shape "ogee": He = h + V^2/(2 g) over its apex, Cd = q/((2/3) sqrt(2 g)
+            He^1.5) against USBR's C0(P/Hd) scaled by Hager's C(He/Hd)
+            (:func:`weirsph.studies.ogee.reference_cd`);
+  ``jump``  a tailwater outflow without a structure: y1 and y2 at the first and last gauge,
+            Fr1 = q/sqrt(g y1^3) and y2/y1 against Belanger's (sqrt(1 + 8 Fr1^2) - 1)/2.
+
+Every mean comes with its standard error from ten batch means of the window (the samples of
+a batch are correlated, the batches nearly not), and each coefficient with the error its
+inputs' standard errors give (first order).  That is the sampling error of the time average
+only; the discretisation's error is what ``weirsph study accuracy-cost --scene`` measures.
+
+:func:`write_results` writes ``results.json`` (every figure with its unit) and
+``results.csv`` (quantity, value, standard error, unit, one row each) into the run's
+directory; :func:`summary_lines` gives the lines the run ends with.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..analysis.geometry import gravity, inflow_discharge
+from ..compile import lattice_crest
+from ..hydraulics import belanger_ratio, rehbock_cd
+from ..scene.geometry import built_line, lattice_fit, structure_lines
+from .broad_crest import CD_BOS, CD_BOS_RANGE
+from .sluice import CC_PUBLISHED, contraction_from_discharge
+from .weir import settled_time
+
+__all__ = ["analyse", "write_results", "summary_lines", "batch_error", "RESULTS_JSON", "RESULTS_CSV"]
+
+RESULTS_JSON = "results.json"
+RESULTS_CSV = "results.csv"
+#: batches of the window for the standard error of a mean
+BATCHES = 10
+
+
+def batch_error(values) -> tuple[float, float]:
+    """(mean, standard error) of a series by batch means: the samples in order split into
+    :data:`BATCHES` contiguous batches, the error the batch means' standard deviation over
+    sqrt(batches).  NaN samples are left out; fewer than 2 x BATCHES samples give a NaN error."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return math.nan, math.nan
+    mean = float(v.mean())
+    if v.size < 2 * BATCHES:
+        return mean, math.nan
+    means = np.array([b.mean() for b in np.array_split(v, BATCHES)])
+    return mean, float(means.std(ddof=1) / math.sqrt(BATCHES))
+
+
+def _window(result, window):
+    """(mask, t0, t1, how) of the series samples averaged."""
+    t = np.asarray(result.series["time"], dtype=float)
+    if window is not None:
+        t0, t1 = (float(v) for v in window)
+        if not t1 > t0:
+            raise ValueError(f"--window: the end {t1:g} s must be later than the start {t0:g} s")
+        if t1 < t[0] or t0 > t[-1]:
+            raise ValueError(f"--window {t0:g} {t1:g}: the run's series span {t[0]:g} to {t[-1]:g} s")
+        how = "as given"
+    else:
+        stop = result.scene["steady_stop"]
+        ts = result.steady_time
+        if stop:
+            half = 0.5 * float(stop["window"])
+            t1 = ts if math.isfinite(ts) else float(t[-1])
+            if math.isfinite(ts) and t[-1] > ts + 0.5 * half:   # resumed past the stop
+                t1 = float(t[-1])
+            t0 = t1 - half
+            how = ("the steady stop's last half-window" if math.isfinite(ts)
+                   else "the run's last half-window of its steady stop (the stop did not fire)")
+        else:
+            t1 = float(t[-1])
+            t0 = t1 - min(1.0, 0.25 * (t1 - float(t[0])))
+            how = "the run's last second (at most a quarter of it)"
+    t0 = max(t0, float(t[0]))
+    sel = (t > t0) & (t <= t1)
+    if not sel.any():
+        raise ValueError(f"the window {t0:g} to {t1:g} s holds no series sample")
+    return sel, t0, t1, how
+
+
+def _q(value, error, unit, what):
+    return {"value": value, "error": error, "unit": unit, "what": what}
+
+
+def analyse(result, window: tuple[float, float] | None = None) -> dict:
+    """The run's answer (module docstring) as a dict: ``run`` (status, steady, window),
+    ``discharges``, ``levels``, ``structures`` (name -> figures), ``geometry`` (the lines
+    the lattice could not honour); every figure a dict of value, error, unit and what."""
+    sc = result.scene
+    s = result.series
+    g = gravity(result)
+    sel, t0, t1, how = _window(result, window)
+    t = np.asarray(s["time"], dtype=float)
+    out: dict = {"scene": result.scene_name, "run": str(result.path)}
+    steady = sc["steady_stop"]
+    settled = math.nan
+    if steady:
+        try:
+            settled = settled_time(result)
+        except (KeyError, ValueError):
+            settled = math.nan
+    out["run_state"] = {
+        "status": result.status, "end_time_s": float(t[-1]), "steady_stop": bool(steady),
+        "steady_time_s": result.steady_time, "settled_time_s": settled,
+        "steady": bool(steady) and math.isfinite(result.steady_time),
+        "window_s": [t0, t1], "window": how, "samples": int(sel.sum()),
+        "cpu_seconds": result.cpu_seconds, "wall_seconds": result.wall_seconds,
+    }
+    # discharges
+    q_t = inflow_discharge(result, t[sel])
+    q_in = float(np.nanmean(q_t)) if q_t is not None and np.isfinite(q_t).any() else math.nan
+    dis = {}
+    if math.isfinite(q_in):
+        dis["q_in"] = _q(q_in, 0.0 if sc["inflow"]["discharge"] is not None else math.nan, "m^2/s",
+                         "the discharge the inflow imposes")
+    for p in sc["probe"]:
+        if p["type"] == "discharge" and p["name"] in s:
+            m, e = batch_error(s[p["name"]][sel])
+            dis[p["name"]] = _q(m, e, "m^2/s", f"discharge probe at x = {p['x']:g} m")
+    q_out_name = steady["discharge"] if steady and steady["discharge"] in dis else \
+        next((p["name"] for p in reversed(sc["probe"]) if p["type"] == "discharge" and p["name"] in dis), None)
+    if q_out_name and math.isfinite(q_in):
+        m, e = dis[q_out_name]["value"], dis[q_out_name]["error"]
+        dis["balance"] = _q(m / q_in - 1.0, e / q_in, "-", f"mass balance {q_out_name}/q_in - 1")
+    out["discharges"] = dis
+    levels = {}
+    for p in sc["probe"]:
+        if p["type"] == "gauge" and p["name"] in s:
+            m, e = batch_error(s[p["name"]][sel])
+            levels[p["name"]] = _q(m, e, "m", f"free-surface level at x = {p['x']:g} m")
+    out["levels"] = levels
+    q_struct = q_in if math.isfinite(q_in) else (dis[q_out_name]["value"] if q_out_name else math.nan)
+    q_err = dis.get("q_in", {}).get("error", math.nan) if math.isfinite(q_in) else \
+        (dis[q_out_name]["error"] if q_out_name else math.nan)
+    out["structures"] = _structures(result, sel, levels, q_struct, q_err, g)
+    out["geometry"] = {"lattice_origin_m": list(sc.lattice_origin),
+                       "not_honoured": [{"line": ln.label, "shift_m": sh} for ln, sh in lattice_fit(sc.data)]}
+    return out
+
+
+def _upstream_gauge(result, x_structure: float):
+    """The level gauge upstream of a structure: the steady stop's when upstream, else the
+    gauge nearest upstream of x_structure; None if none is."""
+    sc = result.scene
+    gauges = [p for p in sc["probe"] if p["type"] == "gauge" and p["name"] in result.series
+              and float(p["x"]) < x_structure]
+    stop = sc["steady_stop"]
+    if stop and stop["level"]:
+        mine = [p for p in gauges if p["name"] == stop["level"]]
+        if mine:
+            return mine[0]
+    return max(gauges, key=lambda p: float(p["x"])) if gauges else None
+
+
+def _rel(*pairs):
+    """sqrt(sum((k e/v)^2)) over (k, v, e): a relative error to first order."""
+    tot = 0.0
+    for k, v, e in pairs:
+        if not math.isfinite(e):
+            return math.nan
+        tot += (k * e / v) ** 2
+    return math.sqrt(tot)
+
+
+def _bed(sc) -> float:
+    """The channel bed as built: the inflow's (else 0) on the nearest lattice line."""
+    bed = float(sc["inflow"]["bed"]) if sc["inflow"] else 0.0
+    return built_line(bed, sc.dx, sc.lattice_origin[1])
+
+
+def _structures(result, sel, levels, q, q_err, g) -> dict:
+    sc = result.scene
+    out = {}
+    if sc["weir"]:
+        w = sc["weir"]
+        cx, cz = lattice_crest(sc)
+        bed = built_line(float(w["bed"]), sc.dx, sc.lattice_origin[1])
+        gauge = _upstream_gauge(result, cx)
+        d = {"crest_x": _q(cx, 0.0, "m", "crest edge as built"),
+             "crest_z": _q(cz, 0.0, "m", "crest as built"),
+             "crest_drawn_z": _q(float(w["bed"]) + float(w["height"]), 0.0, "m", "crest as drawn"),
+             "height": _q(cz - bed, 0.0, "m", "weir height w as built")}
+        if gauge is not None:
+            lv = levels[gauge["name"]]
+            h = lv["value"] - cz
+            cd = q / ((2.0 / 3.0) * math.sqrt(2.0 * g) * h ** 1.5) if h > 0 else math.nan
+            rel = _rel((1.0, q, q_err), (1.5, h, lv["error"])) if h > 0 else math.nan
+            ref = float(rehbock_cd(h, cz - bed)) if h > 0 else math.nan
+            d.update({"gauge": gauge["name"],
+                      "head": _q(h, lv["error"], "m", f"head over the crest at {gauge['name']} (x = {gauge['x']:g} m)"),
+                      "head_over_w": _q(h / (cz - bed), lv["error"] / (cz - bed), "-", "h/w"),
+                      "cd": _q(cd, cd * rel, "-", "Cd = q/((2/3) sqrt(2g) h^1.5)"),
+                      "cd_reference": _q(ref, math.nan, "-", "Rehbock (1929): 0.611 + 0.08 h/w"),
+                      "cd_difference": _q(cd / ref - 1.0, cd * rel / ref, "-", "Cd/Cd_Rehbock - 1")})
+        else:
+            d["missing"] = "no level gauge upstream of the crest: no head, no Cd"
+        out["weir"] = d
+    gate = _gate(sc)
+    if gate is not None:
+        name, lip, x_gate = gate
+        bed = _bed(sc)
+        a = lip - bed
+        gauge = _upstream_gauge(result, x_gate)
+        d = {"plate": name, "lip_z": _q(lip, 0.0, "m", "the gate's lower edge as built"),
+             "opening": _q(a, 0.0, "m", "opening a = lip - bed")}
+        if gauge is not None and a > 0:
+            lv = levels[gauge["name"]]
+            y0 = lv["value"] - bed
+            cd = q / (a * math.sqrt(2.0 * g * y0))
+            rel = _rel((1.0, q, q_err), (0.5, y0, lv["error"]))
+            cc = contraction_from_discharge(q, a, y0, g)
+            ref = CC_PUBLISHED / math.sqrt(1.0 + CC_PUBLISHED * a / y0)
+            d.update({"gauge": gauge["name"], "y0": _q(y0, lv["error"], "m", f"upstream depth at {gauge['name']}"),
+                      "cd": _q(cd, cd * rel, "-", "Cd = q/(a sqrt(2 g y0))"),
+                      "cc": _q(cc, math.nan, "-", "Cc from q and y0 by the energy equation"),
+                      "cd_reference": _q(ref, math.nan, "-", "Cc = 0.61: Cd = Cc/sqrt(1 + Cc a/y0)"),
+                      "cd_difference": _q(cd / ref - 1.0, cd * rel / ref, "-", "Cd/Cd_reference - 1")})
+        else:
+            d["missing"] = "no level gauge upstream of the gate: no y0, no Cd"
+        out["gate"] = d
+    crest = _broad_crest(sc)
+    if crest is not None and "weir" not in out:
+        label, top, x0, x1 = crest
+        bed = _bed(sc)
+        P, L = top - bed, x1 - x0
+        gauge = _upstream_gauge(result, x0)
+        d = {"wall": label, "crest_z": _q(top, 0.0, "m", "crest as built"),
+             "height": _q(P, 0.0, "m", "P"), "length": _q(L, 0.0, "m", "L")}
+        if gauge is not None:
+            lv = levels[gauge["name"]]
+            h1 = lv["value"] - top
+            V1 = q / (h1 + P)
+            H1 = h1 + V1 * V1 / (2.0 * g)
+            cd = q / ((2.0 / 3.0) ** 1.5 * math.sqrt(g) * H1 ** 1.5) if H1 > 0 else math.nan
+            rel = _rel((1.0, q, q_err), (1.5, H1, lv["error"]))
+            d.update({"gauge": gauge["name"], "head": _q(h1, lv["error"], "m", "h1 over the crest"),
+                      "total_head": _q(H1, lv["error"], "m", "H1 = h1 + V1^2/(2g)"),
+                      "cd": _q(cd, cd * rel, "-", "Cd = q/((2/3)^1.5 sqrt(g) H1^1.5)"),
+                      "cd_reference": _q(CD_BOS, math.nan, "-",
+                                         f"Bos (1989), for H1/L in {CD_BOS_RANGE[0]:g} to {CD_BOS_RANGE[1]:g}"),
+                      "cd_difference": _q(cd / CD_BOS - 1.0, cd * rel / CD_BOS, "-", "Cd/0.848 - 1"),
+                      "in_reference_range": bool(CD_BOS_RANGE[0] <= H1 / L <= CD_BOS_RANGE[1])})
+        out["broad_crest"] = d
+    ogee = next((w for w in sc["wall"] if w.get("shape") == "ogee"), None)
+    if ogee is not None:
+        from .ogee import reference_cd, total_head
+        cx, cz = (float(v) for v in ogee["crest"])
+        floor = cz - float(ogee["height"])
+        hd = float(ogee["design_head"])
+        gauge = _upstream_gauge(result, cx)
+        d = {"crest_z": _q(cz, 0.0, "m", "apex as drawn (its dummies follow the outline)"),
+             "design_head": _q(hd, 0.0, "m", "Hd")}
+        if gauge is not None:
+            lv = levels[gauge["name"]]
+            he = total_head(q, lv["value"], cz, floor, g)
+            cd = q / ((2.0 / 3.0) * math.sqrt(2.0 * g) * he ** 1.5)
+            ref = reference_cd(he / hd, (cz - floor) / hd)
+            rel = _rel((1.0, q, q_err), (1.5, he, lv["error"]))
+            d.update({"gauge": gauge["name"], "total_head": _q(he, lv["error"], "m", "He = h + V^2/(2g)"),
+                      "cd": _q(cd, cd * rel, "-", "Cd = q/((2/3) sqrt(2g) He^1.5)"),
+                      "cd_reference": _q(ref, math.nan, "-", "USBR C0(P/Hd) with Hager's C(He/Hd)"),
+                      "cd_difference": _q(cd / ref - 1.0, cd * rel / ref, "-", "Cd/Cd_reference - 1")})
+        out["ogee"] = d
+    outflow = sc["outflow"]
+    if not out and outflow is not None and outflow.get("depth") is not None:
+        gauges = sorted((p for p in sc["probe"] if p["type"] == "gauge" and p["name"] in levels),
+                        key=lambda p: float(p["x"]))
+        if len(gauges) >= 2:
+            bed = _bed(sc)
+            l1, l2 = levels[gauges[0]["name"]], levels[gauges[-1]["name"]]
+            y1, y2 = l1["value"] - bed, l2["value"] - bed
+            fr = q / math.sqrt(g * y1 ** 3)
+            ref = float(belanger_ratio(fr))
+            rel = _rel((1.0, y2, l2["error"]), (1.0, y1, l1["error"]))
+            out["jump"] = {"y1": _q(y1, l1["error"], "m", f"depth at {gauges[0]['name']}"),
+                           "y2": _q(y2, l2["error"], "m", f"depth at {gauges[-1]['name']}"),
+                           "froude": _q(fr, fr * _rel((1.5, y1, l1["error"])), "-", "Fr1 = q/sqrt(g y1^3)"),
+                           "ratio": _q(y2 / y1, y2 / y1 * rel, "-", "y2/y1"),
+                           "ratio_reference": _q(ref, math.nan, "-", "Belanger: (sqrt(1 + 8 Fr1^2) - 1)/2"),
+                           "ratio_difference": _q((y2 / y1) / ref - 1.0, (y2 / y1) * rel / ref, "-",
+                                                  "y2/y1 over Belanger's - 1")}
+    return out
+
+
+def _gate(sc):
+    """(label, lip z as built, x) of the first plate that stays whose lower edge is free and
+    above the bed, or None."""
+    bed = _bed(sc)
+    dx, (ox, oz) = sc.dx, sc.lattice_origin
+    for ln in structure_lines(sc.data):
+        if "lower edge of plate" not in ln.label:
+            continue
+        k = int(ln.label.split("plate[")[1].split("]")[0])
+        p = sc["plate"][k]
+        if p["remove_at"] is not None:
+            continue
+        lip = built_line(ln.value, dx, oz)
+        if lip > bed + 0.5 * dx:
+            return ln.label.replace("the lower edge of ", "").split(" (z =")[0], lip, built_line(float(p["x"]), dx, ox)
+    return None
+
+
+def _broad_crest(sc):
+    """(label, top as built, x0, x1) of the first rectangular wall whose top is a structure
+    line and whose foot is on the bed, or None."""
+    dx, (ox, oz) = sc.dx, sc.lattice_origin
+    for ln in structure_lines(sc.data):
+        if not ln.label.startswith("the top of wall["):
+            continue
+        k = int(ln.label.split("wall[")[1].split("]")[0])
+        w = sc["wall"][k]
+        return (ln.label.replace("the top of ", "").split(" (z =")[0], built_line(ln.value, dx, oz),
+                built_line(float(w["x"][0]), dx, ox), built_line(float(w["x"][1]), dx, ox))
+    return None
+
+
+def _fmt(q: dict, digits: int = 4) -> str:
+    v, e, unit = q["value"], q["error"], q["unit"]
+    u = "" if unit == "-" else f" {unit}"
+    if isinstance(v, float) and not math.isfinite(v):
+        return "n/a"
+    text = f"{v:.{digits}g}"
+    if isinstance(e, float) and math.isfinite(e) and e > 0:
+        text += f" ± {e:.2g}"
+    return text + u
+
+
+def summary_lines(answer: dict) -> list[str]:
+    """The lines a run ends with: steady or not and when, the discharges and balance, the
+    levels, each structure's head and coefficient against its reference."""
+    rs = answer["run_state"]
+    lines = []
+    if rs["steady_stop"]:
+        if rs["steady"]:
+            st = f"steady: the stop fired at t = {rs['steady_time_s']:.3g} s"
+            if math.isfinite(rs["settled_time_s"]):
+                st += f" (settled from {rs['settled_time_s']:.3g} s)"
+        else:
+            st = f"not steady: the steady stop did not fire by t = {rs['end_time_s']:.3g} s"
+    else:
+        st = "no steady stop in the scene"
+    lines.append(f"{st}; figures over t = {rs['window_s'][0]:.4g} to {rs['window_s'][1]:.4g} s ({rs['window']})")
+    d = answer["discharges"]
+    if d:
+        parts = [f"{k} {_fmt(v)}" for k, v in d.items() if k != "balance"]
+        if "balance" in d:
+            parts.append(f"balance {100 * d['balance']['value']:+.2f} %")
+        lines.append("discharge: " + ", ".join(parts))
+    if answer["levels"]:
+        lines.append("level: " + ", ".join(f"{k} {_fmt(v)}" for k, v in answer["levels"].items()))
+    for name, st in answer["structures"].items():
+        if "missing" in st:
+            lines.append(f"{name}: {st['missing']}")
+            continue
+        if name == "weir":
+            lines.append(f"weir: crest as built z = {st['crest_z']['value']:.4f} m (drawn {st['crest_drawn_z']['value']:.4f}), "
+                         f"w = {st['height']['value']:.4f} m; head h = {_fmt(st['head'])} at {st['gauge']}; "
+                         f"Cd = {_fmt(st['cd'], 3)} against Rehbock {st['cd_reference']['value']:.3f} "
+                         f"({100 * st['cd_difference']['value']:+.1f} %)")
+        elif name == "gate":
+            lines.append(f"gate ({st['plate']}): a = {st['opening']['value']:.4g} m, y0 = {_fmt(st['y0'])}; "
+                         f"Cd = {_fmt(st['cd'], 3)} against {st['cd_reference']['value']:.3f} for Cc = 0.61 "
+                         f"({100 * st['cd_difference']['value']:+.1f} %); Cc = {st['cc']['value']:.3f}")
+        elif name == "broad_crest":
+            lines.append(f"broad crest ({st['wall']}): H1 = {_fmt(st['total_head'])}; Cd = {_fmt(st['cd'], 3)} against "
+                         f"Bos 0.848 ({100 * st['cd_difference']['value']:+.1f} %)"
+                         + ("" if st["in_reference_range"] else "; H1/L outside Bos's range"))
+        elif name == "ogee":
+            lines.append(f"ogee: He = {_fmt(st['total_head'])}; Cd = {_fmt(st['cd'], 3)} against "
+                         f"{st['cd_reference']['value']:.3f} ({100 * st['cd_difference']['value']:+.1f} %)")
+        elif name == "jump":
+            lines.append(f"jump: y1 = {_fmt(st['y1'])}, y2 = {_fmt(st['y2'])}, Fr1 = {st['froude']['value']:.3g}; "
+                         f"y2/y1 = {_fmt(st['ratio'], 3)} against Belanger {st['ratio_reference']['value']:.3f} "
+                         f"({100 * st['ratio_difference']['value']:+.1f} %)")
+    for miss in answer["geometry"]["not_honoured"]:
+        lines.append(f"geometry: {miss['line']} built {1000 * miss['shift_m']:+.2f} mm from where drawn")
+    return lines
+
+
+def _plain(v):
+    if isinstance(v, dict):
+        return {k: _plain(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    if isinstance(v, (np.floating, float)):
+        v = float(v)
+        return v if math.isfinite(v) else None
+    if isinstance(v, np.integer):
+        return int(v)
+    if isinstance(v, np.bool_):
+        return bool(v)
+    return v
+
+
+def rows(answer: dict) -> list[tuple[str, object, object, str, str]]:
+    """(quantity, value, error, unit, what) of every figure of the answer, for the CSV."""
+    out = []
+
+    def walk(prefix, d):
+        for k, v in d.items():
+            if isinstance(v, dict) and "value" in v and "unit" in v:
+                out.append((f"{prefix}{k}", v["value"], v["error"], v["unit"], v["what"]))
+            elif isinstance(v, dict):
+                walk(f"{prefix}{k}.", v)
+    walk("discharges.", answer["discharges"])
+    walk("levels.", answer["levels"])
+    walk("structures.", answer["structures"])
+    return out
+
+
+def write_results(answer: dict, directory: str | os.PathLike) -> tuple[Path, Path]:
+    """``results.json`` and ``results.csv`` of an answer, written whole or not at all (a
+    temporary file renamed over the old one)."""
+    d = Path(directory)
+    paths = []
+    js = json.dumps(_plain(answer), indent=1, allow_nan=False) + "\n"
+    for name, text in ((RESULTS_JSON, js), (RESULTS_CSV, None)):
+        path = d / name
+        tmp = d / f".{name}.tmp"
+        with open(tmp, "w", encoding="utf-8", newline="") as f:
+            if text is not None:
+                f.write(text)
+            else:
+                w = csv.writer(f)
+                w.writerow(["quantity", "value", "standard_error", "unit", "what"])
+                for q, v, e, unit, what in rows(answer):
+                    w.writerow([q, _cell(v), _cell(e), unit, what])
+        os.replace(tmp, path)
+        paths.append(path)
+    return paths[0], paths[1]
+
+
+def _cell(v):
+    if isinstance(v, float):
+        return "" if not math.isfinite(v) else repr(v)
+    return v

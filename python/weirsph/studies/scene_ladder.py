@@ -1,0 +1,232 @@
+"""What accuracy costs for the user's own scene: ``weirsph study accuracy-cost --scene FILE``.
+
+:func:`run_ladder` runs the scene (a TOML file or a built-in name, with any ``--set``) at each
+resolution and with each integrator, single-threaded, each run into ``OUT/<run>/run.h5`` (a run
+already complete for the same scene is not run again), measures every run with
+:func:`weirsph.studies.answer.analyse` (any quantity it reports: ``cd``, ``head``,
+``structures.gate.cd``, ``levels.h_up``, ``discharges.balance``, ...), and for each integrator
+with three resolutions or more gives, by Roache's grid convergence index as in ASME V&V 20
+(:func:`weirsph.analysis.convergence.grid_convergence`, the three finest runs): the observed
+order of convergence, the extrapolated value, the fine run's uncertainty band and what halving
+it would cost (:func:`weirsph.analysis.convergence.cost_to_halve`, from the ladder's own CPU
+times).  The spacing of a run is its dx = depth/resolution.
+
+Writes ``OUT/ladder.csv`` (one row per run: resolution, integrator, dx, status, when it was
+steady, CPU seconds, the value and its standard error over the window), ``OUT/ladder.md``
+(the runs, then per integrator the convergence table) and ``OUT/ladder.png`` (the value
+against CPU time, log x, each run with its sampling error, the extrapolated value and its
+band).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..analysis.convergence import cost_to_halve, grid_convergence
+from ..runs import Task, execute
+from ..scene import SceneError
+from .answer import analyse, rows
+
+__all__ = ["measure_answer", "resolve_quantity", "ladder_tasks", "run_ladder", "LadderResult", "ladder_markdown"]
+
+
+
+def measure_answer(result) -> dict:
+    """Every figure of the run's answer as ``<dotted name>`` and ``<dotted name>:error``, and
+    the run's CPU seconds (``cpu_s``) and dx."""
+    row = {"cpu_s": float(result.cpu_seconds), "dx": float(result.parameters["dx"])}
+    for name, value, error, _unit, _what in rows(analyse(result)):
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            row[name] = float(value)
+            row[name + ":error"] = float(error) if isinstance(error, (int, float)) else math.nan
+    return row
+
+
+def resolve_quantity(quantity: str, names) -> str:
+    """The dotted name of ``quantity`` among a run's figures: the name itself, else the one
+    whose last part (or last two parts) it is (``cd`` -> ``structures.weir.cd``); a name that
+    fits several (``y0``: a gauge and the gate's depth) is refused, naming them."""
+    names = [n for n in names if not n.endswith(":error")]
+    if quantity in names:
+        return quantity
+    found = sorted(n for n in names if n.split(".")[-1] == quantity or ".".join(n.split(".")[-2:]) == quantity)
+    if len(found) == 1:
+        return found[0]
+    if found:
+        raise SceneError(f"--measure {quantity!r}: more than one quantity goes by that name ({', '.join(found)}); "
+                         f"give the whole name")
+    raise SceneError(f"--measure {quantity!r}: the runs report no such quantity; they report "
+                     f"{', '.join(sorted(names))}")
+
+
+def ladder_tasks(scene, out, resolutions, integrators) -> list[Task]:
+    """One task per resolution and integrator, each single-threaded."""
+    tasks = []
+    seen = set()
+    for integ in integrators:
+        for r in resolutions:
+            sc = scene.with_values(resolution=float(r), integrator=str(integ))
+            name = f"{integ}_r{float(r):g}"
+            if name in seen:
+                continue
+            seen.add(name)
+            tasks.append(Task(name, {"resolution": float(r), "integrator": str(integ)}, sc.data, sc.source,
+                              sc.origin, str(Path(out) / name), 1, measure=measure_answer))
+    return tasks
+
+
+@dataclass
+class LadderResult:
+    """The runs' rows, the quantity measured and, per integrator, its convergence."""
+
+    rows: list
+    quantity: str
+    unit: str
+    convergence: dict = field(default_factory=dict)   #: integrator -> GridConvergence.as_dict() + cost
+    paths: list = field(default_factory=list)
+
+    @property
+    def failed(self) -> list:
+        return [r for r in self.rows if r.get("status") != "complete"]
+
+
+def run_ladder(scene, out, resolutions, integrators=("rk4",), quantity="cd", scheduler=None, workers=None,
+               serial=False, progress=None) -> LadderResult:
+    """Run the ladder (module docstring) and write its table, report and figure."""
+    if len(set(float(r) for r in resolutions)) < 2:
+        raise SceneError("--resolutions: a ladder needs at least two resolutions (three for the grid "
+                         "convergence index)")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    tasks = ladder_tasks(scene, out, resolutions, integrators)
+    run_rows = execute(tasks, scheduler=scheduler, workers=workers, serial=serial, progress=progress)
+    done = [r for r in run_rows if r.get("status") == "complete"]
+    names = set().union(*(r.keys() for r in done)) if done else set()
+    key = resolve_quantity(quantity, [n for n in names if "." in n]) if done else quantity
+    unit = _unit_of(out, tasks, key)
+    for r in run_rows:
+        r["value"] = r.get(key, math.nan)
+        r["value_error"] = r.get(key + ":error", math.nan)
+    result = LadderResult(rows=run_rows, quantity=key, unit=unit)
+    for integ in dict.fromkeys(str(i) for i in integrators):
+        mine = [r for r in done if r["integrator"] == integ and math.isfinite(r.get(key, math.nan))]
+        if len(mine) < 3:
+            continue
+        h = [r["dx"] for r in mine]
+        gc = grid_convergence(h, [r[key] for r in mine])
+        entry = gc.as_dict()
+        entry["phi1"] = gc.phi1
+        cpu = [r["cpu_s"] for r in mine]
+        if all(math.isfinite(c) and c > 0 for c in cpu):
+            entry["cost"] = cost_to_halve(h, cpu, gc.band_order if math.isfinite(gc.band_order) else gc.order)
+        result.convergence[integ] = entry
+    result.paths = [_write_csv(out / "ladder.csv", result), _write_md(out / "ladder.md", result),
+                    _plot(out / "ladder.png", result)]
+    return result
+
+
+def _unit_of(out, tasks, key) -> str:
+    from ..analysis import Result
+
+    for t in tasks:
+        try:
+            a = analyse(Result(t.out))
+        except Exception:  # noqa: BLE001 - a failed run has no answer; try the next
+            continue
+        for name, _v, _e, unit, _w in rows(a):
+            if name == key:
+                return unit
+    return ""
+
+
+def _write_csv(path: Path, res: LadderResult) -> Path:
+    cols = ["run", "resolution", "integrator", "dx", "status", "steady_time_s", "cpu_s", "quantity", "value",
+            "standard_error", "unit", "error"]
+    with open(path, "w", encoding="utf-8", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(cols)
+        for r in res.rows:
+            w.writerow([r.get("run"), r.get("resolution"), r.get("integrator"), r.get("dx", ""), r.get("status"),
+                        r.get("steady_time_s", ""), r.get("cpu_s", ""), res.quantity, r.get("value"),
+                        r.get("value_error"), res.unit, r.get("error", "")])
+    return path
+
+
+def _g(v, fmt="{:.4g}") -> str:
+    return fmt.format(v) if isinstance(v, (int, float)) and math.isfinite(v) else "n/a"
+
+
+def ladder_markdown(res: LadderResult) -> list[str]:
+    """The ladder's report as Markdown lines: the runs, then each integrator's convergence."""
+    u = "" if res.unit in ("", "-") else f" [{res.unit}]"
+    lines = [f"# {res.quantity}{u} over resolution", "",
+             "| run | H/dx | integrator | dx [m] | status | steady at [s] | CPU [s] | value | std. error |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for r in res.rows:
+        lines.append(f"| {r.get('run')} | {r.get('resolution'):g} | {r.get('integrator')} | {_g(r.get('dx'))} | "
+                     f"{r.get('status')} | {_g(r.get('steady_time_s'))} | {_g(r.get('cpu_s'), '{:.1f}')} | "
+                     f"{_g(r.get('value'), '{:.5g}')} | {_g(r.get('value_error'), '{:.2g}')} |")
+    for integ, c in res.convergence.items():
+        lines += ["", f"## {integ}: grid convergence index (Roache; ASME V&V 20), the three finest runs", "",
+                  f"- convergence: {c['convergence']} (R = {_g(c['convergence_ratio'], '{:.3g}')})",
+                  f"- observed order p = {_g(c['order'], '{:.3g}')}" + ("" if c["order_ok"] else
+                                                                      " (outside the credible range: flagged)"),
+                  f"- extrapolated value: {_g(c['phi_ext'], '{:.5g}')}{u}",
+                  f"- finest run {_g(c['phi1'], '{:.5g}')}{u}: uncertainty "
+                  f"± {_g(c['uncertainty'], '{:.3g}')}{u} (GCI {_g(100 * c['gci_fine'], '{:.3g}')} %), "
+                  f"band {_g(c['band_low'], '{:.5g}')} to {_g(c['band_high'], '{:.5g}')}; {c['rule']}"]
+        cost = c.get("cost")
+        if cost:
+            lines.append(f"- cost: CPU time grows as dx^-{_g(cost['cost_exponent'], '{:.3g}')}; halving the "
+                         f"uncertainty takes dx x {_g(cost['spacing_factor'], '{:.3g}')} and about "
+                         f"{_g(cost['cost_factor'], '{:.3g}')} times the fine run's CPU time "
+                         f"({_g(cost['seconds_from_measured'], '{:.3g}')} s)")
+    return lines
+
+
+def _write_md(path: Path, res: LadderResult) -> Path:
+    path.write_text("\n".join(ladder_markdown(res)) + "\n", encoding="utf-8")
+    return path
+
+
+def _plot(path: Path, res: LadderResult) -> Path:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7.5, 5.0), layout="constrained")
+    ax = fig.add_subplot()
+    colours = {}
+    for r in res.rows:
+        if not math.isfinite(r.get("value", math.nan)) or not math.isfinite(r.get("cpu_s", math.nan)):
+            continue
+        c = colours.setdefault(r["integrator"], f"C{len(colours)}")
+        err = r.get("value_error", math.nan)
+        ax.errorbar(r["cpu_s"], r["value"], yerr=err if math.isfinite(err) else None, fmt="o", color=c,
+                    capsize=3, label=r["integrator"] if r["integrator"] not in ax.get_legend_handles_labels()[1]
+                    else None)
+        ax.annotate(f"H/dx {r['resolution']:g}", (r["cpu_s"], r["value"]), textcoords="offset points",
+                    xytext=(4, 4), fontsize=8)
+    for integ, c in res.convergence.items():
+        col = colours.get(integ, "k")
+        if math.isfinite(c.get("phi_ext", math.nan)):
+            ax.axhline(c["phi_ext"], color=col, linestyle="--", linewidth=1.0,
+                       label=f"{integ}: extrapolated (p = {c['order']:.2g})")
+        if math.isfinite(c.get("band_low", math.nan)):
+            ax.axhspan(c["band_low"], c["band_high"], color=col, alpha=0.12,
+                       label=f"{integ}: finest run's GCI band")
+    ax.set_xscale("log")
+    ax.set_xlabel("CPU time of the run [s]")
+    unit = res.unit if res.unit not in ("",) else "-"
+    ax.set_ylabel(f"{res.quantity} [{unit}]")
+    ax.set_title("what accuracy costs: the value against CPU time, with the grid convergence index", fontsize=10)
+    ax.grid(True, alpha=0.3, which="both")
+    if ax.get_legend_handles_labels()[1]:
+        ax.legend(fontsize=8)
+    FigureCanvasAgg(fig)
+    fig.savefig(path, dpi=120)
+    return path
