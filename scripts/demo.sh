@@ -2,7 +2,8 @@
 # Install (scripts/setup.sh), run the default scene `hydrostatic_tank` with and without the
 # hydrostatic correction to t* = 100, and draw its figures into runs/hydrostatic_tank/; then
 # the main job, the sharp-crested weir, at a coarse H/dx = 20 to its steady state (mass
-# balance), with its nappes against Lodomez into runs/sharp_crested_weir/.
+# balance), ending with its answer (head, Cd against Rehbock), with its nappes against Lodomez
+# into runs/sharp_crested_weir/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
@@ -17,5 +18,5 @@ weirsph plot runs/hydrostatic_tank/run.h5 runs/hydrostatic_tank_uncorrected/run.
 ls runs/hydrostatic_tank/*.png
 weirsph run sharp_crested_weir --out runs/sharp_crested_weir --overwrite --set resolution=20
 weirsph plot runs/sharp_crested_weir/run.h5 --out runs/sharp_crested_weir
-python benchmarks/weir_study.py analyse runs/sharp_crested_weir/run.h5
+weirsph analyse runs/sharp_crested_weir   # its answer again: steady or not, q, head, Cd (results.json)
 ls runs/sharp_crested_weir/*.png

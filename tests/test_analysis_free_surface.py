@@ -204,13 +204,15 @@ def test_envelope_statistics():
 
 @pytest.mark.parametrize("resolution", [20, 40, 80])
 def test_lattice_crest_is_the_plate_top_on_the_lattice(resolution):
-    """The crest as compiled: on the lattice's cell interfaces, within dx/2 of the nominal
-    crest in each direction, at the top upstream corner of the plate's dummy cells."""
+    """The crest as compiled: on the lattice's cell interfaces (lines of the scene's lattice
+    origin), where the scene draws it (the origin puts it there: 1.5 m and 0.3 m are 57.7 and
+    11.5 dx at H/dx = 20), at the top upstream corner of the plate's dummy cells."""
     sc = weirsph.load_scene("sharp_crested_weir", resolution=resolution)
     dx = sc.dx
+    ox, oz = sc.lattice_origin
     cx, cz = lattice_crest(sc)
-    assert abs(cx / dx - round(cx / dx)) < 1e-9 and abs(cz / dx - round(cz / dx)) < 1e-9
-    assert abs(cx - 1.5) <= 0.5 * dx + 1e-12 and abs(cz - 0.3) <= 0.5 * dx + 1e-12
+    assert abs((cx - ox) / dx - round((cx - ox) / dx)) < 1e-9 and abs((cz - oz) / dx - round((cz - oz) / dx)) < 1e-9
+    assert abs(cx - 1.5) <= 1e-9 and abs(cz - 0.3) <= 1e-9
     s = weirsph.compile_scene(sc).store
     plate = (np.abs(s.x - (cx + 0.5 * dx)) < 0.25 * dx) & (s.kinds != 0)
     assert np.count_nonzero(plate) >= round((0.3 + 0.15) / dx)  # the plate's column, domain floor (z = -0.15) to crest

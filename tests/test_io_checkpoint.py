@@ -177,7 +177,9 @@ def test_sigkill_then_resume_is_bitwise_an_uninterrupted_run(case, tmp_path):
 
     proc = resume_to(out, t_end)
     assert proc.returncode == 0, proc.stderr
-    assert proc.stdout.strip().splitlines()[-1].startswith("weirsph: complete: ")
+    # the summary line, then (an open channel's) answer: steady or not, q, the levels
+    assert [line for line in proc.stdout.splitlines() if line.startswith("weirsph: ")][-1].startswith(
+        "weirsph: complete: ")
     assert_same_run(reference_to(case, t_end, tmp_path / "reference"), out)
     with h5py.File(out / "run.h5", "r") as f:
         assert int(f.attrs["resumes"]) == 1

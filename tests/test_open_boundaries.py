@@ -62,14 +62,14 @@ def test_inflow_deeper_than_domain_is_refused():
 def test_coarse_draining_tank_follows_gamma(tmp_path):
     """The head of the tank draining over the weir (H/dx = 20, to t = 4 s), averaged over one
     period of the first sloshing mode as the accuracy-cost study does (Gamma assumes a level
-    surface), within 12.4 % of Gamma's h(t) averaged the same way, at every time (METHOD §7.2).
+    surface), within 10.4 % of Gamma's h(t) averaged the same way, at every time (METHOD §7.2).
 
     Gamma integrates Rehbock's law, h = (A/t)^2 late on with A proportional to 1/Cd: a Cd off
-    by e moves h by about 2 e of itself, and the method's Cd at H/dx = 20 is within 3.5 % of
-    Rehbock's (tests/test_weir_references.py): 7.4 %. The run starts from rest, and the nappe
+    by e moves h by about 2 e of itself, and the method's Cd at H/dx = 20 is within 2.7 % of
+    Rehbock's (tests/test_weir_references.py): 5.4 %. The run starts from rest, and the nappe
     takes about its fall time, sqrt(2 delta / g) = 0.14 s, to form: a lag of 0.1 s behind
     Gamma's instantaneous start is 5 % of the head at 0.6 s (dh/dt = -q/L = -0.043 m/s at
-    h = 0.08 m), the first time a whole period can be averaged. 7.4 + 5 = 12.4 %. Measured: -0.3
+    h = 0.08 m), the first time a whole period can be averaged. 5.4 + 5 = 10.4 %. Measured: -0.3
     to +9.7 %; without the hydrostatic correction the spurious residual head above the crest
     (README) puts it 13 to 84 % above Gamma's."""
     from weirsph.hydraulics import sloshing_period
@@ -84,7 +84,7 @@ def test_coarse_draining_tank_follows_gamma(tmp_path):
     ok = np.isfinite(h)
     assert ok.sum() > 100 and ts[ok][-1] > 3.0  # from 0.6 s to the end, less half a period
     err = h[ok] / h_gamma[ok] - 1.0
-    assert np.abs(err).max() < 0.124, (err.min(), err.max())
+    assert np.abs(err).max() < 0.104, (err.min(), err.max())
     assert_bookkeeping_exact(r.series)
 
 

@@ -209,8 +209,9 @@ def committed_moments() -> dict:
 
 
 #: digests with the store never re-ordered (cell_order_interval = 0), so the path without the
-#: re-ordering is guarded bit for bit as well
-UNORDERED = {"hydrostatic_tank": "52b8f78dedcc6385", "sharp_crested_weir": "86b4871aeb9d97c7",
+#: re-ordering is guarded bit for bit as well (sharp_crested_weir updated with DIGESTS' when the
+#: lattice's origin began to follow the structures)
+UNORDERED = {"hydrostatic_tank": "52b8f78dedcc6385", "sharp_crested_weir": "de63964763c30212",
              "ogee_spillway": "e813cfaa872d8cc6"}
 
 

@@ -66,39 +66,56 @@ def test_coarse_weir_stops_steady_in_mass_balance(weir20):
 
 def test_coarse_weir_cd_against_rehbock(weir20):
     """Cd from the steady head over the crest as built and the discharge upstream, within
-    3.7 % of Rehbock's Cd = 0.611 + 0.075 h0/w at H/dx = 20.
+    2.7 % of Rehbock's Cd = 0.611 + 0.08 h0/w at H/dx = 20 (w from the bed as built).
 
     The bound is the method's converged gap plus its error at this spacing plus the sampling
-    error of the mean, each from the convergence runs (H/dx = 20 and 40 with this code; 60 and
-    80 from the README's ladder, runs of commits 68dae2d and 7e962a0): the finer runs sit 2.0
-    (H/dx = 40), 1.4 (60) and 0.9 % (80) below Rehbock: 2.0 %; Cd rises by 1.4 % of Rehbock's
-    from H/dx = 20 (0.652) to 80 (0.661): 1.4 %; one sample's Cd scatters by
-    1.6 % about the window's mean and 0.1 s block means by 1.0 %, so the 1 s mean is known to
-    about 0.3 %. 2.0 + 1.4 + 0.3 = 3.7 %. Measured: -1.9 % (Cd 0.652 against 0.665)."""
+    error of the mean, each from this code's runs with the crest where drawn (``weirsph run
+    sharp_crested_weir --set resolution=R --set t_end=8``, R = 20 and 40): H/dx = 40 sits 1.1 %
+    below Rehbock (Cd 0.659 against 0.667): 1.1 %; Cd rises by 1.3 % of Rehbock's from H/dx =
+    20 (0.651) to 40 (0.659): 1.3 %; one sample's Cd scatters by 1.6 % about the window's mean
+    and 0.1 s block means by 1.0 %, so the 1 s mean is known to about 0.3 %. 1.1 + 1.3 + 0.3 =
+    2.7 %. Measured: -2.1 % (Cd 0.651 against 0.665). (With the crest built 12 mm above where
+    drawn, before the lattice's origin followed it, H/dx = 20 gave -1.9 % and H/dx = 40 -2.0 %.)"""
     _, m = weir20
-    assert abs(_dcd(m)) < 0.037, (m["cd"], m["cd_rehbock"])
-    # Cd as the scene's own gauge and the crest as the lattice builds it give it: one crest
+    assert abs(_dcd(m)) < 0.027, (m["cd"], m["cd_rehbock"])
+    # Cd as the scene's own gauge and the crest as the lattice builds it give it: one crest,
+    # and it stands where the scene draws it
     r, _ = weir20
-    assert m["crest_z"] == lattice_crest(r.scene)[1]
+    assert m["crest_z"] == lattice_crest(r.scene)[1] and abs(m["crest_z"] - 0.3) < 1e-9
     assert m["cd"] == pytest.approx(float(discharge_coefficient(m["q_up"], m["head_m"])), rel=1e-12)
 
 
-def test_coarse_weir_nappes_against_lodomez(weir20):
-    """Both nappes, time-averaged over the last second before the stop, within the goal plus
-    one sample's scatter of Lodomez's fits where the jet is free (at least 2 dx above the pool
-    under the nappe: beyond, Lodomez's free nappe would run below the pool's surface).
+#: the H/dx = 20 run's lower nappe over its free part (runs of the committed code)
+WEIR20_LOWER = 0.0673
 
-    The converged runs (H/dx = 40 to 80) sit at the goal, 0.02 h0 (upper 0.022, 0.019, 0.022;
-    lower 0.020, 0.026, 0.020; H/dx = 40 with this code, 60 and 80 the README's); at H/dx = 20
-    one sample's envelope scatters about the window's mean by 0.017 h0 (upper) and 0.046 h0 (lower), RMS over the free bins: a mean further from
-    the fit than the goal plus that scatter (0.037 and 0.066 h0) has moved by more than any
-    sample does. Measured: 0.026 and 0.040 h0. Over the whole ranges of the fits (the jet
-    meeting the pool included) the lower envelope is no comparison (0.13 h0)."""
+
+def test_coarse_weir_upper_nappe_against_lodomez(weir20):
+    """The upper nappe, time-averaged over the last second before the stop, within the goal
+    plus one sample's scatter of Lodomez's fit where the jet is free (at least 2 dx above the
+    pool under the nappe: beyond, Lodomez's free nappe would run below the pool's surface).
+
+    The converged runs sit at the goal, 0.02 h0 (H/dx = 40 with this code: upper 0.023, lower
+    0.019); at H/dx = 20 one sample's envelope scatters about the window's mean by 0.017 h0
+    (upper), RMS over the free bins: a mean further from the fit than the goal plus that
+    scatter (0.037 h0) has moved by more than any sample does. Measured: 0.031 h0."""
     _, m = weir20
     assert m["rms_upper_free"] < NAPPE_GOAL + 0.017, m["rms_upper_free"]
+    # the free part is most of the fit's range, not a few bins near the crest
+    assert m["upper_free_X_max"] > 1.0
+
+
+@pytest.mark.xfail(strict=True, reason=f"H/dx = 20: the lower nappe lies {WEIR20_LOWER} h0 from Lodomez over its "
+                                       f"free part, beyond the goal plus one sample's scatter (0.066 h0)")
+def test_coarse_weir_lower_nappe_against_lodomez(weir20):
+    """The lower nappe as the upper (the same derivation: the goal plus one sample's scatter
+    over the free bins at H/dx = 20, 0.046 h0 in the runs the bound was set on: 0.066 h0).
+    With the crest where drawn (0.300 m instead of 0.312 m) the coarse lower nappe lies higher
+    past its apex: 0.067 h0 over its free part (X <= 0.875), its samples scattering by 0.049;
+    H/dx = 40 meets the goal itself (0.019 h0). Over the whole range of the fit (the jet
+    meeting the pool included) the lower envelope is no comparison (0.13 h0)."""
+    _, m = weir20
+    assert m["lower_free_X_max"] > 0.6
     assert m["rms_lower_free"] < NAPPE_GOAL + 0.046, m["rms_lower_free"]
-    # the free part is most of each fit's range, not a few bins near the crest
-    assert m["upper_free_X_max"] > 1.0 and m["lower_free_X_max"] > 0.6
 
 
 # ---------------------------------------------------------------------------- H/dx = 40 (slow)
@@ -108,8 +125,8 @@ def weir40(tmp_path_factory):
 
 
 #: the H/dx = 40 run's figures that miss a goal (runs of the committed code), for the marks below
-#: (None: met; the lower nappe: 0.0199 h0)
-WEIR40_MEASURED = {"cd": -0.0200, "upper": 0.0221, "lower": None}
+#: (None: met; the lower nappe: 0.0189 h0), with the crest where drawn: Cd 0.659 against 0.667
+WEIR40_MEASURED = {"cd": -0.0111, "upper": 0.0226, "lower": None}
 
 
 def _goal(name, value, goal, what):

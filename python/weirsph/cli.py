@@ -432,12 +432,15 @@ def geometry_warnings(scene) -> list[str]:
 
 
 def _answer(result) -> None:
-    """The run's answer: its lines on stdout, results.json and results.csv beside run.h5."""
+    """The run's answer, where its scene has probes or structures: its lines on stdout after the
+    summary line, results.json and results.csv beside run.h5."""
     from .studies.answer import analyse, summary_lines, write_results
 
     if result is None or result.status != "complete" or len(result.series.get("time", ())) < 2:
         return
     answer = analyse(result)
+    if not (answer["discharges"] or answer["levels"] or answer["structures"]):
+        return  # a scene without probes or structures (a closed tank) has no answer to give
     for line in summary_lines(answer):
         print(line)
     js, cs = write_results(answer, result.path.parent)

@@ -233,9 +233,33 @@ def scene_table(scene: str) -> tuple[dict, str, str]:
 NOT_PLOTTED = ("particles", "steps", "time_s")
 
 
-def plot_summary(rows: list[dict], axes: list[str], out: str | os.PathLike, title: str = "") -> Path | None:
+#: units of the columns every row has (the probes' come from the scene: weirsph.io.units)
+ROW_UNITS = {"wall_s": "s", "steady_time_s": "s", "time_s": "s", "drift_percent": "%", "max_drho": "-",
+             "resolution": "-", "courant": "-", "t_end": "s", "c0": "m/s", "nu": "m^2/s", "depth": "m"}
+
+
+def column_unit(key: str, scene=None) -> str:
+    """The unit of a summary column: the row's own (:data:`ROW_UNITS`), else a probe's series
+    unit from the scene (a gauge m, a discharge m^2/s), else ''."""
+    if key.split(".")[-1] in ROW_UNITS:
+        return ROW_UNITS[key.split(".")[-1]]
+    if scene is not None:
+        from ..io.units import series_unit
+
+        return series_unit(key, scene)
+    return ""
+
+
+def _label(key: str, scene=None) -> str:
+    unit = column_unit(key, scene)
+    return f"{key} [{unit}]" if unit else key
+
+
+def plot_summary(rows: list[dict], axes: list[str], out: str | os.PathLike, title: str = "",
+                 scene=None) -> Path | None:
     """``OUT/summary.png``: every numeric column of the complete runs against the first axis,
-    one line per combination of the other axes (categories for non-numeric axis values)."""
+    one line per combination of the other axes (categories for non-numeric axis values); each
+    axis labelled with its unit where known (:func:`column_unit`, the probes' from ``scene``)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -268,7 +292,8 @@ def plot_summary(rows: list[dict], axes: list[str], out: str | os.PathLike, titl
                     marker="o", label=g or None)
         if not numeric:
             ax.set_xticks(range(len(cats)), cats, rotation=30 if len(cats) > 3 else 0, fontsize=8)
-        ax.set_xlabel(xkey or "run")
+        ax.set_xlabel(_label(xkey, scene) if xkey else "run")
+        ax.set_ylabel(_label(key, scene), fontsize=8)
         ax.set_title(key, fontsize=9)
         ax.grid(True, alpha=0.3)
         if i == 0 and any(groups):
@@ -315,7 +340,11 @@ def run_sweep(sweep: Sweep | dict | str | os.PathLike, out: str | os.PathLike, s
     axes = list(sweep.axes)
     title = sweep.name if sweep.name == sweep.scene else f"{sweep.name}: {sweep.scene}"
     files = list(write_tables(rows, out, ["run", *axes, "status"], title=f"Sweep {title}"))
-    fig = plot_summary(rows, axes, out, title=title)
+    try:
+        first = tasks[0].validated() if tasks else None
+    except Exception:  # noqa: BLE001 - the units are a label's detail, never a sweep's failure
+        first = None
+    fig = plot_summary(rows, axes, out, title=title, scene=first)
     if fig is not None:
         files.append(fig)
     return SweepResult(rows=rows, out=out, files=files)

@@ -535,7 +535,9 @@ def structure_lines(data: dict) -> list[StructureLine]:
     """The lines that define the scene's structures, the most important first: the [weir]'s
     crest and crest edge, then each rectangular plate's top, lower edge (a gate's lip) and
     upstream face, then the top of each rectangular wall that stands inside the domain clear
-    of its sides (a sill, a step, a broad crest; not the bed, not a channel's end wall).  None in a scene with a
+    of its sides (a sill, a step, a broad crest; not the bed, not a channel's end wall); of the
+    horizontal lines only those at or below the highest water at the start (a divider's top
+    above the water shapes no flow, the water's level does).  None in a scene with a
     polygon wall or a bevelled plate: every dummy there follows the solids' outline, so
     every line stands where drawn (:func:`weirsph.compile.boundary_dummies`)."""
     if any(isinstance(s, PolygonSolid) for s in solids_of(data, None)):
@@ -553,6 +555,10 @@ def structure_lines(data: dict) -> list[StructureLine]:
         lines.append(StructureLine("z", crest, f"the weir's crest (z = {crest:g} m)", w))
         lines.append(StructureLine("x", float(weir["x"]), f"the weir's crest edge (x = {float(weir['x']):g} m)", w))
     solids = solids_of(data, None)
+    water = _water_top(data)
+
+    def wet(z):  # at or below the highest water at the start: a line the water stands against
+        return z <= water + tol
 
     def free(s, x, z):  # no solid that stays holds the point: the edge there meets water
         return not any(o is not s and o.remove_at is None and bool(o.contains(x, z)) for o in solids)
@@ -564,18 +570,32 @@ def structure_lines(data: dict) -> list[StructureLine]:
         size = max(min(r.z1, dom.z1) - max(r.z0, dom.z0), min(r.x1, dom.x1) - max(r.x0, dom.x0))
         xm, eps = 0.5 * (r.x0 + r.x1), 1e-6 * size
         if s.kind == "plate":
-            if inside(r.z1, dom.z0, dom.z1) and free(s, xm, r.z1 + eps):
+            if inside(r.z1, dom.z0, dom.z1) and free(s, xm, r.z1 + eps) and wet(r.z1):
                 lines.append(StructureLine("z", r.z1, f"the top of {s.label} (z = {r.z1:g} m)", size))
-            if inside(r.z0, dom.z0, dom.z1) and free(s, xm, r.z0 - eps):
+            if inside(r.z0, dom.z0, dom.z1) and free(s, xm, r.z0 - eps) and wet(r.z0):
                 lines.append(StructureLine("z", r.z0, f"the lower edge of {s.label} (z = {r.z0:g} m)", size))
             if inside(r.x0, dom.x0, dom.x1):
                 lines.append(StructureLine("x", r.x0, f"the upstream face of {s.label} (x = {r.x0:g} m)", size))
             continue
         if r.x0 <= dom.x0 + tol or r.x1 >= dom.x1 - tol:
             continue                                   # a bed or an end wall: at the domain's side
-        if inside(r.z1, dom.z0, dom.z1):
+        if inside(r.z1, dom.z0, dom.z1) and wet(r.z1):
             lines.append(StructureLine("z", r.z1, f"the top of {s.label} (z = {r.z1:g} m)", size))
     return lines
+
+
+def _water_top(data: dict) -> float:
+    """The highest water at the start [m]: the fluid blocks' tops and the inflow's level."""
+    tops = []
+    for b in data["fluid"]:
+        if b.get("shape", "rectangle") == "polygon":
+            tops.append(max(float(p[1]) for p in b["points"]))
+        else:
+            tops.append(float(b["z"][1]))
+    inflow = data.get("inflow")
+    if inflow and isinstance(inflow.get("depth"), (int, float)):
+        tops.append(float(inflow["bed"]) + float(inflow["depth"]))
+    return max(tops) if tops else math.inf
 
 
 def lattice_origin(data: dict, dx: float | None = None) -> tuple[float, float]:
@@ -679,7 +699,10 @@ class FluidReach:
             if inflow is not None:
                 x0 = inflow["x"] - inflow["layers"] * dx
                 seed |= (X > x0) & (X < inflow["x"]) & (Z > inflow["bed"])
-            passable = ~barrier
+            # a cell whose centre lies beyond the domain (the lattice's edge cells straddle it
+            # where the domain's sides are not lattice lines) holds no water and passes none
+            dom = self.domain
+            passable = ~barrier & (X > dom.x0) & (X < dom.x1) & (Z > dom.z0) & (Z < dom.z1)
             reach = seed & passable
             while True:
                 grown = dilate(reach & ~sink) & passable

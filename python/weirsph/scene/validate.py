@@ -609,6 +609,14 @@ def _check_open_boundaries(top: dict) -> None:
         if st["level_tolerance"] is None and top["weir"] is None:
             raise SceneError("key 'steady_stop': 'head_tolerance' is relative to the head over a weir crest; "
                              "without a [weir] give 'level_tolerance' [m]")
+
+
+def _check_starts(top: dict) -> None:
+    """A weir start (METHOD §6) needs a [weir], an [inflow] with a discharge, a rectangle block
+    and gravity; a Rehbock start's reservoir must fit under the domain's top (checked before
+    the open boundaries and probes, whose sizes follow from the head: a discharge given in the
+    wrong unit is then named as such)."""
+    inflow = top["inflow"]
     for k, b in enumerate(top["fluid"]):
         if b["start"] != "given":
             if top["weir"] is None or inflow is None or inflow["discharge"] is None:
@@ -618,6 +626,21 @@ def _check_open_boundaries(top: dict) -> None:
             if math.hypot(*top["gravity"]) == 0:
                 raise SceneError(f"fluid[{k}]: start = {b['start']!r} needs a gravity other than 'gravity' = "
                                  f"{top['gravity']!r} (the Rehbock head follows from q and g)")
+            if b["start"] == "rehbock":
+                from ..hydraulics import rehbock_head
+
+                weir = top["weir"]
+                q = table_value(inflow["discharge"], 0.0)
+                w = weir["height"]
+                h0 = float(rehbock_head(q, w, math.hypot(*top["gravity"])))
+                z_top = top["domain"]["z"][1]
+                if not weir["bed"] + w + h0 < z_top:
+                    raise SceneError(
+                        f"fluid[{k}] start = 'rehbock': the inflow discharge q = {q:g} m^2/s over the weir (w = {w:g} m) "
+                        f"needs a head h0 = {h0:.4g} m by Rehbock, a reservoir up to z = {weir['bed'] + w + h0:.4g} m, "
+                        f"above the domain's top z = {z_top:g} m; raise the domain's top, or check the discharge "
+                        f"(it is per metre of width, in m^2/s, not litres)"
+                    )
 
 
 def _check_cadence(top: dict) -> None:
@@ -651,14 +674,6 @@ def _resolve_start(top: dict) -> None:
         w = weir["height"]
         if b["start"] == "rehbock":
             h0 = float(rehbock_head(q, w, g))
-            z_top = top["domain"]["z"][1]
-            if not weir["bed"] + w + h0 < z_top:
-                raise SceneError(
-                    f"fluid[{top['fluid'].index(b)}] start = 'rehbock': the inflow discharge q = {q:g} m^2/s over the "
-                    f"weir (w = {w:g} m) needs a head h0 = {h0:.4g} m by Rehbock, a reservoir up to z = "
-                    f"{weir['bed'] + w + h0:.4g} m, above the domain's top z = {z_top:g} m; raise the domain's top, "
-                    f"or check the discharge (it is per metre of width, in m^2/s, not litres)"
-                )
             b["z"] = [weir["bed"], weir["bed"] + w + h0]
             b["velocity"] = [q / (w + h0), 0.0]
             if isinstance(inflow["depth"], (int, float)):
@@ -712,8 +727,9 @@ def validate(data: dict, source: str = "", origin: str = "<python>") -> Scene:
             f"{MAX_LATTICE_CELLS:.0e} (MAX_LATTICE_CELLS); lower the resolution or shrink the domain"
         )
     _check_courant(top)
-    _resolve_start(top)         # first: a head beyond the domain is named as such, not by a probe
+    _check_starts(top)          # first: a head beyond the domain is named as such, not by a probe
     _check_open_boundaries(top)
+    _resolve_start(top)
     if top["series_interval"] is None:
         top["series_interval"] = top["output_interval"] / 20.0
     _check_cadence(top)

@@ -9,7 +9,10 @@ with three resolutions or more gives, by Roache's grid convergence index as in A
 (:func:`weirsph.analysis.convergence.grid_convergence`, the three finest runs): the observed
 order of convergence, the extrapolated value, the fine run's uncertainty band and what halving
 it would cost (:func:`weirsph.analysis.convergence.cost_to_halve`, from the ladder's own CPU
-times).  The spacing of a run is its dx = depth/resolution.
+seconds per simulated second, a run that stops when steady ending when it settles; the cost is
+then for the finest run's simulated time).  The spacing of a run is its dx = depth/resolution.
+Runs of a scene with a steady stop that did not become steady are named: their value is their
+last window's.
 
 Writes ``OUT/ladder.csv`` (one row per run: resolution, integrator, dx, status, when it was
 steady, CPU seconds, the value and its standard error over the window), ``OUT/ladder.md``
@@ -39,7 +42,10 @@ __all__ = ["measure_answer", "resolve_quantity", "ladder_tasks", "run_ladder", "
 def measure_answer(result) -> dict:
     """Every figure of the run's answer as ``<dotted name>`` and ``<dotted name>:error``, and
     the run's CPU seconds (``cpu_s``) and dx."""
-    row = {"cpu_s": float(result.cpu_seconds), "dx": float(result.parameters["dx"])}
+    t = result.series.get("time")
+    row = {"cpu_s": float(result.cpu_seconds), "dx": float(result.parameters["dx"]),
+           "simulated_s": float(t[-1]) if t is not None and len(t) else math.nan,
+           "steady": bool(math.isfinite(result.steady_time))}
     for name, value, error, _unit, _what in rows(analyse(result)):
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             row[name] = float(value)
@@ -109,7 +115,9 @@ def run_ladder(scene, out, resolutions, integrators=("rk4",), quantity="cd", sch
     names = set().union(*(r.keys() for r in done)) if done else set()
     key = resolve_quantity(quantity, [n for n in names if "." in n]) if done else quantity
     unit = _unit_of(out, tasks, key)
+    has_stop = scene["steady_stop"] is not None
     for r in run_rows:
+        r["steady_stop"] = has_stop
         r["value"] = r.get(key, math.nan)
         r["value_error"] = r.get(key + ":error", math.nan)
     result = LadderResult(rows=run_rows, quantity=key, unit=unit)
@@ -121,9 +129,18 @@ def run_ladder(scene, out, resolutions, integrators=("rk4",), quantity="cd", sch
         gc = grid_convergence(h, [r[key] for r in mine])
         entry = gc.as_dict()
         entry["phi1"] = gc.phi1
-        cpu = [r["cpu_s"] for r in mine]
-        if all(math.isfinite(c) and c > 0 for c in cpu):
-            entry["cost"] = cost_to_halve(h, cpu, gc.band_order if math.isfinite(gc.band_order) else gc.order)
+        entry["not_steady"] = [r["run"] for r in mine if r.get("steady_stop") and not r.get("steady")]
+        # the cost per simulated second: runs that stop when steady end at different times, so
+        # their CPU seconds alone would mix the spacing's cost with the time to settle; the
+        # prediction is for the finest run's simulated time
+        rate = [r["cpu_s"] / r["simulated_s"] for r in mine]
+        if all(math.isfinite(c) and c > 0 for c in rate):
+            cost = cost_to_halve(h, rate, gc.band_order if math.isfinite(gc.band_order) else gc.order)
+            finest = min(mine, key=lambda r: r["dx"])
+            cost["simulated_s"] = finest["simulated_s"]
+            cost["seconds_from_measured"] = cost["seconds_from_measured"] * finest["simulated_s"]
+            cost["seconds"] = cost["seconds"] * finest["simulated_s"]
+            entry["cost"] = cost
         result.convergence[integ] = entry
     result.paths = [_write_csv(out / "ladder.csv", result), _write_md(out / "ladder.md", result),
                     _plot(out / "ladder.png", result)]
@@ -174,17 +191,23 @@ def ladder_markdown(res: LadderResult) -> list[str]:
     for integ, c in res.convergence.items():
         lines += ["", f"## {integ}: grid convergence index (Roache; ASME V&V 20), the three finest runs", "",
                   f"- convergence: {c['convergence']} (R = {_g(c['convergence_ratio'], '{:.3g}')})",
-                  f"- observed order p = {_g(c['order'], '{:.3g}')}" + ("" if c["order_ok"] else
-                                                                      " (outside the credible range: flagged)"),
+                  (f"- observed order: not defined ({c['convergence']} convergence)"
+                   if not (isinstance(c["order"], float) and math.isfinite(c["order"])) else
+                   f"- observed order p = {_g(c['order'], '{:.3g}')}" + ("" if c["order_ok"] else
+                                                                      " (outside the credible range: flagged)")),
                   f"- extrapolated value: {_g(c['phi_ext'], '{:.5g}')}{u}",
                   f"- finest run {_g(c['phi1'], '{:.5g}')}{u}: uncertainty "
                   f"± {_g(c['uncertainty'], '{:.3g}')}{u} (GCI {_g(100 * c['gci_fine'], '{:.3g}')} %), "
                   f"band {_g(c['band_low'], '{:.5g}')} to {_g(c['band_high'], '{:.5g}')}; {c['rule']}"]
+        if c.get("not_steady"):
+            lines.append(f"- not steady (their values are their last window's, not a steady state's): "
+                         f"{', '.join(c['not_steady'])}")
         cost = c.get("cost")
         if cost:
-            lines.append(f"- cost: CPU time grows as dx^-{_g(cost['cost_exponent'], '{:.3g}')}; halving the "
-                         f"uncertainty takes dx x {_g(cost['spacing_factor'], '{:.3g}')} and about "
-                         f"{_g(cost['cost_factor'], '{:.3g}')} times the fine run's CPU time "
+            lines.append(f"- cost: CPU time per simulated second grows as dx^-{_g(cost['cost_exponent'], '{:.3g}')}; "
+                         f"halving the uncertainty takes dx x {_g(cost['spacing_factor'], '{:.3g}')} and about "
+                         f"{_g(cost['cost_factor'], '{:.3g}')} times the finest run's CPU time for its "
+                         f"{_g(cost['simulated_s'], '{:.3g}')} s simulated "
                          f"({_g(cost['seconds_from_measured'], '{:.3g}')} s)")
     return lines
 
@@ -198,8 +221,8 @@ def _plot(path: Path, res: LadderResult) -> Path:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(7.5, 5.0), layout="constrained")
-    ax = fig.add_subplot()
+    fig = Figure(figsize=(12.0, 5.0), layout="constrained")
+    ax, bx = fig.subplots(1, 2)
     colours = {}
     for r in res.rows:
         if not math.isfinite(r.get("value", math.nan)) or not math.isfinite(r.get("cpu_s", math.nan)):
@@ -219,10 +242,34 @@ def _plot(path: Path, res: LadderResult) -> Path:
         if math.isfinite(c.get("band_low", math.nan)):
             ax.axhspan(c["band_low"], c["band_high"], color=col, alpha=0.12,
                        label=f"{integ}: finest run's GCI band")
+    # the value against the spacing, with the Richardson curve phi_ext + C dx^p through the finest run
+    for integ, c in res.convergence.items():
+        col = colours.get(integ, "k")
+        mine = [r for r in res.rows if r.get("integrator") == integ and math.isfinite(r.get("value", math.nan))]
+        h = np.array([r["dx"] for r in mine])
+        v = np.array([r["value"] for r in mine])
+        e = np.array([r.get("value_error", math.nan) for r in mine])
+        bx.errorbar(h, v, yerr=np.where(np.isfinite(e), e, 0.0), fmt="o", color=col, capsize=3, label=integ)
+        p, ext = c.get("order", math.nan), c.get("phi_ext", math.nan)
+        if math.isfinite(p) and math.isfinite(ext) and p > 0:
+            h1 = float(h.min())
+            k = (c["phi1"] - ext) / h1 ** p
+            hs = np.linspace(0.0, float(h.max()) * 1.05, 100)
+            bx.plot(hs, ext + k * hs ** p, "--", color=col, linewidth=1.0, label=f"{integ}: {ext:.4g} + C dx^{p:.2g}")
+        if math.isfinite(c.get("band_low", math.nan)):
+            bx.errorbar([float(h.min())], [c["phi1"]], yerr=[[c["phi1"] - c["band_low"]], [c["band_high"] - c["phi1"]]],
+                        fmt="none", ecolor=col, elinewidth=6, alpha=0.25)
+    bx.set_xlim(left=0.0)
+    bx.set_xlabel("dx [m]")
+    bx.set_ylabel(ax.get_ylabel() if ax.get_ylabel() else res.quantity)
+    bx.set_title("against the spacing: the observed order's curve and the finest run's band", fontsize=10)
+    bx.grid(True, alpha=0.3)
+    bx.legend(fontsize=8)
     ax.set_xscale("log")
     ax.set_xlabel("CPU time of the run [s]")
     unit = res.unit if res.unit not in ("",) else "-"
     ax.set_ylabel(f"{res.quantity} [{unit}]")
+    bx.set_ylabel(f"{res.quantity} [{unit}]")
     ax.set_title("what accuracy costs: the value against CPU time, with the grid convergence index", fontsize=10)
     ax.grid(True, alpha=0.3, which="both")
     if ax.get_legend_handles_labels()[1]:

@@ -19,6 +19,7 @@ from ..analysis import free_surface as F
 from ..analysis.geometry import gravity, nappe_h0
 from ..analysis.series import window_frames
 from ..compile import compile_scene, lattice_crest
+from ..scene.geometry import built_line
 from ..effects.steady_stop import SteadyStop
 from .rating import envelope_apex
 from ..hydraulics import lodomez_lower, lodomez_upper, lower_nappe_apex, nappe_rms, overfall_pool_depth, rand_overfall, rehbock_cd
@@ -113,7 +114,11 @@ def weir_measures(result, seconds: float = 1.0, jet_x: float = 0.5, y1_reach=(2.
     out["q_error"] = out["q_up"] / q_in - 1.0
     head = out["h_up"] - crest_z
     out["head_m"] = head
-    w = crest_z - float(weir["bed"])
+    # the bed as built: on the lattice line nearest to the drawn one (the origin follows the
+    # crest, so the bed may stand up to dx/2 off), the w of Rehbock's h0/w
+    bed_built = built_line(float(weir["bed"]), dx, sc.lattice_origin[1])
+    out["bed_built"] = bed_built
+    w = crest_z - bed_built
     out["cd"] = out["q_up"] / ((2.0 / 3.0) * math.sqrt(2.0 * g) * head**1.5)
     out["cd_rehbock"] = float(rehbock_cd(head, w))
     # nappes: per-bin statistics of the samples in the window
@@ -141,14 +146,14 @@ def weir_measures(result, seconds: float = 1.0, jet_x: float = 0.5, y1_reach=(2.
     out.update(_apex_surfaces(result, frames, X, stats, crest_x, crest_z, h0_unit, out, solids, g))
     # the pool under the nappe and the jet beyond
     pool = next((p for p in sc["probe"] if p["type"] == "pool"), None)
-    bed = float(weir["bed"])
+    bed = bed_built
     if pool and pool["name"] in s:
-        out["pool_m"] = _nanmean(s[pool["name"]][sel]) - pool["bed"]
+        out["pool_m"] = _nanmean(s[pool["name"]][sel]) - built_line(float(pool["bed"]), dx, sc.lattice_origin[1])
     else:  # a run without the pool probe: its estimator on the frames, 0.25 h0 past the crest
         levels = [F.pool_level(f.x, f.z, dx * dx, f.kind, crest_x + 0.25 * h0_unit, bed, dx, solids)
                   for f in (result.frame(k) for k in frames)]
         out["pool_m"] = float(np.nanmean(levels)) - bed if np.isfinite(levels).any() else math.nan
-    dz = crest_z - float(weir["bed"])
+    dz = crest_z - bed_built
     rand = rand_overfall(q_in, dz, g)
     out.update({f"rand_{k}": v for k, v in rand.items()})
     xs = np.arange(crest_x + dx, y1_reach[1] + 1e-9, dx)
@@ -156,8 +161,8 @@ def weir_measures(result, seconds: float = 1.0, jet_x: float = 0.5, y1_reach=(2.
     xj = crest_x + jet_x * h0_unit
     for k in frames:
         f = result.frame(k)
-        depth.append(E.free_surface_level(f.x, f.z, f.kind, xs, dx) - float(weir["bed"]))
-        pl = F.pool_level(f.x, f.z, dx * dx, f.kind, xj, float(weir["bed"]), dx, solids)
+        depth.append(E.free_surface_level(f.x, f.z, f.kind, xs, dx) - bed)
+        pl = F.pool_level(f.x, f.z, dx * dx, f.kind, xj, bed, dx, solids)
         above = -np.inf if not math.isfinite(pl) else pl + 2 * dx
         m = E.water(f.kind) & (np.abs(f.x - xj) < dx) & (f.z > above)
         momentum.append(float(np.sum((dx * dx) * f.u[m] ** 2 * (1.0 - np.abs(f.x[m] - xj) / dx)) / dx))
@@ -176,7 +181,7 @@ def weir_measures(result, seconds: float = 1.0, jet_x: float = 0.5, y1_reach=(2.
     # spacings: below it the jet has met the pool, which the fit (a deeper drop) never does
     level = out["pool_m"] if math.isfinite(out["pool_m"]) else (float(np.nanmin(depth)) if np.isfinite(depth).any() else 0.0)
     for k, curve in (("upper", lodomez_upper), ("lower", lodomez_lower)):
-        free = (curve(X) * h0_unit + crest_z) > float(weir["bed"]) + level + 2.0 * dx
+        free = (curve(X) * h0_unit + crest_z) > bed + level + 2.0 * dx
         out[f"rms_{k}_free"] = float(nappe_rms(np.where(free, X, np.nan), stats[k]["mean"], k))
         out[f"{k}_free_X_max"] = float(X[free].max()) if free.any() else math.nan
     return out
@@ -195,7 +200,7 @@ def _apex_surfaces(result, frames, X, stats, crest_x, crest_z, h0, out, solids, 
     ``apex_<side>_pressure_head`` (its mean p/(rho0 g h0)), for side = lower, upper."""
     sc = result.scene
     dx, rho0 = sc.dx, float(result.parameters["rho0"])
-    bed = float(sc["weir"]["bed"])
+    bed = out["bed_built"]
     keys = {}
     V = out["q_in"] / (out["h_up"] - bed) if out["h_up"] > bed else math.nan
     E_up = out["h_up"] + V * V / (2.0 * g)
