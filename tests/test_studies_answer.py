@@ -148,3 +148,48 @@ def test_run_ends_with_its_answer_and_analyse_gives_it_again(tmp_path, capsys):
     assert again == [line for line in ran if not line.startswith(("results:", "weirsph:"))][-len(again):]
     assert main(["analyse", str(out), "--window", "0.09", "0.05"]) == 2
     assert "later than the start" in capsys.readouterr().err
+
+
+def test_an_orifice_in_a_wall_reads_against_the_slot_contraction():
+    """The weir with its gate (METHOD §7.3) after its gate is gone: a 0.02 m opening between two
+    plates that stay. The opening ends on the plate below, not on the bed, and the answer is the
+    orifice law's: a known head over its centre and q give Cd = q/(a sqrt(2 g H)) exactly."""
+    sc = weirsph.load_scene("weir_gate")
+    t = np.round(np.arange(0.0, 2.0 + 1e-9, 0.01), 10)
+    level, q = 0.15, 0.01
+    # no inflow and no steady stop: q is the last discharge probe's, the one through the opening
+    r = FakeRun(sc, {"time": t, "level": np.full(t.size, level), "q_over": np.full(t.size, 0.0),
+                     "q_under": np.full(t.size, q)})
+    g = analyse(r)["structures"]["gate"]
+    assert g["kind"] == "orifice" and g["opening"]["value"] == pytest.approx(0.02)
+    assert g["head"]["value"] == pytest.approx(level - 0.04)
+    assert g["cd"]["value"] == pytest.approx(q / (0.02 * math.sqrt(2 * G * (level - 0.04))), rel=1e-12)
+    assert g["cd_reference"]["value"] == pytest.approx(math.pi / (math.pi + 2.0))
+
+
+def test_structures_without_a_gauge_or_a_head_are_named_not_a_crash():
+    """A broad crest whose scene has no gauge upstream, and one whose level never rises over
+    the crest: the answer says what is missing, and its lines and files are written."""
+    sc = weirsph.load_scene("broad_crested_weir")
+    t = np.round(np.arange(0.0, 2.0 + 1e-9, 0.01), 10)
+    r = FakeRun(sc, {"time": t, "q_down": np.full(t.size, 0.0457)}, steady_time=2.0)
+    a = analyse(r)
+    assert "no level gauge" in a["structures"]["broad_crest"]["missing"]
+    summary_lines(a)
+    low = FakeRun(sc, {"time": t, "h_up": np.full(t.size, 0.1), "q_down": np.full(t.size, 0.0457)})
+    b = analyse(low)
+    assert "not above the crest" in b["structures"]["broad_crest"]["missing"]
+    json.dumps(json.loads(json.dumps(__import__("weirsph.studies.answer", fromlist=["_plain"])._plain(b),
+                                     allow_nan=False)))
+
+
+def test_a_tailwater_without_a_held_jump_is_no_jump():
+    """Only a tailwater that holds a jump (hold_jump_at) is read as a jump."""
+    sc = weirsph.load_scene("hydraulic_jump")
+    assert sc["outflow"]["hold_jump_at"] is not None
+    free = sc.with_values(**{"outflow.hold_jump_at": None})
+    t = np.round(np.arange(0.0, 2.0 + 1e-9, 0.01), 10)
+    gauges = [p["name"] for p in sc["probe"] if p["type"] == "gauge"]
+    series = {"time": t, **{n: np.full(t.size, 0.05 + 0.1 * k) for k, n in enumerate(gauges)}}
+    assert "jump" in analyse(FakeRun(sc, series))["structures"]
+    assert "jump" not in analyse(FakeRun(free, series))["structures"]

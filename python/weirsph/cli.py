@@ -436,9 +436,17 @@ def _answer(result) -> None:
     summary line, results.json and results.csv beside run.h5."""
     from .studies.answer import analyse, summary_lines, write_results
 
+    from .io.output import RunFileError
+
     if result is None or result.status != "complete" or len(result.series.get("time", ())) < 2:
         return
-    answer = analyse(result)
+    try:
+        answer = analyse(result)
+    except (ValueError, KeyError, IndexError, ZeroDivisionError, RunFileError) as e:
+        # the run is complete and its files whole: a measurement that fails is said, not fatal
+        print(f"weirsph: warning: the run's answer could not be measured ({type(e).__name__}: {e}); "
+              f"'weirsph analyse {result.path.parent}' tries again", file=sys.stderr)
+        return
     if not (answer["discharges"] or answer["levels"] or answer["structures"]):
         return  # a scene without probes or structures (a closed tank) has no answer to give
     for line in summary_lines(answer):

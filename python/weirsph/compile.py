@@ -311,7 +311,7 @@ def wall_dummies(scene: Scene, t: float = 0.0):
         if not s.thin_plate(layers):
             solid |= s.contains(X, Z)
     # a wall thinner than `layers` dx continues behind its dry face (scene.geometry.backing)
-    for strip in backing(solids, dx, layers, FluidReach(scene.data, dx))[0]:
+    for strip in backing(solids, dx, layers, FluidReach(scene.data, dx, scene.lattice_origin))[0]:
         solid |= strip.contains(X, Z)
     near = ~solid & inner
     layer = np.zeros(X.shape, dtype=np.int32)
@@ -393,7 +393,7 @@ def solid_region(scene: Scene, t: float = 0.0):
     (:func:`weirsph.scene.geometry.backing`), merged."""
     dx, layers = scene.dx, int(scene["wall_layers"])
     solids = scene.solids(t)
-    strips = backing(solids, dx, layers, FluidReach(scene.data, dx))[0]
+    strips = backing(solids, dx, layers, FluidReach(scene.data, dx, scene.lattice_origin))[0]
     return solid_union([s for s in solids if not s.thin_plate(layers)], strips)
 
 

@@ -555,7 +555,7 @@ def structure_lines(data: dict) -> list[StructureLine]:
         lines.append(StructureLine("z", crest, f"the weir's crest (z = {crest:g} m)", w))
         lines.append(StructureLine("x", float(weir["x"]), f"the weir's crest edge (x = {float(weir['x']):g} m)", w))
     solids = solids_of(data, None)
-    water = _water_top(data)
+    water = water_top(data)
 
     def wet(z):  # at or below the highest water at the start: a line the water stands against
         return z <= water + tol
@@ -563,7 +563,8 @@ def structure_lines(data: dict) -> list[StructureLine]:
     def free(s, x, z):  # no solid that stays holds the point: the edge there meets water
         return not any(o is not s and o.remove_at is None and bool(o.contains(x, z)) for o in solids)
 
-    for s in solids:
+    # the plates' lines before the walls': a gate's lip or a weir plate's top before a sill's
+    for s in sorted(solids, key=lambda o: o.kind != "plate"):
         if not isinstance(s, RectSolid):
             continue
         r = s.bounds()
@@ -584,7 +585,7 @@ def structure_lines(data: dict) -> list[StructureLine]:
     return lines
 
 
-def _water_top(data: dict) -> float:
+def water_top(data: dict) -> float:
     """The highest water at the start [m]: the fluid blocks' tops and the inflow's level."""
     tops = []
     for b in data["fluid"]:
@@ -593,8 +594,14 @@ def _water_top(data: dict) -> float:
         else:
             tops.append(float(b["z"][1]))
     inflow = data.get("inflow")
-    if inflow and isinstance(inflow.get("depth"), (int, float)):
-        tops.append(float(inflow["bed"]) + float(inflow["depth"]))
+    if inflow:
+        depth = inflow.get("depth")
+        if isinstance(depth, (int, float)):
+            tops.append(float(inflow["bed"]) + float(depth))
+        elif isinstance(depth, list):        # a table [[t, depth], ...]: its highest
+            tops.append(float(inflow["bed"]) + max(float(row[1]) for row in depth))
+        else:                                # "measured": the level is the flow's to find
+            return math.inf
     return max(tops) if tops else math.inf
 
 
@@ -602,7 +609,7 @@ def lattice_origin(data: dict, dx: float | None = None) -> tuple[float, float]:
     """The origin of the scene's lattice: on each axis, the first of
     :func:`structure_lines` (the weir's crest first) falls on a lattice line; (0, 0), on
     which an edge at x = 0 or z = 0 is a lattice line, where that line is one already (to
-    one part in 1e9 of dx) or the scene has none.  Returned in [-dx/2, dx/2)."""
+    one part in 1e9 of dx) or the scene has none.  Returned in [-dx/2, dx/2]."""
     if dx is None:
         dx = data["depth"] / data["resolution"]
     origin = [0.0, 0.0]
@@ -616,12 +623,16 @@ def lattice_origin(data: dict, dx: float | None = None) -> tuple[float, float]:
     return origin[0], origin[1]
 
 
-def lattice_fit(data: dict, dx: float | None = None) -> list[tuple[StructureLine, float]]:
+def lattice_fit(data: dict, dx: float | None = None,
+                origin: tuple[float, float] | None = None) -> list[tuple[StructureLine, float]]:
     """(line, shift [m]) of every structure line the lattice does not honour (shift beyond
-    :data:`STRUCTURE_TOLERANCE` of its size): the scene's structure stands elsewhere."""
+    :data:`STRUCTURE_TOLERANCE` of its size): the scene's structure stands elsewhere.  The
+    lattice is the scene's (:func:`lattice_origin`) unless ``origin`` names the one a run was
+    built on."""
     if dx is None:
         dx = data["depth"] / data["resolution"]
-    origin = lattice_origin(data, dx)
+    if origin is None:
+        origin = lattice_origin(data, dx)
     return [(ln, ln.shift(dx, origin)) for ln in structure_lines(data) if not ln.honoured(dx, origin)]
 
 
@@ -674,15 +685,18 @@ class FluidReach:
     asked about.
     """
 
-    def __init__(self, data: dict, dx: float):
+    def __init__(self, data: dict, dx: float, origin: tuple[float, float] | None = None):
         self.data, self.dx = data, dx
+        #: the lattice's origin (default the scene's: :func:`lattice_origin`)
+        self.origin = origin
         self.domain = Rect(*data["domain"]["x"], *data["domain"]["z"])
         self._mask = None
 
     def mask(self) -> np.ndarray:
         if self._mask is None:
             d, dx = self.data, self.dx
-            xc, zc = lattice_axes(self.domain, dx, origin=lattice_origin(d, dx))
+            xc, zc = lattice_axes(self.domain, dx,
+                                  origin=self.origin if self.origin is not None else lattice_origin(d, dx))
             X, Z = np.meshgrid(xc, zc, indexing="ij")
             barrier = np.zeros(X.shape, dtype=bool)
             for s in solids_of(d, None):

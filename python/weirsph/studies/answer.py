@@ -16,17 +16,20 @@ a quarter of the run; or the window given):
             head h = level - crest at the level gauge upstream (the steady stop's, else the
             gauge nearest upstream of the crest), Cd = q/((2/3) sqrt(2 g) h^1.5) against
             Rehbock's Cd(h/w) (METHOD §7.4);
-  ``gate``  a plate that stays, whose lower edge (its lip) stands above the bed with water
-            upstream: the opening a, the upstream depth y0, Cd = q/(a sqrt(2 g y0)) and the
+  ``gate``  a plate that stays, whose lower edge (its lip) stands free above the bed: under a
+            sluice gate the opening a to the bed, the upstream depth y0, Cd = q/(a sqrt(2 g y0)) and the
             Cc the energy equation gives (:func:`weirsph.studies.sluice.
-            contraction_from_discharge`) against Cc = 0.61, and Cd from it;
-  ``broad_crest``  a rectangular wall standing clear of the domain's sides with its top below
-            the water: H1 = h1 + V1^2/(2 g), Cd = q/((2/3)^(3/2) sqrt(g) H1^(3/2)) against
+            contraction_from_discharge`) against Cc = 0.61, and Cd from it; an opening in a wall
+            (a solid under the lip: METHOD §7.3's weir with its gate) is an orifice, Cd =
+            q/(a sqrt(2 g H)), H the head over its centre, against a slot's pi/(pi + 2);
+  ``broad_crest``  without a weir or a gate, a rectangular wall standing clear of the domain's
+            sides with its top below the water: H1 = h1 + V1^2/(2 g), Cd = q/((2/3)^(3/2) sqrt(g) H1^(3/2)) against
             Bos's 0.848;
   ``ogee``  a wall of shape "ogee": He = h + V^2/(2 g) over its apex, Cd = q/((2/3) sqrt(2 g)
             He^1.5) against USBR's C0(P/Hd) scaled by Hager's C(He/Hd)
             (:func:`weirsph.studies.ogee.reference_cd`);
-  ``jump``  a tailwater outflow without a structure: y1 and y2 at the first and last gauge,
+  ``jump``  a tailwater outflow that holds a jump (``hold_jump_at``), without a structure: y1
+            and y2 at the first and last gauge,
             Fr1 = q/sqrt(g y1^3) and y2/y1 against Belanger's (sqrt(1 + 8 Fr1^2) - 1)/2.
 
 Every mean comes with its standard error from ten batch means of the window (the samples of
@@ -52,7 +55,7 @@ import numpy as np
 from ..analysis.geometry import gravity, inflow_discharge
 from ..compile import lattice_crest
 from ..hydraulics import belanger_ratio, rehbock_cd
-from ..scene.geometry import built_line, lattice_fit, structure_lines
+from ..scene.geometry import RectSolid, water_top, built_line, lattice_fit
 from .broad_crest import CD_BOS, CD_BOS_RANGE
 from .sluice import CC_PUBLISHED, contraction_from_discharge
 from .weir import settled_time
@@ -145,8 +148,11 @@ def analyse(result, window: tuple[float, float] | None = None) -> dict:
     q_in = float(np.nanmean(q_t)) if q_t is not None and np.isfinite(q_t).any() else math.nan
     dis = {}
     if math.isfinite(q_in):
-        dis["q_in"] = _q(q_in, 0.0 if sc["inflow"]["discharge"] is not None else math.nan, "m^2/s",
-                         "the discharge the inflow imposes")
+        inflow = sc["inflow"]
+        imposed = inflow["discharge"] is not None or not isinstance(inflow["depth"], str)
+        dis["q_in"] = _q(q_in, 0.0 if imposed else math.nan, "m^2/s",
+                         "the discharge the inflow imposes" if imposed else
+                         "the inflow's velocity times its measured depth")
     for p in sc["probe"]:
         if p["type"] == "discharge" and p["name"] in s:
             m, e = batch_error(s[p["name"]][sel])
@@ -168,7 +174,8 @@ def analyse(result, window: tuple[float, float] | None = None) -> dict:
         (dis[q_out_name]["error"] if q_out_name else math.nan)
     out["structures"] = _structures(result, sel, levels, q_struct, q_err, g)
     out["geometry"] = {"lattice_origin_m": list(sc.lattice_origin),
-                       "not_honoured": [{"line": ln.label, "shift_m": sh} for ln, sh in lattice_fit(sc.data)]}
+                       "not_honoured": [{"line": ln.label, "shift_m": sh}
+                                        for ln, sh in lattice_fit(sc.data, origin=sc.lattice_origin)]}
     return out
 
 
@@ -231,15 +238,33 @@ def _structures(result, sel, levels, q, q_err, g) -> dict:
         out["weir"] = d
     gate = _gate(sc)
     if gate is not None:
-        name, lip, x_gate = gate
-        bed = _bed(sc)
-        a = lip - bed
+        name, lip, x_gate, below = gate
+        channel = _bed(sc)
+        orifice = below > channel + 0.5 * sc.dx     # an opening in a wall, above the floor
+        sill = max(channel, below)
+        a = lip - sill
         gauge = _upstream_gauge(result, x_gate)
-        d = {"plate": name, "lip_z": _q(lip, 0.0, "m", "the gate's lower edge as built"),
-             "opening": _q(a, 0.0, "m", "opening a = lip - bed")}
-        if gauge is not None and a > 0:
+        d = {"plate": name, "kind": "orifice" if orifice else "sluice gate",
+             "lip_z": _q(lip, 0.0, "m", "the opening's upper edge (the plate's lip) as built"),
+             "opening": _q(a, 0.0, "m", "opening a = lip - " + ("the top of the solid under it" if orifice else "bed"))}
+        if gauge is None or not a > 0:
+            d["missing"] = "no level gauge upstream of the gate: no head, no Cd"
+        elif orifice:
+            # METHOD §7.3: q = Cd a sqrt(2 g H) with H the head over the opening's centre;
+            # a sharp-edged slot in a wall contracts to pi/(pi + 2) (Kirchhoff)
             lv = levels[gauge["name"]]
-            y0 = lv["value"] - bed
+            head = lv["value"] - 0.5 * (lip + sill)
+            cd = q / (a * math.sqrt(2.0 * g * head)) if head > 0 else math.nan
+            rel = _rel((1.0, q, q_err), (0.5, head, lv["error"])) if head > 0 else math.nan
+            ref = math.pi / (math.pi + 2.0)
+            d.update({"gauge": gauge["name"],
+                      "head": _q(head, lv["error"], "m", f"head over the opening's centre at {gauge['name']}"),
+                      "cd": _q(cd, cd * rel, "-", "Cd = q/(a sqrt(2 g H))"),
+                      "cd_reference": _q(ref, math.nan, "-", "a slot's free-streamline contraction pi/(pi + 2)"),
+                      "cd_difference": _q(cd / ref - 1.0, cd * rel / ref, "-", "Cd/Cd_reference - 1")})
+        else:
+            lv = levels[gauge["name"]]
+            y0 = lv["value"] - channel
             cd = q / (a * math.sqrt(2.0 * g * y0))
             rel = _rel((1.0, q, q_err), (0.5, y0, lv["error"]))
             cc = contraction_from_discharge(q, a, y0, g)
@@ -249,11 +274,9 @@ def _structures(result, sel, levels, q, q_err, g) -> dict:
                       "cc": _q(cc, math.nan, "-", "Cc from q and y0 by the energy equation"),
                       "cd_reference": _q(ref, math.nan, "-", "Cc = 0.61: Cd = Cc/sqrt(1 + Cc a/y0)"),
                       "cd_difference": _q(cd / ref - 1.0, cd * rel / ref, "-", "Cd/Cd_reference - 1")})
-        else:
-            d["missing"] = "no level gauge upstream of the gate: no y0, no Cd"
         out["gate"] = d
-    crest = _broad_crest(sc)
-    if crest is not None and "weir" not in out:
+    crest = _broad_crest(sc) if not out else None   # a sill beside a weir or a gate is not the control
+    if crest is not None:
         label, top, x0, x1 = crest
         bed = _bed(sc)
         P, L = top - bed, x1 - x0
@@ -267,6 +290,12 @@ def _structures(result, sel, levels, q, q_err, g) -> dict:
             H1 = h1 + V1 * V1 / (2.0 * g)
             cd = q / ((2.0 / 3.0) ** 1.5 * math.sqrt(g) * H1 ** 1.5) if H1 > 0 else math.nan
             rel = _rel((1.0, q, q_err), (1.5, H1, lv["error"]))
+            if not H1 > 0:
+                d["missing"] = f"the level at {gauge['name']} is not above the crest: no head, no Cd"
+                gauge = None
+        if gauge is None:
+            d.setdefault("missing", "no level gauge upstream of the crest: no head, no Cd")
+        else:
             d.update({"gauge": gauge["name"], "head": _q(h1, lv["error"], "m", "h1 over the crest"),
                       "total_head": _q(H1, lv["error"], "m", "H1 = h1 + V1^2/(2g)"),
                       "cd": _q(cd, cd * rel, "-", "Cd = q/((2/3)^1.5 sqrt(g) H1^1.5)"),
@@ -287,6 +316,10 @@ def _structures(result, sel, levels, q, q_err, g) -> dict:
         if gauge is not None:
             lv = levels[gauge["name"]]
             he = total_head(q, lv["value"], cz, floor, g)
+        if gauge is None or not he > 0:
+            d["missing"] = ("no level gauge upstream of the crest" if gauge is None else
+                            f"the total head at {gauge['name']} is not above the apex") + ": no head, no Cd"
+        else:
             cd = q / ((2.0 / 3.0) * math.sqrt(2.0 * g) * he ** 1.5)
             ref = reference_cd(he / hd, (cz - floor) / hd)
             rel = _rel((1.0, q, q_err), (1.5, he, lv["error"]))
@@ -296,7 +329,7 @@ def _structures(result, sel, levels, q, q_err, g) -> dict:
                       "cd_difference": _q(cd / ref - 1.0, cd * rel / ref, "-", "Cd/Cd_reference - 1")})
         out["ogee"] = d
     outflow = sc["outflow"]
-    if not out and outflow is not None and outflow.get("depth") is not None:
+    if not out and outflow is not None and outflow.get("hold_jump_at") is not None:
         gauges = sorted((p for p in sc["probe"] if p["type"] == "gauge" and p["name"] in levels),
                         key=lambda p: float(p["x"]))
         if len(gauges) >= 2:
@@ -306,45 +339,60 @@ def _structures(result, sel, levels, q, q_err, g) -> dict:
             fr = q / math.sqrt(g * y1 ** 3)
             ref = float(belanger_ratio(fr))
             rel = _rel((1.0, y2, l2["error"]), (1.0, y1, l1["error"]))
+            # y2/y1 over Belanger's: Belanger's ratio follows y1 through Fr1 ~ y1^-1.5, with
+            # d ln ratio/d ln Fr = 8 Fr^2/(s (s - 1)), s = sqrt(1 + 8 Fr^2)
+            sq = math.sqrt(1.0 + 8.0 * fr * fr)
+            k1 = -1.0 + 1.5 * 8.0 * fr * fr / (sq * (sq - 1.0))
+            rel_diff = _rel((1.0, y2, l2["error"]), (k1, y1, l1["error"]))
             out["jump"] = {"y1": _q(y1, l1["error"], "m", f"depth at {gauges[0]['name']}"),
                            "y2": _q(y2, l2["error"], "m", f"depth at {gauges[-1]['name']}"),
                            "froude": _q(fr, fr * _rel((1.5, y1, l1["error"])), "-", "Fr1 = q/sqrt(g y1^3)"),
                            "ratio": _q(y2 / y1, y2 / y1 * rel, "-", "y2/y1"),
                            "ratio_reference": _q(ref, math.nan, "-", "Belanger: (sqrt(1 + 8 Fr1^2) - 1)/2"),
-                           "ratio_difference": _q((y2 / y1) / ref - 1.0, (y2 / y1) * rel / ref, "-",
+                           "ratio_difference": _q((y2 / y1) / ref - 1.0, (y2 / y1) * rel_diff / ref, "-",
                                                   "y2/y1 over Belanger's - 1")}
     return out
 
 
 def _gate(sc):
-    """(label, lip z as built, x) of the first plate that stays whose lower edge is free and
-    above the bed, or None."""
+    """(label, lip z, x of its face, top of the highest solid under the lip) of the first
+    rectangular plate that stays and whose lower edge is free (no solid that stays holds the
+    point just under it), inside the domain and above the bed, each as built; or None."""
     bed = _bed(sc)
     dx, (ox, oz) = sc.dx, sc.lattice_origin
-    for ln in structure_lines(sc.data):
-        if "lower edge of plate" not in ln.label:
+    z_dom = sc["domain"]["z"]
+    solids = [s for s in sc.solids(None) if s.remove_at is None]
+    for s in solids:
+        if s.kind != "plate" or not isinstance(s, RectSolid):
             continue
-        k = int(ln.label.split("plate[")[1].split("]")[0])
-        p = sc["plate"][k]
-        if p["remove_at"] is not None:
+        r = s.bounds()
+        xm = 0.5 * (r.x0 + r.x1)
+        eps = 1e-6 * (r.z1 - r.z0)
+        if not z_dom[0] < r.z0 < z_dom[1] or any(o is not s and bool(o.contains(xm, r.z0 - eps)) for o in solids):
             continue
-        lip = built_line(ln.value, dx, oz)
-        if lip > bed + 0.5 * dx:
-            return ln.label.replace("the lower edge of ", "").split(" (z =")[0], lip, built_line(float(p["x"]), dx, ox)
+        lip = built_line(r.z0, dx, oz)
+        if not lip > bed + 0.5 * dx:
+            continue
+        under = [built_line(o.bounds().z1, dx, oz) for o in solids
+                 if o is not s and o.bounds().x0 <= xm <= o.bounds().x1 and o.bounds().z1 <= r.z0]
+        return s.label, lip, built_line(r.x0, dx, ox), max(under, default=-math.inf)
     return None
 
 
 def _broad_crest(sc):
-    """(label, top as built, x0, x1) of the first rectangular wall whose top is a structure
-    line and whose foot is on the bed, or None."""
+    """(label, top as built, x0, x1) of the first rectangular wall that stays, stands clear of
+    the domain's sides and whose top lies inside the domain below the water at the start (a
+    broad crest, a sill), or None."""
     dx, (ox, oz) = sc.dx, sc.lattice_origin
-    for ln in structure_lines(sc.data):
-        if not ln.label.startswith("the top of wall["):
+    (x0d, x1d), (z0d, z1d) = sc["domain"]["x"], sc["domain"]["z"]
+    water = water_top(sc.data)
+    for s in sc.solids(None):
+        if s.kind != "wall" or not isinstance(s, RectSolid) or s.remove_at is not None:
             continue
-        k = int(ln.label.split("wall[")[1].split("]")[0])
-        w = sc["wall"][k]
-        return (ln.label.replace("the top of ", "").split(" (z =")[0], built_line(ln.value, dx, oz),
-                built_line(float(w["x"][0]), dx, ox), built_line(float(w["x"][1]), dx, ox))
+        r = s.bounds()
+        if r.x0 <= x0d or r.x1 >= x1d or not z0d < r.z1 < min(z1d, water):
+            continue
+        return (s.label, built_line(r.z1, dx, oz), built_line(r.x0, dx, ox), built_line(r.x1, dx, ox))
     return None
 
 
@@ -391,6 +439,10 @@ def summary_lines(answer: dict) -> list[str]:
                          f"w = {st['height']['value']:.4f} m; head h = {_fmt(st['head'])} at {st['gauge']}; "
                          f"Cd = {_fmt(st['cd'], 3)} against Rehbock {st['cd_reference']['value']:.3f} "
                          f"({100 * st['cd_difference']['value']:+.1f} %)")
+        elif name == "gate" and st["kind"] == "orifice":
+            lines.append(f"orifice ({st['plate']}): a = {st['opening']['value']:.4g} m, head over its centre "
+                         f"{_fmt(st['head'])}; Cd = {_fmt(st['cd'], 3)} against a slot's pi/(pi + 2) = "
+                         f"{st['cd_reference']['value']:.3f} ({100 * st['cd_difference']['value']:+.1f} %)")
         elif name == "gate":
             lines.append(f"gate ({st['plate']}): a = {st['opening']['value']:.4g} m, y0 = {_fmt(st['y0'])}; "
                          f"Cd = {_fmt(st['cd'], 3)} against {st['cd_reference']['value']:.3f} for Cc = 0.61 "

@@ -27,6 +27,7 @@ import math
 import numpy as np
 
 from ..analysis import estimators as E
+from ..scene.geometry import built_line
 from ..analysis.geometry import gravity, inflow_discharge
 from ..analysis.series import stop_window, window_frames
 
@@ -93,9 +94,11 @@ def broad_crest_measures(result, seconds: float = 2.0) -> dict:
     t = np.asarray(s["time"], dtype=float)
     sel, end = stop_window(result, seconds)
     crest = _crest(sc)
-    bed = float(sc["inflow"]["bed"])
-    x_c, x_e = float(crest["x"][0]), float(crest["x"][1])
-    top = float(crest["z"][1])
+    # the crest and the bed as the lattice builds them (on the lines nearest to the drawn ones)
+    ox, oz = sc.lattice_origin
+    bed = built_line(float(sc["inflow"]["bed"]), dx, oz)
+    x_c, x_e = built_line(float(crest["x"][0]), dx, ox), built_line(float(crest["x"][1]), dx, ox)
+    top = built_line(float(crest["z"][1]), dx, oz)
     P, L = top - bed, x_e - x_c
     q_t = inflow_discharge(result, t[sel])
     q_in = float(np.mean(q_t)) if q_t is not None and q_t.size else math.nan

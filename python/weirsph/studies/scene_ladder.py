@@ -6,8 +6,10 @@ already complete for the same scene is not run again), measures every run with
 :func:`weirsph.studies.answer.analyse` (any quantity it reports: ``cd``, ``head``,
 ``structures.gate.cd``, ``levels.h_up``, ``discharges.balance``, ...), and for each integrator
 with three resolutions or more gives, by Roache's grid convergence index as in ASME V&V 20
-(:func:`weirsph.analysis.convergence.grid_convergence`, the three finest runs): the observed
-order of convergence, the extrapolated value, the fine run's uncertainty band and what halving
+(:func:`weirsph.analysis.convergence.grid_convergence`, the three finest runs, the order in
+the band capped at the scheme's formal order :data:`FORMAL_ORDER`): the observed order of
+convergence, the extrapolated value, the fine run's uncertainty band (and the band with the
+finest run's sampling error, two standard errors, added in quadrature) and what halving
 it would cost (:func:`weirsph.analysis.convergence.cost_to_halve`, from the ladder's own CPU
 seconds per simulated second, a run that stops when steady ending when it settles; the cost is
 then for the finest run's simulated time).  The spacing of a run is its dx = depth/resolution.
@@ -25,6 +27,7 @@ from __future__ import annotations
 
 import csv
 import math
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -34,6 +37,11 @@ from ..analysis.convergence import cost_to_halve, grid_convergence
 from ..runs import Task, execute
 from ..scene import SceneError
 from .answer import analyse, rows
+
+#: the formal order of the scheme the GCI's band takes where the observed order exceeds it
+#: (Roache): a Gaussian kernel at a fixed h/dx reproduces constants and linear fields to its
+#: second moment, a second-order approximation at best, which particle disorder lowers
+FORMAL_ORDER = 2.0
 
 __all__ = ["measure_answer", "resolve_quantity", "ladder_tasks", "run_ladder", "LadderResult", "ladder_markdown"]
 
@@ -76,7 +84,10 @@ def ladder_tasks(scene, out, resolutions, integrators) -> list[Task]:
     seen = set()
     for integ in integrators:
         for r in resolutions:
-            sc = scene.with_values(resolution=float(r), integrator=str(integ))
+            # a whole resolution as an integer: the scene then reads as 'weirsph run --set
+            # resolution=40' writes it, and such a run already complete is not run again
+            r = int(r) if float(r).is_integer() else float(r)
+            sc = scene.with_values(resolution=r, integrator=str(integ))
             name = f"{integ}_r{float(r):g}"
             if name in seen:
                 continue
@@ -113,7 +124,12 @@ def run_ladder(scene, out, resolutions, integrators=("rk4",), quantity="cd", sch
     run_rows = execute(tasks, scheduler=scheduler, workers=workers, serial=serial, progress=progress)
     done = [r for r in run_rows if r.get("status") == "complete"]
     names = set().union(*(r.keys() for r in done)) if done else set()
-    key = resolve_quantity(quantity, [n for n in names if "." in n]) if done else quantity
+    try:
+        key = resolve_quantity(quantity, [n for n in names if "." in n]) if done else quantity
+    except SceneError:
+        # the runs are kept and complete: their table is written before the refusal
+        _write_csv(out / "ladder.csv", LadderResult(rows=run_rows, quantity=quantity, unit=""))
+        raise
     unit = _unit_of(out, tasks, key)
     has_stop = scene["steady_stop"] is not None
     for r in run_rows:
@@ -126,9 +142,18 @@ def run_ladder(scene, out, resolutions, integrators=("rk4",), quantity="cd", sch
         if len(mine) < 3:
             continue
         h = [r["dx"] for r in mine]
-        gc = grid_convergence(h, [r[key] for r in mine])
+        gc = grid_convergence(h, [r[key] for r in mine], formal_order=FORMAL_ORDER)
         entry = gc.as_dict()
         entry["phi1"] = gc.phi1
+        # the finest run's value is a time average: its sampling error (two standard errors,
+        # about the coverage of the GCI's Fs = 1.25) adds in quadrature to the discretisation's
+        finest = min(mine, key=lambda r: r["dx"])
+        se = finest.get(key + ":error", math.nan)
+        entry["sampling_error"] = se
+        if math.isfinite(entry["uncertainty"]):
+            u = math.hypot(entry["uncertainty"], 2.0 * se) if math.isfinite(se) else entry["uncertainty"]
+            entry["total_uncertainty"] = u
+            entry["total_band"] = [gc.phi1 - u, gc.phi1 + u]
         entry["not_steady"] = [r["run"] for r in mine if r.get("steady_stop") and not r.get("steady")]
         # the cost per simulated second: runs that stop when steady end at different times, so
         # their CPU seconds alone would mix the spacing's cost with the time to settle; the
@@ -161,17 +186,35 @@ def _unit_of(out, tasks, key) -> str:
     return ""
 
 
-def _write_csv(path: Path, res: LadderResult) -> Path:
-    cols = ["run", "resolution", "integrator", "dx", "status", "steady_time_s", "cpu_s", "quantity", "value",
-            "standard_error", "unit", "error"]
-    with open(path, "w", encoding="utf-8", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(cols)
-        for r in res.rows:
-            w.writerow([r.get("run"), r.get("resolution"), r.get("integrator"), r.get("dx", ""), r.get("status"),
-                        r.get("steady_time_s", ""), r.get("cpu_s", ""), res.quantity, r.get("value"),
-                        r.get("value_error"), res.unit, r.get("error", "")])
+def _cell(v):
+    """A CSV cell: a finite number as it is, NaN or None empty."""
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return ""
+    return v
+
+
+def _atomic(path: Path, write) -> Path:
+    """Write through a temporary file renamed over ``path``: the file is whole or absent."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    write(tmp)
+    os.replace(tmp, path)
     return path
+
+
+def _write_csv(path: Path, res: LadderResult) -> Path:
+    cols = ["run", "resolution", "integrator", "dx", "status", "steady_time_s", "simulated_s", "cpu_s", "quantity",
+            "value", "standard_error", "unit", "error"]
+
+    def write(tmp):
+        with open(tmp, "w", encoding="utf-8", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(cols)
+            for r in res.rows:
+                w.writerow([_cell(v) for v in (r.get("run"), r.get("resolution"), r.get("integrator"), r.get("dx"),
+                                               r.get("status"), r.get("steady_time_s"), r.get("simulated_s"),
+                                               r.get("cpu_s"), res.quantity, r.get("value"), r.get("value_error"),
+                                               res.unit, r.get("error", ""))])
+    return _atomic(path, write)
 
 
 def _g(v, fmt="{:.4g}") -> str:
@@ -199,6 +242,11 @@ def ladder_markdown(res: LadderResult) -> list[str]:
                   f"- finest run {_g(c['phi1'], '{:.5g}')}{u}: uncertainty "
                   f"± {_g(c['uncertainty'], '{:.3g}')}{u} (GCI {_g(100 * c['gci_fine'], '{:.3g}')} %), "
                   f"band {_g(c['band_low'], '{:.5g}')} to {_g(c['band_high'], '{:.5g}')}; {c['rule']}"]
+        if "total_uncertainty" in c:
+            lo, hi = c["total_band"]
+            lines.append(f"- with the finest run's sampling error (± {_g(2 * c['sampling_error'], '{:.2g}')}{u}, two "
+                         f"standard errors of its window's mean): ± {_g(c['total_uncertainty'], '{:.3g}')}{u}, "
+                         f"{_g(lo, '{:.5g}')} to {_g(hi, '{:.5g}')}")
         if c.get("not_steady"):
             lines.append(f"- not steady (their values are their last window's, not a steady state's): "
                          f"{', '.join(c['not_steady'])}")
@@ -213,8 +261,7 @@ def ladder_markdown(res: LadderResult) -> list[str]:
 
 
 def _write_md(path: Path, res: LadderResult) -> Path:
-    path.write_text("\n".join(ladder_markdown(res)) + "\n", encoding="utf-8")
-    return path
+    return _atomic(path, lambda tmp: tmp.write_text("\n".join(ladder_markdown(res)) + "\n", encoding="utf-8"))
 
 
 def _plot(path: Path, res: LadderResult) -> Path:
@@ -239,7 +286,10 @@ def _plot(path: Path, res: LadderResult) -> Path:
         if math.isfinite(c.get("phi_ext", math.nan)):
             ax.axhline(c["phi_ext"], color=col, linestyle="--", linewidth=1.0,
                        label=f"{integ}: extrapolated (p = {c['order']:.2g})")
-        if math.isfinite(c.get("band_low", math.nan)):
+        if "total_band" in c:
+            ax.axhspan(*c["total_band"], color=col, alpha=0.12,
+                       label=f"{integ}: finest run's band (GCI and sampling)")
+        elif math.isfinite(c.get("band_low", math.nan)):
             ax.axhspan(c["band_low"], c["band_high"], color=col, alpha=0.12,
                        label=f"{integ}: finest run's GCI band")
     # the value against the spacing, with the Richardson curve phi_ext + C dx^p through the finest run
@@ -275,5 +325,4 @@ def _plot(path: Path, res: LadderResult) -> Path:
     if ax.get_legend_handles_labels()[1]:
         ax.legend(fontsize=8)
     FigureCanvasAgg(fig)
-    fig.savefig(path, dpi=120)
-    return path
+    return _atomic(path, lambda tmp: fig.savefig(tmp, dpi=120, format="png"))

@@ -21,6 +21,7 @@ import numpy as np
 from ..analysis import estimators as E
 from ..analysis.geometry import gravity, inflow_discharge
 from ..analysis.series import stop_window, window_frames
+from ..scene.geometry import built_line
 
 __all__ = ["CC_PUBLISHED", "VENA_REACH", "gate_discharge", "contraction_from_discharge", "sluice_measures"]
 
@@ -68,9 +69,11 @@ def sluice_measures(result, seconds: float = 1.0) -> dict:
     t = np.asarray(s["time"], dtype=float)
     sel, end = stop_window(result, seconds)
     gate = _gate(sc)
-    bed = float(sc["inflow"]["bed"])
-    a = float(gate["z"][0]) - bed
-    x_gate = float(gate["x"])
+    # the gate and the bed as the lattice builds them (on the lines nearest to the drawn ones)
+    ox, oz = sc.lattice_origin
+    bed = built_line(float(sc["inflow"]["bed"]), dx, oz)
+    a = built_line(float(gate["z"][0]), dx, oz) - bed
+    x_gate = built_line(float(gate["x"]), dx, ox)
     q_t = inflow_discharge(result, t[sel])
     q_in = float(np.mean(q_t)) if q_t is not None and q_t.size else math.nan
     q = float(np.nanmean(s["q_down"][sel]))
