@@ -194,8 +194,12 @@ def _wave(absorbing):
                      "probe": [{"name": "h_mid", "type": "gauge", "x": 1.0}]})
 
 
+@pytest.mark.slow
 def test_an_absorbing_tailwater_lets_a_wave_out(tmp_path):
-    """The waves reach the outlet by t = 1 and 2 s.  Against the fixed level they are reflected
+    """(Slow: two runs to t = 2.5 s, 61 to 109 s on one core of the 2-core AMD EPYC; the
+    default suite keeps the tailwater's still-water and steady-flow tests.)
+
+    The waves reach the outlet by t = 1 and 2 s.  Against the fixed level they are reflected
     and the channel still holds 66 % of the kinetic energy it had after the release over
     t = 2 to 2.5 s; the absorbing tailwater (the shallow-water invariants) lets them out and
     21 % is left (measured at this resolution): less than half of what the fixed level keeps,

@@ -16,6 +16,8 @@
     weirsph study accuracy-cost --out DIR [--cases CASE ...] [--resolutions R ... | CASE=R1,R2 ...]
                 [--t-star T] [--corrections on off] [--integrators rk4 symplectic]
                 [--scheduler ADDRESS | --workers N | --serial]
+    weirsph study accuracy-cost --out DIR --scene SCENE --resolutions R1 R2 R3 [--integrators ...]
+                [--set KEY=VALUE ...] [--measure QUANTITY] [--scheduler ADDRESS | --workers N | --serial]
     weirsph study validation --out DIR [--cases CASE ...] [--resolutions R ... | CASE=R1,R2 ...]
                 [--scheduler ADDRESS | --workers N | --serial]
     weirsph study ogee --out DIR [--heads R ...] [--resolution N] [--scheduler ADDRESS | --workers N | --serial]
@@ -43,7 +45,10 @@ and summary.png (:mod:`weirsph.runs`).  ``rating-curve`` is the built-in sweep o
 sharp-crested weir: Cd against h0/w and the nappe apex (:mod:`weirsph.studies.rating`).
 ``study accuracy-cost`` runs the benchmark cases over resolution, hydrostatic correction
 and integrator and writes the error against CPU time with its Pareto front, DIR/study.csv,
-study.md and study.png (:mod:`weirsph.studies.accuracy_cost`).  ``study validation`` runs
+study.md and study.png (:mod:`weirsph.studies.accuracy_cost`); with ``--scene`` it runs the
+user's own scene over the resolutions and reports the quantity measured, its observed order,
+extrapolated value and grid convergence index with the cost of halving it, DIR/ladder.csv,
+ladder.md and ladder.png (:mod:`weirsph.studies.scene_ladder`).  ``study validation`` runs
 the hydraulics validation cases against their references and writes DIR/validation.csv,
 validation.md and a figure per case (:mod:`weirsph.studies.validation`).  ``study ogee`` runs
 the ogee spillway over He/Hd: Cd against USBR's and the crest pressure (:mod:`weirsph.studies.ogee`).
