@@ -33,3 +33,21 @@ def serial_sweep(tmp_path_factory):
     from weirsph import runs
 
     return runs.run_sweep(TINY_SWEEP, tmp_path_factory.mktemp("serial"), serial=True, progress=False)
+
+
+#: the modules that take longest (their runs' seconds on one core, measured on the 2-core AMD
+#: EPYC), collected first: pytest-xdist's loadscope hands each module to one worker in the
+#: order collected, so a long module collected last runs alone at the end (the suite took
+#: 923 to 1,028 s with them in alphabetical order, one worker idle for its last minutes)
+HEAVY_MODULES = ("test_stability", "test_weir_references", "test_portability", "test_scene_properties",
+                 "test_open_boundaries", "test_tank", "test_effects_tailwater", "test_regression",
+                 "test_polygon_walls", "test_scene_geometry", "test_plots", "test_studies_dambreak",
+                 "test_readme", "test_studies_ogee", "test_cli_answer", "test_io_checkpoint", "test_scene_toml")
+
+
+def pytest_collection_modifyitems(session, config, items):
+    """Longest modules first (:data:`HEAVY_MODULES`), the rest in their order; every worker
+    collects the same order, so the distribution stays deterministic."""
+    rank = {name: k for k, name in enumerate(HEAVY_MODULES)}
+    items.sort(key=lambda item: rank.get(item.module.__name__.rsplit(".", 1)[-1] if item.module else "",
+                                         len(HEAVY_MODULES)))

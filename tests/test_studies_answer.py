@@ -193,3 +193,34 @@ def test_a_tailwater_without_a_held_jump_is_no_jump():
     series = {"time": t, **{n: np.full(t.size, 0.05 + 0.1 * k) for k, n in enumerate(gauges)}}
     assert "jump" in analyse(FakeRun(sc, series))["structures"]
     assert "jump" not in analyse(FakeRun(free, series))["structures"]
+
+
+def test_a_broad_crest_and_a_jump_at_their_references_read_their_references():
+    """A broad crest whose level gives H1 with q = 0.848 (2/3)^1.5 sqrt(g) H1^1.5 exactly reads
+    Cd = 0.848; a jump whose depths satisfy Belanger's ratio reads a difference of zero."""
+    from weirsph.hydraulics import belanger_ratio
+    from weirsph.studies.broad_crest import CD_BOS
+
+    sc = weirsph.load_scene("broad_crested_weir")
+    q = float(sc["inflow"]["discharge"])
+    P = 0.2
+    lo, hi = 0.01, 1.0
+    for _ in range(200):   # h1 such that H1 = h1 + V1^2/2g gives Bos's discharge
+        h1 = 0.5 * (lo + hi)
+        H1 = h1 + (q / (h1 + P)) ** 2 / (2 * G)
+        lo, hi = (lo, h1) if CD_BOS * (2 / 3) ** 1.5 * math.sqrt(G) * H1 ** 1.5 > q else (h1, hi)
+    t = np.round(np.arange(0.0, 2.0 + 1e-9, 0.01), 10)
+    gauges = [p["name"] for p in sc["probe"] if p["type"] == "gauge"]
+    r = FakeRun(sc, {"time": t, **{n: np.full(t.size, 0.2 + h1) for n in gauges}})
+    b = analyse(r)["structures"]["broad_crest"]
+    assert b["crest_z"]["value"] == pytest.approx(0.2) and b["cd"]["value"] == pytest.approx(CD_BOS, rel=1e-9)
+
+    jump = weirsph.load_scene("hydraulic_jump")
+    qj = float(jump["inflow"]["velocity"]) * float(jump["inflow"]["depth"])   # imposed as u1 y1
+    y1 = 0.04
+    y2 = y1 * float(belanger_ratio(qj / math.sqrt(G * y1 ** 3)))
+    names = sorted((p for p in jump["probe"] if p["type"] == "gauge"), key=lambda p: float(p["x"]))
+    series = {"time": t, names[0]["name"]: np.full(t.size, y1), names[-1]["name"]: np.full(t.size, y2)}
+    series.update({p["name"]: np.full(t.size, 0.5 * (y1 + y2)) for p in names[1:-1]})
+    j = analyse(FakeRun(jump, series))["structures"]["jump"]
+    assert j["ratio_difference"]["value"] == pytest.approx(0.0, abs=1e-12)
