@@ -151,7 +151,13 @@ SHORT = {
 }
 
 
-@pytest.mark.parametrize("case", list(SHORT))
+#: short cases under -m slow where a long case of the same scene runs there too (the weir
+#: with its gate: 0.3 s at its H/dx = 60, 97 s of one core; the long case runs it to its end)
+SHORT_IN_SLOW = ("weir_gate",)
+
+
+@pytest.mark.parametrize("case", [pytest.param(c, marks=pytest.mark.slow) if c in SHORT_IN_SLOW else c
+                                  for c in SHORT])
 def test_hard_case_stays_stable(case, tmp_path):
     assert_stable(weirsph.run(SHORT[case](), out=tmp_path / case, quiet=True))
 
@@ -202,8 +208,11 @@ def test_uncorrected_tank_swells_and_is_stopped(tmp_path):
     assert np.all((f.x[w] > 0) & (f.x[w] < 1.0) & (f.z[w] > 0))
 
 
+@pytest.mark.slow
 def test_corrected_tank_has_no_event(tmp_path):
-    """The same tank with the correction over the same time: complete, E_pot within 0.05 %."""
+    """The same tank with the correction over the same time: complete, E_pot within 0.05 %.
+    (Slow: 88 s of one core; the default suite checks the corrected tank's drift over a shorter
+    time in tests/test_readme.py and tests/test_tank.py.)"""
     r = weirsph.run(weirsph.load_scene("hydrostatic_tank", t_end=T_SHORT), out=tmp_path / "corr", quiet=True)
     assert_stable(r)
     assert abs(r.energy_drift()).max() < 5e-4
