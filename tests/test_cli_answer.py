@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import tomllib
 
+import numpy as np
 import pytest
 
 import weirsph
@@ -47,8 +48,11 @@ def test_export_writes_the_series_with_a_units_row(short_gate_run, tmp_path, cap
     assert unit["time"] == "s" and unit["y0"] == "m" and unit["q_down"] == "m^2/s" and unit["E_pot"] == "J/m"
     r = weirsph.Result(short_gate_run)
     assert len(rows) - 2 == r.series["time"].size
-    assert float(rows[2 + 3][header.index("y0")]) == pytest.approx(float(r.series["y0"][3]), rel=0, abs=0) \
-        or rows[2 + 3][header.index("y0")] == ""
+    # every sample's value as run.h5 holds it, to the bit (repr round-trips a float64; NaN empty)
+    got = [row[header.index("y0")] for row in rows[2:]]
+    want = r.series["y0"]
+    assert all((g == "" and not np.isfinite(w)) or float(g) == w for g, w in zip(got, want))
+    assert any(g != "" for g in got)
     frames = sorted((tmp_path / "frames").glob("frame_*.csv"))
     assert len(frames) == len(r)
     first = frames[0].read_text(encoding="utf-8").splitlines()

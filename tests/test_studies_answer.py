@@ -88,7 +88,7 @@ def test_batch_error_of_correlated_samples_is_larger_than_the_naive_one():
     m, e = batch_error(v)
     naive = np.std(v) / math.sqrt(v.size)
     assert e > 5 * naive
-    assert batch_error(np.full(5, 2.0))[1] != batch_error(np.full(5, 2.0))[1]   # too few samples: NaN
+    assert math.isnan(batch_error(np.full(5, 2.0))[1])   # too few samples for ten batches: no error
 
 
 def test_a_window_given_and_a_run_that_never_settled():
