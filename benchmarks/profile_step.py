@@ -52,6 +52,7 @@ PERF_GROUPS = [
     ("cell list", "cell_list_MOD"),
     ("stage updates, copies, dt", "time_stages_MOD"),
     ("thin-plate visibility", "thin_plates_MOD"),
+    ("neighbour walk (lists of visible neighbours)", "neighbour_walk_MOD"),
     ("memory copies (libc)", "memmove"),
     ("memory copies (libc)", "memcpy"),
 ]

@@ -75,26 +75,31 @@ end subroutine omp_threads
 subroutine neighbour_pairs(n, x, z, support, xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, &
                            max_pairs, pair_i, pair_j, npairs, status)
   use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
-  use weirsph_cell_list, only: cell_grid, grid_and_cell_list, neighbours_of, walk_reach
+  use weirsph_cell_list, only: grid_and_cell_list, walk_reach
+  use weirsph_neighbour_walk, only: neighbour_search, neighbours_of
   use weirsph_kernel, only: kappa, support_radius2
   implicit none
   integer(c_int32_t), intent(in) :: n, ncx, ncz, ncell1, max_pairs
   real(c_double), intent(in) :: x(n), z(n), support, xmin, zmin, cell_size
-  integer(c_int32_t), intent(inout) :: cell_of(n), cell_start(ncell1), order(n)
+  integer(c_int32_t), intent(inout), target :: cell_of(n), cell_start(ncell1), order(n)
   integer(c_int32_t), intent(inout) :: pair_i(max_pairs), pair_j(max_pairs)
   integer(c_int32_t), intent(out) :: npairs, status
   integer(c_int32_t) :: i, nfound, stored
   real(c_double) :: r2max
-  type(cell_grid) :: grid
+  type(neighbour_search) :: search
   npairs = 0
   status = -1
   if (walk_reach*cell_size < support) return  ! cells too small for the walk (cell_list.f90)
-  call grid_and_cell_list(ncell1, xmin, zmin, cell_size, ncx, ncz, n, x, z, cell_of, cell_start, order, grid, status)
+  call grid_and_cell_list(ncell1, xmin, zmin, cell_size, ncx, ncz, n, x, z, cell_of, cell_start, order, search%grid, &
+                          status)
   if (status /= 0) return
+  search%cell_of => cell_of
+  search%cell_start => cell_start
+  search%order => order
   r2max = support_radius2(support/kappa)
   do i = 1, n
     stored = min(npairs, max_pairs)
-    call neighbours_of(i, x, z, grid, cell_of, cell_start, order, r2max, pair_j(stored + 1:max_pairs), nfound)
+    call neighbours_of(search, i, x, z, r2max, pair_j(stored + 1:max_pairs), nfound)
     pair_i(stored + 1:min(stored + nfound, max_pairs)) = i
     npairs = npairs + nfound
   end do
@@ -120,122 +125,110 @@ end subroutine cell_list
 subroutine neighbour_counts(n, x, z, support, xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, &
                             counts, status)
   use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
-  use weirsph_cell_list, only: cell_grid, grid_and_cell_list, neighbours_of, walk_reach
+  use weirsph_cell_list, only: grid_and_cell_list, walk_reach
+  use weirsph_neighbour_walk, only: neighbour_search, neighbours_of
   use weirsph_kernel, only: kappa, support_radius2
   implicit none
   integer(c_int32_t), intent(in) :: n, ncx, ncz, ncell1
   real(c_double), intent(in) :: x(n), z(n), support, xmin, zmin, cell_size
-  integer(c_int32_t), intent(inout) :: cell_of(n), cell_start(ncell1), order(n), counts(n)
+  integer(c_int32_t), intent(inout), target :: cell_of(n), cell_start(ncell1), order(n)
+  integer(c_int32_t), intent(inout) :: counts(n)
   integer(c_int32_t), intent(out) :: status
   integer(c_int32_t) :: i, none(0)
   real(c_double) :: r2max
-  type(cell_grid) :: grid
+  type(neighbour_search) :: search
   status = -1
   if (walk_reach*cell_size < support) return  ! cells too small for the walk (cell_list.f90)
-  call grid_and_cell_list(ncell1, xmin, zmin, cell_size, ncx, ncz, n, x, z, cell_of, cell_start, order, grid, status)
+  call grid_and_cell_list(ncell1, xmin, zmin, cell_size, ncx, ncz, n, x, z, cell_of, cell_start, order, search%grid, &
+                          status)
   if (status /= 0) return
+  search%cell_of => cell_of
+  search%cell_start => cell_start
+  search%order => order
   r2max = support_radius2(support/kappa)
-  !$omp parallel do schedule(dynamic, 256) default(none) shared(n, x, z, grid, cell_of, cell_start, order, counts, r2max) &
-  !$omp private(i, none)
+  !$omp parallel do schedule(dynamic, 256) default(none) shared(n, x, z, search, counts, r2max) private(i, none)
   do i = 1, n
-    call neighbours_of(i, x, z, grid, cell_of, cell_start, order, r2max, none, counts(i))
+    call neighbours_of(search, i, x, z, r2max, none, counts(i))
   end do
   !$omp end parallel do
 end subroutine neighbour_counts
 
 !> One force sweep (sweep.f90): EOS, boundary pressures, and all rates. status: 0 ok,
 !> -1 bad arguments (sweep.f90: prepare_call), > 0 index of a particle outside the grid.
-subroutine force_sweep(cap, n, state, m, kind, face, aux, rates, nrec, record, flags, n_plates, ncols, plates, &
-                       xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, ldp, npack, packed, status)
+!> The blocks' widths nst and nax are the layout's nstate and naux (parameters.f90), which
+!> f2py takes from the arrays: a new aux field changes nothing here.
+subroutine force_sweep(cap, n, nst, nax, state, m, kind, face, aux, rates, nrec, record, flags, n_plates, ncols, &
+                       plates, xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, ldp, npack, &
+                       packed, status)
   use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
   use weirsph_parameters, only: physics
-  use weirsph_thin_plates, only: plate_set
-  use weirsph_cell_list, only: cell_grid
+  use weirsph_store, only: particle_store, sweep_work
+  use weirsph_neighbour_walk, only: neighbour_search
   use weirsph_sweep, only: prepare_call, sweep => force_sweep
   implicit none
-  integer(c_int32_t), intent(in) :: cap, n, nrec, flags, n_plates, ncols, ncx, ncz, ncell1, ldp, npack
-  real(c_double), intent(inout) :: state(cap, 5), aux(5, cap), rates(cap, 5)
-  real(c_double), intent(in) :: m(cap), record(nrec), plates(4, ncols), xmin, zmin, cell_size
-  integer(c_int32_t), intent(in) :: kind(cap), face(cap)
-  integer(c_int32_t), intent(inout) :: cell_of(cap), cell_start(ncell1), order(cap)
-  real(c_double), intent(inout) :: packed(ldp, npack)
+  integer(c_int32_t), intent(in) :: cap, n, nst, nax, nrec, flags, n_plates, ncols, ncx, ncz, ncell1, ldp, npack
+  real(c_double), intent(inout), target :: state(cap, nst), aux(nax, cap), rates(cap, nst), packed(ldp, npack)
+  real(c_double), intent(in), target :: m(cap)
+  integer(c_int32_t), intent(in), target :: kind(cap), face(cap)
+  integer(c_int32_t), intent(inout), target :: cell_of(cap), cell_start(ncell1), order(cap)
+  real(c_double), intent(in) :: record(nrec), plates(4, ncols), xmin, zmin, cell_size
   integer(c_int32_t), intent(out) :: status
+  type(particle_store) :: store
   type(physics) :: prm
-  type(plate_set) :: plate_geom
-  type(cell_grid) :: grid
-  call prepare_call(cap, n, nrec, record, flags, n_plates, ncols, plates, ncell1, xmin, zmin, cell_size, ncx, ncz, &
-                    ldp, npack, prm, plate_geom, grid, status)
+  type(neighbour_search) :: search
+  type(sweep_work) :: work
+  call prepare_call(cap, n, nst, nax, state, m, kind, face, aux, rates, nrec, record, flags, n_plates, ncols, plates, &
+                    ncell1, xmin, zmin, cell_size, ncx, ncz, cell_of, cell_start, order, ldp, npack, packed, &
+                    store, prm, search, work, status)
   if (status /= 0) return
-  call sweep(cap, n, state, m, kind, face, aux, rates, prm, plate_geom, grid, cell_of, cell_start, order, &
-             ldp, packed, status)
+  call sweep(store, prm, search, work, status)
 end subroutine force_sweep
 
-!> One RK4 step (time_stages.f90). Returns dt taken, status (0 ok, 1 a particle left the
-!> grid, 2 a non-finite rate, -1 bad arguments as force_sweep) and the offending particle
-!> (1-based).
-subroutine rk4_step(cap, n, state, m, kind, face, aux, rates, y0, acc, nrec, record, flags, n_plates, ncols, plates, &
-                    xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, ldp, npack, packed, &
-                    courant, dt_max, dt, status, bad)
+!> One time step of the integrator `scheme` (time_stages.f90: step_scheme_rk4 = 1, four
+!> force sweeps; step_scheme_symplectic = 2, two sweeps, which leaves acc untouched). Returns
+!> dt taken, status (0 ok, 1 a particle left the grid, 2 a non-finite rate, -1 bad
+!> arguments as force_sweep, or an unknown scheme) and the offending particle (1-based).
+subroutine time_step(scheme, cap, n, nst, nax, state, m, kind, face, aux, rates, y0, acc, nrec, record, flags, &
+                     n_plates, ncols, plates, xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, &
+                     ldp, npack, packed, courant, dt_max, dt, status, bad)
   use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
   use weirsph_parameters, only: physics
-  use weirsph_thin_plates, only: plate_set
-  use weirsph_cell_list, only: cell_grid
+  use weirsph_store, only: particle_store, sweep_work
+  use weirsph_neighbour_walk, only: neighbour_search
   use weirsph_sweep, only: prepare_call
-  use weirsph_time_stages, only: step => rk4_step
+  use weirsph_time_stages, only: rk4_step, symplectic_step, step_scheme_rk4, step_scheme_symplectic
   implicit none
-  integer(c_int32_t), intent(in) :: cap, n, nrec, flags, n_plates, ncols, ncx, ncz, ncell1, ldp, npack
-  real(c_double), intent(inout) :: state(cap, 5), aux(5, cap), rates(cap, 5), y0(cap, 5), acc(cap, 5)
-  real(c_double), intent(in) :: m(cap), record(nrec), plates(4, ncols), xmin, zmin, cell_size
-  integer(c_int32_t), intent(in) :: kind(cap), face(cap)
-  integer(c_int32_t), intent(inout) :: cell_of(cap), cell_start(ncell1), order(cap)
-  real(c_double), intent(inout) :: packed(ldp, npack)
+  integer(c_int32_t), intent(in) :: scheme, cap, n, nst, nax, nrec, flags, n_plates, ncols, ncx, ncz, ncell1, ldp, npack
+  real(c_double), intent(inout), target :: state(cap, nst), aux(nax, cap), rates(cap, nst), packed(ldp, npack)
+  real(c_double), intent(inout), target :: y0(cap, nst), acc(cap, nst)
+  real(c_double), intent(in), target :: m(cap)
+  integer(c_int32_t), intent(in), target :: kind(cap), face(cap)
+  integer(c_int32_t), intent(inout), target :: cell_of(cap), cell_start(ncell1), order(cap)
+  real(c_double), intent(in) :: record(nrec), plates(4, ncols), xmin, zmin, cell_size
   real(c_double), intent(in) :: courant, dt_max
   real(c_double), intent(out) :: dt
   integer(c_int32_t), intent(out) :: status, bad
+  type(particle_store) :: store
   type(physics) :: prm
-  type(plate_set) :: plate_geom
-  type(cell_grid) :: grid
+  type(neighbour_search) :: search
+  type(sweep_work) :: work
   dt = 0.0_c_double
   bad = 0
-  call prepare_call(cap, n, nrec, record, flags, n_plates, ncols, plates, ncell1, xmin, zmin, cell_size, ncx, ncz, &
-                    ldp, npack, prm, plate_geom, grid, status)
+  call prepare_call(cap, n, nst, nax, state, m, kind, face, aux, rates, nrec, record, flags, n_plates, ncols, plates, &
+                    ncell1, xmin, zmin, cell_size, ncx, ncz, cell_of, cell_start, order, ldp, npack, packed, &
+                    store, prm, search, work, status)
   if (status /= 0) return
-  call step(cap, n, state, m, kind, face, aux, rates, y0, acc, prm, plate_geom, grid, cell_of, cell_start, order, &
-            ldp, packed, courant, dt_max, dt, status, bad)
-end subroutine rk4_step
-
-!> One step of the second-order symplectic scheme (time_stages.f90), two force sweeps.
-!> Returns dt taken, status and the offending particle as rk4_step; y0 is its work array.
-subroutine symplectic_step(cap, n, state, m, kind, face, aux, rates, y0, nrec, record, flags, n_plates, ncols, plates, &
-                           xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, ldp, npack, packed, &
-                           courant, dt_max, dt, status, bad)
-  use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
-  use weirsph_parameters, only: physics
-  use weirsph_thin_plates, only: plate_set
-  use weirsph_cell_list, only: cell_grid
-  use weirsph_sweep, only: prepare_call
-  use weirsph_time_stages, only: step => symplectic_step
-  implicit none
-  integer(c_int32_t), intent(in) :: cap, n, nrec, flags, n_plates, ncols, ncx, ncz, ncell1, ldp, npack
-  real(c_double), intent(inout) :: state(cap, 5), aux(5, cap), rates(cap, 5), y0(cap, 5)
-  real(c_double), intent(in) :: m(cap), record(nrec), plates(4, ncols), xmin, zmin, cell_size
-  integer(c_int32_t), intent(in) :: kind(cap), face(cap)
-  integer(c_int32_t), intent(inout) :: cell_of(cap), cell_start(ncell1), order(cap)
-  real(c_double), intent(inout) :: packed(ldp, npack)
-  real(c_double), intent(in) :: courant, dt_max
-  real(c_double), intent(out) :: dt
-  integer(c_int32_t), intent(out) :: status, bad
-  type(physics) :: prm
-  type(plate_set) :: plate_geom
-  type(cell_grid) :: grid
-  dt = 0.0_c_double
-  bad = 0
-  call prepare_call(cap, n, nrec, record, flags, n_plates, ncols, plates, ncell1, xmin, zmin, cell_size, ncx, ncz, &
-                    ldp, npack, prm, plate_geom, grid, status)
-  if (status /= 0) return
-  call step(cap, n, state, m, kind, face, aux, rates, y0, prm, plate_geom, grid, cell_of, cell_start, order, &
-            ldp, packed, courant, dt_max, dt, status, bad)
-end subroutine symplectic_step
+  work%y0 => y0
+  work%acc => acc
+  select case (scheme)
+  case (step_scheme_rk4)
+    call rk4_step(store, prm, search, work, courant, dt_max, dt, status, bad)
+  case (step_scheme_symplectic)
+    call symplectic_step(store, prm, search, work, courant, dt_max, dt, status, bad)
+  case default
+    status = -1
+  end select
+end subroutine time_step
 
 !> Particle kind codes, for Python to check its own copy against.
 subroutine particle_kind_codes(codes)
@@ -250,56 +243,48 @@ end subroutine particle_kind_codes
 !> of d, kernel.f90): sizes = n_par (record entries), n_flags (flag bits), nstate (state
 !> columns), naux (aux fields), max_thin_plates, name_len (width of one name in core_names),
 !> lanes and n_packed (the neighbour blocks' rows past the last particle and columns of the
-!> work array `packed`, neighbour_blocks.f90).
+!> work array `packed`, neighbour_blocks.f90), n_schemes (the integrators of time_step,
+!> time_stages.f90).
 subroutine core_sizes(sizes, kappa)
   use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
   use weirsph_parameters, only: n_par, n_flags, nstate, naux, max_thin_plates, name_len
   use weirsph_kernel, only: kernel_kappa => kappa
   use weirsph_neighbour_blocks, only: lanes, n_packed
+  use weirsph_time_stages, only: n_schemes
   implicit none
-  integer(c_int32_t), intent(inout) :: sizes(8)
+  integer(c_int32_t), intent(inout) :: sizes(9)
   real(c_double), intent(out) :: kappa
-  sizes = [n_par, n_flags, nstate, naux, max_thin_plates, name_len, lanes, n_packed]
+  sizes = [n_par, n_flags, nstate, naux, max_thin_plates, name_len, lanes, n_packed, n_schemes]
   kappa = kernel_kappa
 end subroutine core_sizes
 
-!> The names of the layout (parameters.f90), name_len characters each, one after the
-!> other: the n_par record entries by index, the n_flags flag bits by bit, the nstate
-!> state columns, the naux aux fields; owners(k) = the flag bit of the term that reads
-!> record entry k (-1: every sweep does). npar must be n_par (core_sizes); else names
-!> stays blank.
+!> The names of the layout, name_len characters each, one after the other: the n_par record
+!> entries by index, the n_flags flag bits by bit, the nstate state columns, the naux aux
+!> fields (parameters.f90), the n_schemes integrators by code (time_stages.f90);
+!> owners(k) = the flag bit of the term that reads record entry k (-1: every sweep does).
+!> npar must be n_par (core_sizes); else names stays blank.
 subroutine core_names(npar, owners, names)
   use, intrinsic :: iso_c_binding, only: c_int32_t
   use weirsph_parameters, only: n_par, n_flags, nstate, naux, name_len, &
                                 record_layout, flag_layout, state_layout, aux_layout
+  use weirsph_time_stages, only: n_schemes, scheme_layout
   implicit none
   integer(c_int32_t), intent(in) :: npar
   integer(c_int32_t), intent(inout) :: owners(npar)
   character(len=4096), intent(out) :: names
-  character(len=name_len) :: rec(n_par), flg(n_flags), st(nstate), ax(naux)
-  integer :: own(n_par), k, at
+  character(len=name_len) :: rec(n_par), flg(n_flags), st(nstate), ax(naux), sch(n_schemes)
+  character(len=name_len) :: all(n_par + n_flags + nstate + naux + n_schemes)
+  integer :: own(n_par), k
   names = ""
-  if (npar /= n_par .or. (n_par + n_flags + nstate + naux)*name_len > len(names)) return
+  if (npar /= n_par .or. size(all)*name_len > len(names)) return
   call record_layout(rec, own)
   call flag_layout(flg)
   call state_layout(st)
   call aux_layout(ax)
+  call scheme_layout(sch)
   owners = own
-  at = 0
-  do k = 1, n_par
-    names(at + 1:at + name_len) = rec(k)
-    at = at + name_len
-  end do
-  do k = 1, n_flags
-    names(at + 1:at + name_len) = flg(k)
-    at = at + name_len
-  end do
-  do k = 1, nstate
-    names(at + 1:at + name_len) = st(k)
-    at = at + name_len
-  end do
-  do k = 1, naux
-    names(at + 1:at + name_len) = ax(k)
-    at = at + name_len
+  all = [rec, flg, st, ax, sch]
+  do k = 1, size(all)
+    names((k - 1)*name_len + 1:k*name_len) = all(k)
   end do
 end subroutine core_names

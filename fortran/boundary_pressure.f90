@@ -27,12 +27,13 @@ module weirsph_boundary_pressure
   use weirsph_kinds, only: dp, ik
   use weirsph_parameters, only: physics, flag_on, flag_inflow_pressure, flag_laminar_viscosity, flag_wall_suction, &
                                 par_dx, par_rho0, par_c0, par_gx, par_gz, &
-                                ix, iz, iu, iw, irho, ip, ivol, naux
-  use weirsph_particle_kinds, only: is_wall, is_fluid_source, kind_inflow
+                                ix, iz, iu, iw, irho, ip, ivol
+  use weirsph_particle_kinds, only: is_wall, kind_inflow
   use weirsph_kernel, only: support_radius2, kernel_norm, kernel_tail, gauss_exp
   use weirsph_eos, only: tait_density, set_aux
-  use weirsph_cell_list, only: cell_grid, candidate_ranges, walk_rows
-  use weirsph_thin_plates, only: plate_set, plate_near, pair_visible
+  use weirsph_store, only: particle_store
+  use weirsph_neighbour_walk, only: neighbour_search, walk_cursor, neighbour_list, start_walk, next_neighbours, &
+                                    fluid_sources
   implicit none
   private
   public :: boundary_pressure
@@ -41,16 +42,10 @@ contains
 
   !> Pressure, density and aux fields of every dummy wall and (flag inflow_pressure) every
   !> inflow particle, from the fluid's pressure in aux (fluid_eos first).
-  subroutine boundary_pressure(cap, n, state, m, kind, face, aux, prm, plates, grid, cell_of, cell_start, order)
-    integer(ik), intent(in) :: cap, n
-    real(dp), intent(inout) :: state(cap, *)
-    real(dp), intent(in) :: m(*)
-    integer(ik), intent(in) :: kind(*), face(*)
-    real(dp), intent(inout) :: aux(naux, *)
+  subroutine boundary_pressure(store, prm, search)
+    type(particle_store), intent(in) :: store
     type(physics), intent(in) :: prm
-    type(plate_set), intent(in) :: plates
-    type(cell_grid), intent(in) :: grid
-    integer(ik), intent(in) :: cell_of(*), cell_start(*), order(*)
+    type(neighbour_search), intent(in) :: search
     integer(ik) :: i
     real(dp) :: pb, rhob, vol, ub, wb
     logical :: found, inflow, buffer, no_slip, suction
@@ -64,55 +59,53 @@ contains
     ! each iteration writes only its own row and reads only source rows: no race; dynamic
     ! chunks, as the dummies sit together at the end of the store or between the fluid
     !$omp parallel do schedule(dynamic, 256) default(none) &
-    !$omp shared(cap, n, state, m, kind, face, aux, prm, plates, grid, cell_of, cell_start, order, inflow, no_slip, suction) &
+    !$omp shared(store, prm, search, inflow, no_slip, suction) &
     !$omp private(i, pb, rhob, vol, found, buffer, ub, wb)
-    do i = 1, n
-      if (is_wall(kind(i))) then
+    do i = 1, store%n
+      if (is_wall(store%kind(i))) then
         buffer = .false.
-      else if (inflow .and. kind(i) == kind_inflow) then
+      else if (inflow .and. store%kind(i) == kind_inflow) then
         buffer = .true.
       else
         cycle
       end if
-      call hydrostatic_extrapolation(i, cap, state, kind, face, aux, prm, plates, grid, cell_of, cell_start, order, &
-                                     buffer, no_slip .and. .not. buffer, pb, ub, wb, found)
+      call hydrostatic_extrapolation(i, store, prm, search, buffer, no_slip .and. .not. buffer, pb, ub, wb, found)
       if (buffer .and. .not. found) cycle
       if (buffer .or. .not. suction) pb = max(0.0_dp, pb)
       rhob = tait_density(pb, prm%v(par_rho0), prm%v(par_c0))
-      state(i, irho) = rhob
+      store%state(i, irho) = rhob
       if (buffer) then
-        vol = m(i)/rhob
+        vol = store%m(i)/rhob
       else
-        state(i, iu) = 0.0_dp
-        state(i, iw) = 0.0_dp
+        store%state(i, iu) = 0.0_dp
+        store%state(i, iw) = 0.0_dp
         if (no_slip) then
-          state(i, iu) = -ub
-          state(i, iw) = -wb
+          store%state(i, iu) = -ub
+          store%state(i, iw) = -wb
         end if
         vol = prm%v(par_dx)*prm%v(par_dx)
       end if
-      call set_aux(aux(:, i), prm, pb, rhob, vol, state(i, ix), state(i, iz))
+      call set_aux(store%aux(:, i), prm, pb, rhob, vol, store%state(i, ix), store%state(i, iz))
     end do
     !$omp end parallel do
   end subroutine boundary_pressure
 
   !> Extrapolated pressure p of particle b (weights times V_f if by_volume) and, if
   !> velocity, the Shepard mean (u, w) of the sources' velocities (else zero); found =
-  !> .false. (p = u = w = 0) if no source is in reach. The neighbour walk of cell_list.f90.
-  pure subroutine hydrostatic_extrapolation(b, cap, state, kind, face, aux, prm, plates, grid, cell_of, cell_start, &
-                                            order, by_volume, velocity, p, u, w, found)
-    integer(ik), intent(in) :: b, cap
-    real(dp), intent(in) :: state(cap, *), aux(naux, *)
-    integer(ik), intent(in) :: kind(*), face(*), cell_of(*), cell_start(*), order(*)
+  !> .false. (p = u = w = 0) if no source is in reach. The sources are the fluid sources of
+  !> b's neighbour walk (neighbour_walk.f90), each seeing b from its own side of a plate.
+  pure subroutine hydrostatic_extrapolation(b, store, prm, search, by_volume, velocity, p, u, w, found)
+    integer(ik), intent(in) :: b
+    type(particle_store), intent(in) :: store
     type(physics), intent(in) :: prm
-    type(plate_set), intent(in) :: plates
-    type(cell_grid), intent(in) :: grid
+    type(neighbour_search), intent(in) :: search
     logical, intent(in) :: by_volume, velocity
     real(dp), intent(out) :: p, u, w
     logical, intent(out) :: found
-    integer(ik) :: j, k, r, kfirst(walk_rows), klast(walk_rows)
-    real(dp) :: xb, zb, xbj, zbj, r2, wbj, sw, swp, swu, sww, phi, inv_d2, r2max, dx, gx, gz
-    logical :: near
+    integer(ik) :: j, m
+    real(dp) :: wbj, sw, swp, swu, sww, phi, inv_d2, r2max, dx, gx, gz
+    type(walk_cursor) :: walk
+    type(neighbour_list) :: list
 
     dx = prm%v(par_dx)
     gx = prm%v(par_gx)
@@ -120,34 +113,24 @@ contains
     phi = kernel_norm(dx)
     inv_d2 = 1.0_dp/(dx*dx)
     r2max = support_radius2(dx)
-    xb = state(b, ix)
-    zb = state(b, iz)
-    ! only a boundary particle near a thin plate can have a source hidden behind it
-    near = plates%n_plates > 0
-    if (near) near = plate_near(plates, xb, zb)
     sw = 0.0_dp
     swp = 0.0_dp
     swu = 0.0_dp
     sww = 0.0_dp
-    call candidate_ranges(cell_of(b), grid, cell_start, kfirst, klast)
-    do r = 1, walk_rows
-      do k = kfirst(r), klast(r)
-        j = order(k)
-        if (.not. is_fluid_source(kind(j))) cycle
-        xbj = xb - state(j, ix)
-        zbj = zb - state(j, iz)
-        r2 = xbj*xbj + zbj*zbj
-        if (r2 >= r2max) cycle
-        if (near) then
-          if (.not. pair_visible(plates, state(j, ix), state(j, iz), xb, zb, face(b))) cycle
-        end if
-        wbj = phi*(gauss_exp(r2*inv_d2) - kernel_tail)
-        if (by_volume) wbj = wbj*aux(ivol, j)
+    call start_walk(search, b, store%state(b, ix), store%state(b, iz), walk)
+    do
+      call next_neighbours(search, walk, fluid_sources, r2max, store%state(:, ix), store%state(:, iz), &
+                           store%kind, store%face, list)
+      if (list%n == 0) exit
+      do m = 1, list%n
+        j = list%j(m)
+        wbj = phi*(gauss_exp(list%r2(m)*inv_d2) - kernel_tail)
+        if (by_volume) wbj = wbj*store%aux(ivol, j)
         sw = sw + wbj
-        swp = swp + (aux(ip, j) + state(j, irho)*(gx*xbj + gz*zbj))*wbj
+        swp = swp + (store%aux(ip, j) + store%state(j, irho)*(gx*list%xij(m) + gz*list%zij(m)))*wbj
         if (velocity) then
-          swu = swu + state(j, iu)*wbj
-          sww = sww + state(j, iw)*wbj
+          swu = swu + store%state(j, iu)*wbj
+          sww = sww + store%state(j, iw)*wbj
         end if
       end do
     end do

@@ -10,22 +10,13 @@
 !> Cells are numbered row by row, c = cz*ncx + cx + 1, so the five cells cx-2..cx+2 of
 !> one row are contiguous in `order` and a particle's candidates are five index ranges.
 !>
-!> The neighbour walk, the one pattern every pair loop of the core follows (the fluid rates
-!> and the boundary pressures of sweep.f90, neighbours_of below):
-!>
-!>     call candidate_ranges(cell_of(i), grid, cell_start, kfirst, klast)
-!>     do r = 1, walk_rows
-!>       do k = kfirst(r), klast(r)
-!>         j = order(k)
-!>         ... (the caller's distance test and pair terms)
-!>
-!> so the rows are visited in the same order (from below to above) and the pairs in the
-!> order of the cell list everywhere.
+!> The walk of every pair sum over these cells (the candidate ranges, the support test, the
+!> thin plates' visibility) is neighbour_walk.f90.
 module weirsph_cell_list
   use weirsph_kinds, only: dp, ik
   implicit none
   private
-  public :: cell_grid, make_grid, build_cell_list, grid_and_cell_list, candidate_ranges, neighbours_of
+  public :: cell_grid, make_grid, build_cell_list, grid_and_cell_list, candidate_ranges
   public :: walk_reach, walk_rows
 
   !> cells a walk reaches on each side of a particle's own: enough for cells of side kappa d / 2
@@ -164,27 +155,4 @@ contains
     end do
   end subroutine candidate_ranges
 
-  !> The particles j /= i around particle i (the neighbour walk) with squared distance
-  !> below r2max: nfound of them, the first size(found) stored in found (in the order of
-  !> the cell list). A zero-size found only counts them.
-  pure subroutine neighbours_of(i, x, z, grid, cell_of, cell_start, order, r2max, found, nfound)
-    integer(ik), intent(in) :: i
-    real(dp), intent(in) :: x(*), z(*), r2max
-    type(cell_grid), intent(in) :: grid
-    integer(ik), intent(in) :: cell_of(*), cell_start(*), order(*)
-    integer(ik), intent(inout) :: found(:)
-    integer(ik), intent(out) :: nfound
-    integer(ik) :: j, k, r, kfirst(walk_rows), klast(walk_rows)
-    nfound = 0
-    call candidate_ranges(cell_of(i), grid, cell_start, kfirst, klast)
-    do r = 1, walk_rows
-      do k = kfirst(r), klast(r)
-        j = order(k)
-        if (j == i) cycle
-        if ((x(i) - x(j))**2 + (z(i) - z(j))**2 >= r2max) cycle
-        nfound = nfound + 1
-        if (nfound <= size(found)) found(nfound) = j
-      end do
-    end do
-  end subroutine neighbours_of
 end module weirsph_cell_list

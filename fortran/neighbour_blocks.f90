@@ -19,7 +19,7 @@ module weirsph_neighbour_blocks
   use weirsph_parameters, only: ix, iz, iu, iw, irho, ip, ic, ivol, ihrc2, iphi, naux
   use weirsph_particle_kinds, only: kind_wall_first
   use weirsph_kernel, only: gauss_exp
-  use weirsph_pair_terms, only: continuity_pair, pressure_pair
+  use weirsph_pair_terms, only: particle_values, pair_geometry, pair_constants, continuity_pair, pressure_pair
   implicit none
   private
   public :: lanes, lane_pos, n_packed, pk_x, pk_z, pk_wall_first, pack_neighbours, pair_block, lane_sum
@@ -65,43 +65,44 @@ contains
     packed(n + 1:n + lanes, pk_rho) = 1.0_dp
   end subroutine pack_neighbours
 
-  !> One block of fluid particle i: rows kb .. kb + lanes - 1 of packed, the first rvalid of
-  !> them its candidates. Each lane's continuity and pressure-gradient terms (pair_terms.f90,
-  !> METHOD §3) are added to its partial sums times 1 inside the support (r^2 < r2max) and
-  !> times 0 outside. Particle i itself needs no test: its x_ij = 0 and r = 0 make each of
-  !> its terms zero, as for any particle at distance 0. fac, inv_d2: the kernel's F = fac
-  !> gauss_exp(r^2 inv_d2); s2max = r2max inv_d2 bounds the table index of gauss_exp, read
-  !> in every lane. The caller passes `corrected` as a constant, so each copy of the block
-  !> has the hydrostatic correction in it or not (no switch in the vector loop).
-  pure subroutine pair_block(kb, rvalid, xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, phii, ldp, packed, fac, inv_d2, &
-                             r2max, s2max, corrected, adiv, adiff, afx, afz)
+  !> One block of fluid particle i (its values a): rows kb .. kb + lanes - 1 of packed, the
+  !> first rvalid of them its candidates. Each lane's continuity and pressure-gradient terms
+  !> (pair_terms.f90, METHOD §3) are added to its partial sums times 1 inside the support
+  !> (r^2 < c%r2max) and times 0 outside. Particle i itself needs no test: its x_ij = 0 and
+  !> r = 0 make each of its terms zero, as for any particle at distance 0. The kernel's
+  !> F = fac gauss_exp(r^2 inv_d2) is read with its table index bounded by s2max in every
+  !> lane. The caller passes `corrected` as a constant, so each copy of the block has the
+  !> hydrostatic correction in it or not (no switch in the vector loop).
+  pure subroutine pair_block(kb, rvalid, a, ldp, packed, c, corrected, adiv, adiff, afx, afz)
     integer(ik), intent(in) :: kb, ldp
-    real(dp), intent(in) :: rvalid, xi, zi, ui, wi, rhoi, pi, ci, vi2, ai, phii, packed(ldp, n_packed)
-    real(dp), intent(in) :: fac, inv_d2, r2max, s2max
+    real(dp), intent(in) :: rvalid, packed(ldp, n_packed)
+    type(particle_values), intent(in) :: a
+    type(pair_constants), intent(in) :: c
     logical, intent(in) :: corrected
     real(dp), intent(inout) :: adiv(lanes), adiff(lanes), afx(lanes), afz(lanes)
     integer(ik) :: k, l
-    real(dp) :: xij, zij, r2, rij, f, volj, rhoj, div, diff, fm, wt
-    !$omp simd private(k, xij, zij, r2, rij, f, volj, rhoj, div, diff, fm, wt)
+    type(particle_values) :: b
+    type(pair_geometry) :: g
+    real(dp) :: div, diff, fm, wt
+    !$omp simd private(k, b, g, div, diff, fm, wt)
     do l = 1, lanes
       k = kb + l - 1
-      xij = xi - packed(k, pk_x)
-      zij = zi - packed(k, pk_z)
-      r2 = xij*xij + zij*zij
+      g%xij = a%x - packed(k, pk_x)
+      g%zij = a%z - packed(k, pk_z)
+      g%r2 = g%xij*g%xij + g%zij*g%zij
       ! a weight, not a select of the terms: a select would leave their loads (gauss_exp's
       ! table among them) behind a branch, which the compiler cannot vectorise
-      wt = merge(1.0_dp, 0.0_dp, r2 < r2max .and. lane_pos(l) <= rvalid)
-      f = fac*gauss_exp(min(r2*inv_d2, s2max))
-      rij = sqrt(r2)
-      volj = packed(k, pk_vol)
-      rhoj = packed(k, pk_rho)
-      call continuity_pair(ui, wi, packed(k, pk_u), packed(k, pk_w), xij, zij, f, rij, volj, rhoi, rhoj, ci, &
-                           packed(k, pk_c), ai, packed(k, pk_hrc2), phii, packed(k, pk_phi), corrected, div, diff)
-      fm = pressure_pair(vi2, volj, pi, packed(k, pk_p), rhoi, rhoj, f)
+      wt = merge(1.0_dp, 0.0_dp, g%r2 < c%r2max .and. lane_pos(l) <= rvalid)
+      g%f = c%fac*gauss_exp(min(g%r2*c%inv_d2, c%s2max))
+      g%r = sqrt(g%r2)
+      b = particle_values(packed(k, pk_x), packed(k, pk_z), packed(k, pk_u), packed(k, pk_w), packed(k, pk_rho), &
+                          packed(k, pk_p), packed(k, pk_c), packed(k, pk_vol), packed(k, pk_hrc2), packed(k, pk_phi))
+      call continuity_pair(a, b, g, corrected, div, diff)
+      fm = pressure_pair(a, b, g)
       adiv(l) = adiv(l) + wt*div
       adiff(l) = adiff(l) + wt*diff
-      afx(l) = afx(l) + wt*(fm*xij)
-      afz(l) = afz(l) + wt*(fm*zij)
+      afx(l) = afx(l) + wt*(fm*g%xij)
+      afz(l) = afz(l) + wt*(fm*g%zij)
     end do
   end subroutine pair_block
 

@@ -1,7 +1,10 @@
 !> What passes between Python and the core, named once: the parameter record's indices, the
 !> flag word's bits, the store's column layout and the thin-plate limit. api.f90 exports all
-!> of it (core_sizes, core_names), python/weirsph/core.py builds its calls from that export by name, and
-!> tests/test_wrappers.py checks that Python's view agrees.
+!> of it (core_sizes, core_names), python/weirsph/core.py builds its calls from that export by
+!> name, python/weirsph/particles.py builds the store's blocks from it (their widths and
+!> column names), and tests/test_wrappers.py checks that Python's view agrees. A new aux
+!> field is its index and name here and its use; api.f90 takes the blocks' widths from the
+!> arrays (nstate, naux checked in sweep.f90: prepare_call).
 !>
 !> The record is a real(c_double) array of n_par entries, the flag word an integer whose bit
 !> b (btest(flags, b)) switches a term on. A new scalar parameter is one par_ index here
@@ -9,10 +12,10 @@
 !> flag_layout. Python then finds it by name; nothing else passes it along.
 !>
 !> Field layout of the arrays Python owns:
-!>   state(:, 1:5) = x, z, u, w, rho      rates(:, 1:5) = dx/dt, dz/dt, du/dt, dw/dt, drho/dt
-!>     (shape (cap, 5), a column per field: the stage updates stream whole columns)
-!>   aux(1:5, :)   = p, c, V = m/rho, rho/(2 c^2), phi = g . x
-!>     (shape (5, cap), a particle's values side by side: the pair loops gather them all
+!>   state(:, 1:nstate) = x, z, u, w, rho   rates(:, 1:nstate) = dx/dt, dz/dt, du/dt, dw/dt, drho/dt
+!>     (shape (cap, nstate), a column per field: the stage updates stream whole columns)
+!>   aux(1:naux, :)     = p, c, V = m/rho, rho/(2 c^2), phi = g . x
+!>     (shape (naux, cap), a particle's values side by side: the pair loops gather them all
 !>     for every neighbour j, from one or two cache lines instead of five). The last two
 !>     make the hydrostatic correction Pi_ij = (rho_i/(2c_i^2) + rho_j/(2c_j^2)) (phi_j - phi_i)
 !>     (METHOD §3; -g . x_ij = phi_j - phi_i) an add, a subtract and a multiply per pair.

@@ -12,19 +12,28 @@
 !> their own velocity and keep u, w and rho as the first sweep of the step left them.
 module weirsph_time_stages
   use weirsph_kinds, only: dp, ik
-  use weirsph_parameters, only: physics, flag_on, flag_laminar_viscosity, par_dx, par_c0, par_nu, nstate, ix, iz, iu, iw, irho, naux
+  use weirsph_parameters, only: physics, flag_on, flag_laminar_viscosity, par_dx, par_c0, par_nu, nstate, ix, iz, iu, iw, irho
   use weirsph_particle_kinds, only: kind_fluid, is_wall
-  use weirsph_cell_list, only: cell_grid
-  use weirsph_thin_plates, only: plate_set
+  use weirsph_store, only: particle_store, sweep_work
+  use weirsph_neighbour_walk, only: neighbour_search
   use weirsph_sweep, only: force_sweep
   implicit none
   private
-  public :: rk4_step, symplectic_step, stable_dt, stage_update
+  public :: rk4_step, symplectic_step, stable_dt, stage_update, scheme_layout
 
   !> status codes returned by rk4_step and symplectic_step
   integer(ik), parameter, public :: step_ok = 0, step_left_grid = 1, step_not_finite = 2
+  !> the integrators of a step call (api.f90: time_step), by code
+  integer(ik), parameter, public :: step_scheme_rk4 = 1, step_scheme_symplectic = 2, n_schemes = 2
 
 contains
+
+  !> Name of each integrator, by code (exported by api.f90: core_names).
+  pure subroutine scheme_layout(names)
+    character(len=*), intent(out) :: names(n_schemes)
+    names(step_scheme_rk4) = "rk4_step"
+    names(step_scheme_symplectic) = "symplectic_step"
+  end subroutine scheme_layout
 
   !> Largest stable dt for the current rates; bad = first fluid particle whose speed or
   !> acceleration is not finite (0 if none).
@@ -171,72 +180,56 @@ contains
   !> The start of every step: a force sweep at the state of the step's start and the
   !> stable dt from its rates. status = step_ok, or step_left_grid / step_not_finite with
   !> bad the particle (index) that caused it (dt = 0 then).
-  subroutine step_prologue(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, &
-                           ldp, packed, courant, dt_max, dt, status, bad)
-    integer(ik), intent(in) :: cap, n, ldp
-    real(dp), intent(inout) :: state(cap, *)
-    real(dp), intent(in) :: m(*)
-    integer(ik), intent(in) :: kind(*), face(*)
-    real(dp), intent(inout) :: aux(naux, *), rates(cap, *)
+  subroutine step_prologue(store, prm, search, work, courant, dt_max, dt, status, bad)
+    type(particle_store), intent(in) :: store
     type(physics), intent(in) :: prm
-    type(plate_set), intent(in) :: plates
-    type(cell_grid), intent(in) :: grid
-    integer(ik), intent(out) :: cell_of(*), cell_start(*), order(*)
-    real(dp), intent(inout) :: packed(ldp, *)
+    type(neighbour_search), intent(in) :: search
+    type(sweep_work), intent(in) :: work
     real(dp), intent(in) :: courant, dt_max
     real(dp), intent(out) :: dt
     integer(ik), intent(out) :: status, bad
 
     dt = 0.0_dp
     bad = 0
-    call force_sweep(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, &
-                     ldp, packed, status)
+    call force_sweep(store, prm, search, work, status)
     if (status /= 0) then
       bad = status
       status = step_left_grid
       return
     end if
-    call stable_dt(cap, n, state, kind, rates, prm, courant, dt_max, dt, bad)
+    call stable_dt(store%cap, store%n, store%state, store%kind, store%rates, prm, courant, dt_max, dt, bad)
     status = step_ok
     if (bad /= 0) status = step_not_finite
   end subroutine step_prologue
 
-  !> One RK4 step. On status /= 0 the state is left at the start of the step's failing
-  !> stage and bad names the particle (index) that caused it.
-  subroutine rk4_step(cap, n, state, m, kind, face, aux, rates, y0, acc, prm, plates, grid, cell_of, cell_start, order, &
-                      ldp, packed, courant, dt_max, dt, status, bad)
-    integer(ik), intent(in) :: cap, n, ldp
-    real(dp), intent(inout) :: state(cap, *)
-    real(dp), intent(in) :: m(*)
-    integer(ik), intent(in) :: kind(*), face(*)
-    real(dp), intent(inout) :: aux(naux, *), rates(cap, *), y0(cap, *), acc(cap, *)
+  !> One RK4 step (work%y0, work%acc its work arrays). On status /= 0 the state is left at
+  !> the start of the step's failing stage and bad names the particle (index) that caused it.
+  subroutine rk4_step(store, prm, search, work, courant, dt_max, dt, status, bad)
+    type(particle_store), intent(in) :: store
     type(physics), intent(in) :: prm
-    type(plate_set), intent(in) :: plates
-    type(cell_grid), intent(in) :: grid
-    integer(ik), intent(out) :: cell_of(*), cell_start(*), order(*)
-    real(dp), intent(inout) :: packed(ldp, *)
+    type(neighbour_search), intent(in) :: search
+    type(sweep_work), intent(in) :: work
     real(dp), intent(in) :: courant, dt_max
     real(dp), intent(out) :: dt
     integer(ik), intent(out) :: status, bad
+    integer(ik) :: cap, n
 
-    call step_prologue(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, &
-                       ldp, packed, courant, dt_max, dt, status, bad)
+    call step_prologue(store, prm, search, work, courant, dt_max, dt, status, bad)
     if (status /= step_ok) return
+    cap = store%cap
+    n = store%n
     ! the stage loops are fused where they touch the same rows (fewer thread barriers),
     ! each doing the same arithmetic as the separate loops would
-    call rk4_begin(cap, n, kind, state, rates, 0.5_dp*dt, y0, acc)
-    call force_sweep(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, &
-                     ldp, packed, status)
+    call rk4_begin(cap, n, store%kind, store%state, store%rates, 0.5_dp*dt, work%y0, work%acc)
+    call force_sweep(store, prm, search, work, status)
     if (status /= 0) go to 900
-    call rk4_stage(cap, n, kind, y0, rates, 2.0_dp, 0.5_dp*dt, acc, state)
-    call force_sweep(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, &
-                     ldp, packed, status)
+    call rk4_stage(cap, n, store%kind, work%y0, store%rates, 2.0_dp, 0.5_dp*dt, work%acc, store%state)
+    call force_sweep(store, prm, search, work, status)
     if (status /= 0) go to 900
-    call rk4_stage(cap, n, kind, y0, rates, 2.0_dp, dt, acc, state)
-    call force_sweep(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, &
-                     ldp, packed, status)
+    call rk4_stage(cap, n, store%kind, work%y0, store%rates, 2.0_dp, dt, work%acc, store%state)
+    call force_sweep(store, prm, search, work, status)
     if (status /= 0) go to 900
-    call rk4_finish(cap, n, kind, y0, rates, dt/6.0_dp, acc, state)
+    call rk4_finish(cap, n, store%kind, work%y0, store%rates, dt/6.0_dp, work%acc, store%state)
     return
 
 900 bad = status
@@ -286,35 +279,27 @@ contains
   !> self-contained (no rates carried between calls, which particle insertion and deletion
   !> between steps would invalidate). On status /= 0 the state is left at the start of the
   !> step's failing stage and bad names the particle (index) that caused it, as rk4_step.
-  subroutine symplectic_step(cap, n, state, m, kind, face, aux, rates, y0, prm, plates, grid, cell_of, cell_start, &
-                             order, ldp, packed, courant, dt_max, dt, status, bad)
-    integer(ik), intent(in) :: cap, n, ldp
-    real(dp), intent(inout) :: state(cap, *)
-    real(dp), intent(in) :: m(*)
-    integer(ik), intent(in) :: kind(*), face(*)
-    real(dp), intent(inout) :: aux(naux, *), rates(cap, *), y0(cap, *)
+  !> work%y0 is its work array.
+  subroutine symplectic_step(store, prm, search, work, courant, dt_max, dt, status, bad)
+    type(particle_store), intent(in) :: store
     type(physics), intent(in) :: prm
-    type(plate_set), intent(in) :: plates
-    type(cell_grid), intent(in) :: grid
-    integer(ik), intent(out) :: cell_of(*), cell_start(*), order(*)
-    real(dp), intent(inout) :: packed(ldp, *)
+    type(neighbour_search), intent(in) :: search
+    type(sweep_work), intent(in) :: work
     real(dp), intent(in) :: courant, dt_max
     real(dp), intent(out) :: dt
     integer(ik), intent(out) :: status, bad
 
-    call step_prologue(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, &
-                       ldp, packed, courant, dt_max, dt, status, bad)
+    call step_prologue(store, prm, search, work, courant, dt_max, dt, status, bad)
     if (status /= step_ok) return
-    call copy_rows(cap, n, state, y0)
+    call copy_rows(store%cap, store%n, store%state, work%y0)
 
-    call stage_update(cap, n, kind, y0, rates, 0.5_dp*dt, state)
-    call force_sweep(cap, n, state, m, kind, face, aux, rates, prm, plates, grid, cell_of, cell_start, order, &
-                     ldp, packed, status)
+    call stage_update(store%cap, store%n, store%kind, work%y0, store%rates, 0.5_dp*dt, store%state)
+    call force_sweep(store, prm, search, work, status)
     if (status /= 0) then
       bad = status
       status = step_left_grid
       return
     end if
-    call symplectic_corrector(cap, n, kind, y0, rates, dt, state)
+    call symplectic_corrector(store%cap, store%n, store%kind, work%y0, store%rates, dt, store%state)
   end subroutine symplectic_step
 end module weirsph_time_stages

@@ -64,6 +64,11 @@ CASES = {
     "sloped_tank": ("sloped_tank", {"resolution": 20}, 200),
     "ogee_spillway": ("ogee_spillway", {"resolution": 10}, 200),
     "bevelled_weir": ("bevelled_weir", {"resolution": 20}, 200),
+    # the terms no built-in scene runs: the laminar viscosity (its own neighbour walk and the
+    # walls' no-slip velocity), with thin plates hiding neighbours, and the walls' suction
+    "tank_viscous": ("hydrostatic_tank", {"resolution": 20, "nu": 1e-3}, 100),
+    "weir_gate_viscous": ("weir_gate", {"resolution": 20, "nu": 1e-4}, 100),
+    "ogee_suction": ("ogee_spillway", {"resolution": 10, "wall_suction": True}, 100),
 }
 
 #: sha256 (first 16 hex digits) of each case's state, recorded with commit 82190be's code;
@@ -103,7 +108,10 @@ CASES = {
 #: 1.5 m (46.15 and 57.69 dx at H/dx = 20) and the weir_gate's plates at x = 0.2 m (13.3 dx)
 #: now stand on lattice lines, where the scene draws them, so every particle of these two
 #: scenes moved by the origin's shift; every other digest is unchanged, bit for bit (their
-#: structures lay on lattice lines from (0, 0), or their dummies follow the outline)
+#: structures lay on lattice lines from (0, 0), or their dummies follow the outline);
+#: tank_viscous, weir_gate_viscous and ogee_suction added when every pair sum came to go
+#: through one neighbour walk (fortran/neighbour_walk.f90), recorded with the code before it
+#: (c15d5f2) and the same after it, as every other digest
 DIGESTS = {
     "bevelled_weir": "0af377d2176bf57d",
     "broad_crested_weir": "3d001109264a5d15",
@@ -122,6 +130,9 @@ DIGESTS = {
     "sluice_gate": "0b24afa87ad0d8e1",
     "tank_with_step": "a8ec1c33bab4fffc",
     "weir_gate": "d3d6c240e1360163",
+    "tank_viscous": "2c0c1082e521ad1e",
+    "weir_gate_viscous": "789082e5d6ced7a5",
+    "ogee_suction": "0097ac5ac0353a10",
 }
 
 #: the committed moments of each case's state (python tests/test_regression.py --moments)

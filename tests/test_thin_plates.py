@@ -107,6 +107,44 @@ def test_sweep_matches_reference_across_a_thin_plate(layers, correction):
     assert np.max(np.abs(blind["rates"][fl, 3] - expected["rates"][fl, 3])) > 10.0
 
 
+def test_sweep_matches_reference_with_more_neighbours_than_one_list():
+    """Water five times as dense as the lattice beside and over a thin plate: a particle has
+    more visible neighbours than one list of the neighbour walk holds (64,
+    fortran/neighbour_walk.f90: list_len), so every walk near the plate (the fluid's sums
+    and the face dummies' extrapolation) resumes where its list filled; the sums must still
+    be the brute-force NumPy reference's."""
+    c = compile_scene(divided_tank(2, crest=0.2, over=True))
+    s = c.store.copy()
+    rng = np.random.default_rng(7)
+    fl = np.flatnonzero(s.kinds == FLUID)
+    x, z = s.state[fl, 0], s.state[fl, 1]
+    keep = np.abs(x - 0.3) > 0.6 * DX  # no other particle inside the plate's columns
+    for _ in range(4):
+        s.add(x[keep] + rng.uniform(-0.3, 0.3, keep.sum()) * DX, z[keep] + rng.uniform(-0.3, 0.3, keep.sum()) * DX,
+              0.0, 0.0, s.state[fl[keep], 4], s.m[fl[keep]], FLUID)
+    fl = np.flatnonzero(s.kinds == FLUID)
+    s.state[fl, 2] = rng.uniform(-0.5, 0.5, fl.size)
+    s.state[fl, 3] = rng.uniform(-0.5, 0.5, fl.size)
+    phys = physics_of(c)
+    n = s.n
+    pi, pj = ref.brute_pairs(s.state[:n, 0], s.state[:n, 1], ref.KAPPA * DX)
+    near = np.abs(s.state[:n, 0] - 0.3) < 3 * DX
+    water = s.kinds == FLUID
+    counts = np.bincount(pi, minlength=n)  # every partner of a fluid particle
+    sources = np.bincount(pi[water[pj]], minlength=n)  # the fluid partners of a dummy
+    assert counts[near & water].max() > 2 * 64 and sources[near & ~water].max() > 64
+    args = [s.state[:n, k].copy() for k in range(5)] + [s.m[:n].copy(), s.kind[:n].copy()]
+    expected = ref.force_sweep(*args, face=s.face[:n].copy(), **phys.ref_kwargs())
+    status, _ = sweep(s, phys)
+    assert status == 0
+    for k, name in enumerate(("dx/dt", "dz/dt", "du/dt", "dw/dt", "drho/dt")):
+        e = expected["rates"][:, k]
+        err = np.max(np.abs(s.rates[:n, k] - e)) / math.sqrt(np.mean(e**2))
+        assert err <= 1e-10, f"{name}: {err:.3e}"
+    walls = np.isin(s.kinds, (WALL, WALL_FIRST))
+    assert np.max(np.abs(s.aux[:n, 0][walls] - expected["p"][walls])) <= 1e-10 * np.max(expected["p"][walls])
+
+
 @pytest.mark.parametrize("layers", [1, 2, 3])
 def test_divided_tank_stays_at_rest(layers):
     """0.3 m of water against 0.1 m across a thin plate for t = 1 s (t* = 5.7): no particle

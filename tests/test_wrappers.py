@@ -32,7 +32,7 @@ def routines():
 def test_all_routines_found():
     assert set(routines()) >= {
         "kernel_values", "gaussian_exp", "eos_pressure", "eos_density", "omp_threads", "neighbour_pairs", "neighbour_counts",
-        "force_sweep", "rk4_step", "symplectic_step", "particle_kind_codes", "core_sizes", "core_names", "cell_list",
+        "force_sweep", "time_step", "particle_kind_codes", "core_sizes", "core_names", "cell_list",
     }
 
 
@@ -92,7 +92,7 @@ def test_force_sweep_store_arrays_not_copied(capfd, scene):
     assert np.any(store.rates[: store.n, 4] != 0.0) and np.any(store.aux[: store.n, 0] != 0.0)
 
 
-@pytest.mark.parametrize("routine", sorted(core.STEP_WORK))
+@pytest.mark.parametrize("routine", core.SCHEMES)
 def test_step_store_arrays_not_copied(capfd, scene, routine):
     store, phys, grid, cell_start = scene
     x0 = store.state[: store.n, 0].copy()
@@ -221,9 +221,46 @@ def test_constants_agree():
     assert compile.KAPPA is core.KAPPA and interpolate.KAPPA is core.KAPPA
 
 
-def test_step_work_agrees():
-    """The work arrays core.step passes are those each integrator declares (scene.py)."""
-    assert {i.routine: i.work for i in INTEGRATORS.values()} == core.STEP_WORK
+def test_integrators_are_the_core_schemes():
+    """Every integrator a scene may name is a scheme of the core's time_step, by the name the
+    core exports, and every scheme is reachable from a scene; an unknown scheme code is
+    refused (status -1), not run as another."""
+    assert sorted(i.routine for i in INTEGRATORS.values()) == sorted(core.SCHEMES)
+    assert set(INTEGRATORS["rk4"].work) == {"y0", "acc"} and INTEGRATORS["symplectic"].work == ("y0",)
+
+
+def _wider(arr):
+    out = np.zeros((arr.shape[0], arr.shape[1] + 1), order="C" if arr.flags.c_contiguous else "F")
+    out[:, : arr.shape[1]] = arr
+    return out
+
+
+@pytest.mark.parametrize("blocks", [("state", "rates"), ("aux",)])
+def test_blocks_of_another_width_refused(scene, blocks):
+    """The core takes its blocks' widths from the arrays and checks them against its own
+    layout (sweep.f90: prepare_call): blocks one column wider are refused (status -1), with
+    nothing written; state and rates of different widths f2py refuses itself."""
+    store, phys, grid, cell_start = scene
+    rates = store.rates.copy()
+    view = StoreView(store, **{name: _wider(getattr(store, name)) for name in blocks})
+    assert core.force_sweep(view, phys.record(), grid, cell_start, phys.plate_args()) == -1
+    assert np.array_equal(store.rates, rates)
+    if blocks == ("state", "rates"):
+        with pytest.raises(ValueError, match="rates"):
+            core.force_sweep(StoreView(store, state=_wider(store.state)), phys.record(), grid, cell_start)
+
+
+def test_unknown_scheme_refused(scene):
+    store, phys, grid, cell_start = scene
+    before = store.state.copy()
+    rec = phys.record()
+    count, geometry = phys.plate_args()
+    s = store
+    dt, status, bad = _core.time_step(
+        len(core.SCHEMES) + 1, s.n, s.state, s.m, s.kind, s.face, s.aux.T, s.rates, s.y0, s.acc, rec.record, rec.flags,
+        count, geometry, *grid.args(), s.cell_of, cell_start, s.order, s.packed, 0.4, 1.0)
+    assert status == -1 and dt == 0.0
+    assert np.array_equal(store.state, before)
 
 
 def test_physics_by_name():

@@ -17,6 +17,13 @@ flag word (an int whose bits switch terms on).  Their layout is defined once, in
 ``LANES``, ``N_PACKED``
     the shape of the sweeps' work array ``packed``: (capacity + LANES, N_PACKED), the
     neighbours' fields in cell order (``fortran/neighbour_blocks.f90``)
+``SCHEMES``
+    the integrators of a step, by code (``rk4_step``, ``symplectic_step``:
+    ``fortran/time_stages.f90``)
+
+The per-particle layout of :class:`~weirsph.particles.ParticleStore` (its blocks' widths,
+the names of their columns) is built from ``STATE`` and ``AUX``: a new aux field is its
+index and name in ``parameters.f90`` and its use, nothing here or in ``particles.py``.
 
 :func:`physics` builds the record and the flag word from named values; everything that
 calls a sweep or a step (the solver, the tests, the benchmarks) builds them there.  A new
@@ -44,30 +51,32 @@ refuse_foreign_build()
 from . import _core  # noqa: E402
 
 __all__ = [
-    "RECORD", "FLAGS", "OWNER", "STATE", "AUX", "KAPPA", "MAX_THIN_PLATES", "LANES", "N_PACKED", "Physics", "physics", "no_plates",
+    "RECORD", "FLAGS", "OWNER", "STATE", "AUX", "KAPPA", "MAX_THIN_PLATES", "LANES", "N_PACKED", "SCHEMES", "Physics", "physics", "no_plates",
     "force_sweep", "step", "kernel_values", "gaussian_exp", "eos_pressure", "eos_density", "neighbour_pairs",
     "neighbour_counts", "cell_list", "threads", "particle_kind_codes",
 ]
 
 
 def _layout():
-    sizes = np.zeros(8, dtype=np.int32)
+    sizes = np.zeros(9, dtype=np.int32)
     kappa = float(_core.core_sizes(sizes))
-    n_par, n_flags, nstate, naux, max_plates, width, lanes, n_packed = (int(v) for v in sizes)
+    n_par, n_flags, nstate, naux, max_plates, width, lanes, n_packed, n_schemes = (int(v) for v in sizes)
     owners = np.zeros(n_par, dtype=np.int32)
     text = _core.core_names(owners)
     text = text.decode("ascii") if isinstance(text, bytes) else str(text)
-    text = text.ljust((n_par + n_flags + nstate + naux) * width)
-    names = [text[k * width : (k + 1) * width].strip() for k in range(n_par + n_flags + nstate + naux)]
-    record = tuple(names[:n_par])
-    flags = tuple(names[n_par : n_par + n_flags])
-    state = tuple(names[n_par + n_flags : n_par + n_flags + nstate])
-    aux = tuple(names[n_par + n_flags + nstate :])
+    counts = (n_par, n_flags, nstate, naux, n_schemes)
+    text = text.ljust(sum(counts) * width)
+    names = [text[k * width : (k + 1) * width].strip() for k in range(sum(counts))]
+    groups, at = [], 0
+    for count in counts:
+        groups.append(tuple(names[at : at + count]))
+        at += count
+    record, flags, state, aux, schemes = groups
     owner = {name: (flags[b] if b >= 0 else None) for name, b in zip(record, owners.tolist())}
-    return record, flags, owner, state, aux, kappa, max_plates, lanes, n_packed
+    return record, flags, owner, state, aux, kappa, max_plates, lanes, n_packed, schemes
 
 
-RECORD, FLAGS, OWNER, STATE, AUX, KAPPA, MAX_THIN_PLATES, LANES, N_PACKED = _layout()
+RECORD, FLAGS, OWNER, STATE, AUX, KAPPA, MAX_THIN_PLATES, LANES, N_PACKED, SCHEMES = _layout()
 
 
 @dataclass(frozen=True)
@@ -133,20 +142,17 @@ def force_sweep(store, phys: Physics, grid, cell_start: np.ndarray, plates=None)
     ))
 
 
-#: the store's work arrays each step routine takes after the rates, in order
-STEP_WORK = {"rk4_step": ("y0", "acc"), "symplectic_step": ("y0",)}
-
-
 def step(routine: str, store, phys: Physics, grid, cell_start: np.ndarray, courant: float, dt_max: float,
          plates=None) -> tuple[float, int, int]:
-    """One step of the step routine ``routine`` (``"rk4_step"`` or ``"symplectic_step"``)
-    on the store's own arrays; returns (dt, status, bad) (``fortran/api.f90``)."""
+    """One step of the integrator ``routine`` (a name of SCHEMES: ``"rk4_step"`` or
+    ``"symplectic_step"``) on the store's own arrays; returns (dt, status, bad)
+    (``fortran/api.f90``: time_step)."""
     s = store
     count, geometry = _plates(plates)
-    work = [getattr(s, name) for name in STEP_WORK[routine]]  # read each call: capacity may grow
-    dt, status, bad = getattr(_core, routine)(
-        s.n, s.state, s.m, s.kind, s.face, s.aux.T, s.rates, *work, phys.record, phys.flags, count, geometry,
-        *grid.args(), s.cell_of, cell_start, s.order, s.packed, courant, dt_max,
+    dt, status, bad = _core.time_step(
+        SCHEMES.index(routine) + 1, s.n, s.state, s.m, s.kind, s.face, s.aux.T, s.rates, s.y0, s.acc,
+        phys.record, phys.flags, count, geometry, *grid.args(), s.cell_of, cell_start, s.order, s.packed,
+        courant, dt_max,
     )
     return float(dt), int(status), int(bad)
 

@@ -1,15 +1,17 @@
 """The particle store: one Fortran-ordered block per field group, owned by Python.
 
 The Fortran core (``fortran/parameters.f90``) reads the first ``n`` rows of blocks of shape
-``(capacity, k)``; the column layout below mirrors it.  Capacity grows by doubling, so
-adding particles inside the time loop reallocates at most log2(N) times.
+``(capacity, k)``; the blocks' widths and the names of their columns are the core's own
+export (:data:`weirsph.core.STATE`, :data:`weirsph.core.AUX`), so a field added there needs
+nothing here.  Capacity grows by doubling, so adding particles inside the time loop
+reallocates at most log2(N) times.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .core import LANES, N_PACKED
+from .core import AUX, LANES, N_PACKED, STATE
 
 # particle kinds (fortran/particle_kinds.f90)
 FLUID, WALL, WALL_FIRST, INFLOW, OUTFLOW = 0, 1, 2, 3, 4
@@ -25,9 +27,10 @@ def output_kinds(store) -> np.ndarray:
     kinds[(face > 0) & (face % 2 == 0)] = GHOST
     return kinds
 
-# state columns: x, z, u, w, rho; aux columns: p, c, V, rho/(2 c^2), phi = g . x
-STATE_FIELDS = ("x", "z", "u", "w", "rho")
-AUX_FIELDS = ("p", "c", "vol", "half_rho_c2", "phi")
+#: state (and rates) columns as the core names them: x, z, u, w, rho
+STATE_FIELDS = STATE
+#: aux columns as the core names them: p, c, V, rho/(2 c^2), phi = g . x
+AUX_FIELDS = AUX
 
 
 class ParticleStore:
@@ -35,12 +38,12 @@ class ParticleStore:
 
     Attributes
     ----------
-    state : (capacity, 5) float64, Fortran order. x [m], z [m], u [m/s], w [m/s], rho [kg/m^3].
-    rates : (capacity, 5) float64. Time derivatives of ``state``.
-    aux : (capacity, 5) float64, C order (a particle's values side by side; Fortran takes
-        ``aux.T``, shape (5, capacity)). p [Pa], c [m/s], V [m^2], rho/(2 c^2) [kg s^2/m^5],
+    state : (capacity, len(STATE)) float64, Fortran order. x [m], z [m], u [m/s], w [m/s], rho [kg/m^3].
+    rates : (capacity, len(STATE)) float64. Time derivatives of ``state``.
+    aux : (capacity, len(AUX)) float64, C order (a particle's values side by side; Fortran takes
+        ``aux.T``, shape (len(AUX), capacity)). p [Pa], c [m/s], V [m^2], rho/(2 c^2) [kg s^2/m^5],
         phi = g . x [m^2/s^2] (the last two for the hydrostatic correction).
-    y0, acc : (capacity, 5) float64. RK4 work arrays.
+    y0, acc : (capacity, len(STATE)) float64. The steps' work arrays (RK4 uses both, the symplectic step y0).
     m : (capacity,) float64. Mass per unit width [kg/m].
     kind : (capacity,) int32. Particle kind (FLUID, WALL, ...).
     face : (capacity,) int32. Thin-plate face code of a dummy particle, 0 for all others
@@ -57,11 +60,11 @@ class ParticleStore:
     #: checkpoint (:mod:`weirsph.io.checkpoint`) from this table, so a new per-particle array
     #: needs only a line here
     ARRAYS = {
-        "state": (5, np.float64),
-        "rates": (5, np.float64),
-        "aux": (5, np.float64),
-        "y0": (5, np.float64),
-        "acc": (5, np.float64),
+        "state": (len(STATE), np.float64),
+        "rates": (len(STATE), np.float64),
+        "aux": (len(AUX), np.float64),
+        "y0": (len(STATE), np.float64),
+        "acc": (len(STATE), np.float64),
         "m": (None, np.float64),
         "kind": (None, np.int32),
         "face": (None, np.int32),

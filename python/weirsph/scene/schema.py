@@ -129,7 +129,7 @@ def _sound_speed(v):
 class Integrator:
     """A time integrator of fortran/time_stages.f90 and its Courant limits."""
 
-    routine: str          #: the _core routine that takes one step
+    routine: str          #: the core's step scheme (core.SCHEMES, fortran/time_stages.f90)
     work: tuple           #: ParticleStore work arrays it takes after the rates, in order
     sweeps: int           #: force sweeps per step
     courant: float        #: default Cr

@@ -1,0 +1,34 @@
+!> The particle store as the core sees it during one call: records of pointers to the arrays
+!> that Python owns (python/weirsph/particles.py), so that a routine takes the store, the
+!> physics, the neighbour search and the work arrays as four arguments, not twenty.
+!>
+!> The records hold no data of their own: prepare_call (sweep.f90) associates them with the
+!> arrays of the call from Python (dummies with the TARGET attribute, api.f90), and they are
+!> not kept past it. The column layout of the blocks is parameters.f90's (ix .. irho, ip ..
+!> iphi); the loops that stream whole columns (the stage updates of time_stages.f90) take the
+!> blocks as explicit arrays, passed from these records without a copy (contiguous).
+module weirsph_store
+  use weirsph_kinds, only: dp, ik
+  implicit none
+  private
+  public :: particle_store, sweep_work
+
+  !> The first n of cap rows of the store: state and rates (cap, nstate), aux (naux, cap),
+  !> m (cap), kind and face (cap).
+  type :: particle_store
+    integer(ik) :: cap = 0, n = 0
+    real(dp), pointer, contiguous :: state(:, :) => null(), rates(:, :) => null(), aux(:, :) => null()
+    real(dp), pointer, contiguous :: m(:) => null()
+    integer(ik), pointer, contiguous :: kind(:) => null(), face(:) => null()
+  end type particle_store
+
+  !> The work arrays of a sweep and a step: packed (ldp rows, n_packed columns) of the
+  !> neighbour blocks (neighbour_blocks.f90); y0 and acc (cap, nstate), the start of a step
+  !> and RK4's weighted sum of rates (time_stages.f90; unassociated for a lone sweep, acc
+  !> for the symplectic step).
+  type :: sweep_work
+    integer(ik) :: ldp = 0
+    real(dp), pointer, contiguous :: packed(:, :) => null()
+    real(dp), pointer, contiguous :: y0(:, :) => null(), acc(:, :) => null()
+  end type sweep_work
+end module weirsph_store
