@@ -92,7 +92,6 @@ py.install_sources(
   'python/weirsph/particles.py',
   'python/weirsph/core.py',
   'python/weirsph/compile.py',
-  'python/weirsph/solver.py',
   'python/weirsph/cli.py',
   'python/weirsph/progress.py',
   'python/weirsph/hydraulics.py',
@@ -108,6 +107,7 @@ py.install_sources(
   'python/weirsph/io/rundir.py',
   'python/weirsph/io/units.py',
   'python/weirsph/io/export.py',
+  'python/weirsph/io/system.py',
   subdir: 'weirsph/io',
 )
 py.install_sources(
@@ -119,6 +119,15 @@ py.install_sources(
   'python/weirsph/scene/load.py',
   'python/weirsph/scene/toml.py',
   subdir: 'weirsph/scene',
+)
+
+py.install_sources(
+  'python/weirsph/solver/__init__.py',
+  'python/weirsph/solver/health.py',
+  'python/weirsph/solver/walls.py',
+  'python/weirsph/solver/stepping.py',
+  'python/weirsph/solver/orchestration.py',
+  subdir: 'weirsph/solver',
 )
 
 py.install_sources(

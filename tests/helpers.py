@@ -250,10 +250,10 @@ KILL_AT_A_FRAME = textwrap.dedent("""
     # written: the run file and the index hold frames and series rows the checkpoint does not count
     import os, signal, sys
     import weirsph
-    from weirsph import solver
     from weirsph.io import output
+    from weirsph.solver import orchestration
 
-    solver._Loop.checkpoint_due = lambda self: self.sim.steps == {step}
+    orchestration._Loop.checkpoint_due = lambda self: self.sim.steps == {step}
     write = output.RunWriter.write_frame
 
     def write_frame(self, t, step, store):

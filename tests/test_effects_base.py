@@ -109,7 +109,7 @@ def test_a_new_effect_runs_through_the_protocol_alone(tmp_path, monkeypatch):
     monkeypatch.setattr(effects, "REGISTRY", {**REGISTRY, _Counter.name: _Counter})
     scene = weirsph.load_scene("hydrostatic_tank", resolution=10, t_end=1.0)
     compiled = dataclasses.replace(compile_scene(scene), effects=compile_scene(scene).effects + ("sample_counter",))
-    monkeypatch.setattr(weirsph.solver, "compile_scene", lambda scene: compiled)
+    monkeypatch.setattr(weirsph.solver.orchestration, "compile_scene", lambda scene: compiled)
     r = weirsph.run(scene, out=tmp_path, quiet=True)
     assert r.status == "complete"
     np.testing.assert_array_equal(r.series["samples_seen"], [0.0, 0.0, 1.0, 2.0])

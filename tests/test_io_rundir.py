@@ -1,7 +1,8 @@
 """Nothing lost, nothing crashes: a run directory claimed by one run at a time, a finished
 run kept unless overwritten, a full disk that ends the run with its cause and a readable
 file, a problem too large for the machine refused before it is allocated, a second Ctrl-C
-that cannot cut the closing short (weirsph.io.rundir, weirsph.solver)."""
+that cannot cut the closing short (weirsph.io.rundir, weirsph.io.system,
+weirsph.solver.orchestration)."""
 
 from __future__ import annotations
 
@@ -22,11 +23,12 @@ import pytest
 
 import weirsph
 from helpers import ENV, run_cli, signals_as_from_a_terminal, start_cli, weirsph_cmd
-from weirsph import cli, solver
+from weirsph import cli
 from weirsph.compile import compile_scene, estimate_problem
-from weirsph.io import checkpoint
+from weirsph.io import checkpoint, system
 from weirsph.io.output import RunWriter, WriteFailed
 from weirsph.io.rundir import LOCK, RESERVE, RunDirectory, RunDirectoryError
+from weirsph.solver import orchestration
 
 TANK = ("hydrostatic_tank", "--set", "resolution=10", "--threads", "1", "--no-progress")
 
@@ -428,16 +430,16 @@ def test_a_problem_beyond_the_memory_is_refused_before_allocation(tmp_path):
     scene = weirsph.load_scene("hydrostatic_tank", resolution=2000)  # 2.3e7 cells
     size = estimate_problem(scene)
     with pytest.raises(weirsph.SceneError, match=r"resolution = 2000, depth = 0.5 m, domain .* more than the .* available"):
-        solver.check_problem_size(scene, memory=size.memory_bytes - 1)
+        system.check_problem_size(scene, memory=size.memory_bytes - 1)
     assert not (tmp_path / "D").exists()
 
 
 def test_the_memory_limit_is_the_machines(tmp_path):
     """The same scene passes with room and is refused without."""
     scene = weirsph.load_scene("hydrostatic_tank", resolution=20)
-    size = solver.check_problem_size(scene, memory=10 * 2**30)
+    size = system.check_problem_size(scene, memory=10 * 2**30)
     with pytest.raises(weirsph.SceneError, match=r"resolution = 20, .* the run needs about .* lower 'resolution'"):
-        solver.check_problem_size(scene, memory=size.memory_bytes // 2)
+        system.check_problem_size(scene, memory=size.memory_bytes // 2)
 
 
 def test_output_larger_than_the_free_disk_is_refused(tmp_path, monkeypatch):
@@ -446,7 +448,7 @@ def test_output_larger_than_the_free_disk_is_refused(tmp_path, monkeypatch):
     real = shutil.disk_usage
     monkeypatch.setattr(shutil, "disk_usage", lambda p: real(p)._replace(free=size.output_bytes // 2))
     with pytest.raises(weirsph.SceneError, match=r"output_interval = 0.01 s: .* frames .* raise 'output_interval'"):
-        solver.check_problem_size(scene, tmp_path)
+        system.check_problem_size(scene, tmp_path)
 
 
 def test_the_free_space_check_counts_the_runs_reserve(tmp_path, monkeypatch):
@@ -454,13 +456,13 @@ def test_the_free_space_check_counts_the_runs_reserve(tmp_path, monkeypatch):
     a disk with room for the output but not for both is refused, one with room for both not."""
     scene = weirsph.load_scene("hydrostatic_tank", resolution=20, output_interval=0.01)
     size = estimate_problem(scene)
-    need = size.output_bytes + solver._reserve_bytes(size)
+    need = size.output_bytes + system.reserve_bytes(size)
     real = shutil.disk_usage
     monkeypatch.setattr(shutil, "disk_usage", lambda p: real(p)._replace(free=need - 1))
     with pytest.raises(weirsph.SceneError, match=r"and the run keeps .* in reserve, more than the"):
-        solver.check_problem_size(scene, tmp_path)
+        system.check_problem_size(scene, tmp_path)
     monkeypatch.setattr(shutil, "disk_usage", lambda p: real(p)._replace(free=need))
-    solver.check_problem_size(scene, tmp_path)
+    system.check_problem_size(scene, tmp_path)
 
 
 @pytest.mark.parametrize("name, values", [
@@ -495,12 +497,12 @@ VmRSS:\t  102400 kB
 def test_the_memory_limits_are_read_from_their_files():
     """MemAvailable, a cgroup v2 limit less its use, and an address-space limit (ulimit -v)
     less the process's VmSize, each parsed from recorded text."""
-    assert solver.meminfo_available(MEMINFO) == 23459284 * 1024
-    assert solver.meminfo_available("MemTotal: 1 kB\n") == float("inf")
-    assert solver.cgroup_room("max\n", "123\n") == float("inf")
-    assert solver.cgroup_room("4294967296\n", "1073741824\n") == 3 * 2**30
-    assert solver.address_space_room(resource.RLIM_INFINITY, STATUS) == float("inf")
-    assert solver.address_space_room(4 * 2**30, STATUS) == 4 * 2**30 - 812344 * 1024
+    assert system.meminfo_available(MEMINFO) == 23459284 * 1024
+    assert system.meminfo_available("MemTotal: 1 kB\n") == float("inf")
+    assert system.cgroup_room("max\n", "123\n") == float("inf")
+    assert system.cgroup_room("4294967296\n", "1073741824\n") == 3 * 2**30
+    assert system.address_space_room(resource.RLIM_INFINITY, STATUS) == float("inf")
+    assert system.address_space_room(4 * 2**30, STATUS) == 4 * 2**30 - 812344 * 1024
 
 
 def test_an_address_space_limit_refuses_the_problem_by_name(tmp_path):
@@ -550,7 +552,7 @@ def test_the_size_is_printed_with_the_first_line(tmp_path):
 def test_a_second_signal_never_interrupts():
     """The first signal interrupts; every later one is held back (before, a second Ctrl-C
     landing in the loop's clean-up left run.h5 'running' without its checkpoint)."""
-    guard = solver._SignalGuard()
+    guard = orchestration._SignalGuard()
     with pytest.raises(KeyboardInterrupt):
         guard._handler(signal.SIGINT, None)
     guard._handler(signal.SIGINT, None)  # must not raise
@@ -561,7 +563,7 @@ def test_a_second_signal_never_interrupts():
 
 
 def test_a_signal_held_during_a_write_counts_as_the_first():
-    guard = solver._SignalGuard()
+    guard = orchestration._SignalGuard()
     with pytest.raises(KeyboardInterrupt):
         with guard.writing():
             guard._handler(signal.SIGINT, None)

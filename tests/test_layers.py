@@ -27,6 +27,10 @@ LAYERS = {
     "cli": 11, "__init__": 11, "__main__": 11,
 }
 
+#: the solver package's modules, lowest first (docs/architecture.md): the checks and the
+#: wall cores know nothing of the stepping, the stepping nothing of the run around it
+SOLVER = {"solver.health": 0, "solver.walls": 0, "solver.stepping": 1, "solver.orchestration": 2}
+
 
 def module_name(path: Path) -> str:
     rel = path.relative_to(PACKAGE).with_suffix("")
@@ -90,6 +94,13 @@ def test_every_module_has_a_layer():
 def test_no_import_from_a_lower_layer_to_a_higher_one():
     bad = [f"weirsph.{a} (layer {layer(a)}) imports weirsph.{b} (layer {layer(b)})"
            for a, targets in graph().items() for b in sorted(targets) if layer(b) > layer(a)]
+    assert not bad, "\n".join(bad)
+
+
+def test_the_solver_modules_import_only_downwards():
+    g = graph()
+    assert {n for n in g if n.startswith("solver.")} == set(SOLVER), "add the module to SOLVER"
+    bad = [f"weirsph.{a} imports weirsph.{b}" for a in SOLVER for b in sorted(g[a]) if SOLVER.get(b, -1) > SOLVER[a]]
     assert not bad, "\n".join(bad)
 
 

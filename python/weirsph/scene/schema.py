@@ -403,7 +403,7 @@ STEADY = {
     # change of the pool depth (pool level - its bed) between the halves, relative to the depth
     "pool_tolerance": Key(NUMBER, 0.02, check=_positive),
 }
-#: the instability detector (solver.Simulation.check_health): a run stops with a message
+#: the instability detector (solver.health.check_health): a run stops with a message
 #: naming the time, the quantity and the particle when one of these is exceeded
 STABILITY = {
     # |rho/rho0 - 1| of any water particle: the 1 % design rule of c0 (METHOD §1) with margin
