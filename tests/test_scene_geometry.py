@@ -2,17 +2,21 @@
 
 from __future__ import annotations
 
+import ast
 import copy
+from pathlib import Path
 
 import numpy as np
 import pytest
+import shapely
 from scene_tables import builtin_table, tank
 
 import weirsph
 from weirsph import builtin_scenes, compile_scene, load_scene
 from weirsph.particles import FLUID, WALL, WALL_FIRST
 from weirsph.scene import Rect, RectSolid, Solid, SceneError, validate
-from weirsph.scene.geometry import FluidReach, FluidShape, backing
+from weirsph.scene.geometry import (FluidReach, FluidShape, PolygonSolid, backing, boundary_core, built_line,
+                                    spacing)
 
 BUILTINS = sorted(builtin_scenes())
 
@@ -38,6 +42,55 @@ def test_rect_solid_interface():
     assert not s.thin_plate(4)
     assert RectSolid("plate", 0, Rect(0, 0.025, 0, 1), layers=1).thin_plate(4)
     assert not RectSolid("plate", 0, Rect(0, 0.1, 0, 1), layers=4).thin_plate(4)
+
+
+def test_the_solids_answer_for_their_dummies_containment_and_outline():
+    """How a solid's dummies are placed, the region behind its first dummy layer and what a
+    figure draws of it come from the solid itself: a rectangle's dummies fill its lattice
+    cells, its core is its rectangle as built shrunk by dx/2 and its squares show its shape;
+    a polygon's dummies follow the boundary, its core is that of the polygons together and
+    a figure draws its outline."""
+    dx, origin = 0.1, (0.0, 0.02)
+    r = RectSolid("wall", 0, Rect(0.98, 1.21, -0.2, 1.0))
+    assert not r.follows_boundary and r.outline() is None and r.rect == r.bounds()
+    assert r.containment_core(dx, origin) == (built_line(0.98, dx) + 0.05, built_line(1.21, dx) - 0.05,
+                                               built_line(-0.2, dx, 0.02) + 0.05, built_line(1.0, dx, 0.02) - 0.05)
+    assert r.shape().equals(shapely.box(0.98, -0.2, 1.21, 1.0))
+    p = PolygonSolid("wall", 1, [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    assert p.follows_boundary and p.containment_core(dx, origin) is None and p.rect is None
+    assert p.shape() is p.polygon
+    xs, zs = p.outline()
+    assert list(zip(xs, zs)) == list(p.polygon.exterior.coords)
+    core = boundary_core([r, p], dx)
+    assert core.equals(p.polygon.buffer(-0.5 * dx, join_style="mitre", mitre_limit=10.0))
+    assert boundary_core([r], dx) is None
+
+
+@pytest.mark.parametrize("name", BUILTINS)
+def test_one_function_gives_dx(name):
+    """A scene's dx is spacing's, depth/resolution to the bit."""
+    sc = load_scene(name)
+    assert spacing(sc.data) == sc.dx == sc["depth"] / sc["resolution"]
+
+
+def test_nothing_outside_the_scene_package_tests_a_solids_class():
+    """Outside weirsph.scene a solid is seen through its interface only: no isinstance or
+    issubclass names one of its classes."""
+    package = Path(weirsph.__file__).resolve().parent
+    classes = {"Solid", "RectSolid", "PolygonSolid"}
+    found = []
+    for path in sorted(package.rglob("*.py")):
+        if path.relative_to(package).parts[0] == "scene":
+            continue
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Call) and getattr(node.func, "id", None) in ("isinstance", "issubclass") \
+                    and len(node.args) == 2:
+                names = {n.id if isinstance(n, ast.Name) else getattr(n, "attr", None) for n in ast.walk(node.args[1])}
+                if names & classes:
+                    found.append(f"{path.relative_to(package)}:{node.lineno}")
+            if isinstance(node, ast.ImportFrom) and any(a.name in ("RectSolid", "PolygonSolid") for a in node.names):
+                found.append(f"{path.relative_to(package)}:{node.lineno} (import)")
+    assert not found, found
 
 
 def test_backing_strips_only_across_thin_pairs_of_faces():

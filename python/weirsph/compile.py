@@ -23,7 +23,7 @@ from .core import KAPPA, MAX_THIN_PLATES
 from .portable import power
 from .particles import FLUID, WALL, WALL_FIRST, ParticleStore
 from .scene import INTEGRATORS, Scene, SceneError, nappe_h0, reference_depth, required_c0
-from .scene.geometry import (FluidReach, FluidShape, PolygonSolid, Rect, backing, boundary_layers, dilate,
+from .scene.geometry import (FluidReach, FluidShape, Rect, backing, boundary_layers, dilate,
                              built_line, lattice_axes, ring_points, solid_union)
 
 
@@ -179,8 +179,8 @@ def estimate_problem(scene: Scene) -> ProblemSize:
     walls = 0.0
     inner_box = shapely.box(x0 + dx / 2, z0 + dx / 2, x1 - dx / 2, z1 - dx / 2)
     for s in solids:  # wall_layers dummies behind each face inside the domain
-        if isinstance(s, PolygonSolid):
-            walls += s.polygon.exterior.intersection(inner_box).length * layers / dx
+        if s.follows_boundary:
+            walls += s.shape().exterior.intersection(inner_box).length * layers / dx
             continue
         b = s.bounds()
         w = max(min(b.x1, x1) - max(b.x0, x0), 0.0)
@@ -253,7 +253,7 @@ def lattice_crest(scene: Scene) -> tuple[float, float] | None:
         return None
     dx = scene.dx
     xw, zb, w = float(weir["x"]), float(weir["bed"]), float(weir["height"])
-    if any(isinstance(s, PolygonSolid) for s in scene.solids(0.0)):
+    if any(s.follows_boundary for s in scene.solids(0.0)):
         # dummies that follow the solids' boundary put the crest where the scene draws it
         return xw, zb + w
     X, Z = lattice(scene, int(scene["wall_layers"]) + 1)
@@ -384,7 +384,7 @@ def wall_dummies(scene: Scene, t: float = 0.0):
 def has_polygon_walls(scene: Scene) -> bool:
     """Whether any wall of the scene (present or not yet gone) is a polygon: then every wall's
     dummies follow the solids' boundary (:func:`boundary_dummies`)."""
-    return any(isinstance(s, PolygonSolid) for s in scene.solids(None))
+    return any(s.follows_boundary for s in scene.solids(None))
 
 
 def solid_region(scene: Scene, t: float = 0.0):

@@ -57,15 +57,14 @@ def draw_particles(ax, fr, dx: float, pstar: np.ndarray, norm, cmap, fluid_size:
                    solids=None):
     """Wall particles as outlined squares of side dx, water particles as discs of diameter
     ``fluid_size`` (default dx), both coloured by ``pstar``; returns the mappable for a colourbar.
-    With ``solids`` that include a polygon wall, the dummies (which follow the walls' boundary,
-    not the lattice) are discs too and each polygon is drawn as its outline."""
-    from ..scene.geometry import PolygonSolid
-
+    With ``solids`` that include one whose dummies follow the walls' boundary, not the lattice
+    (:attr:`weirsph.scene.geometry.Solid.follows_boundary`), the dummies are discs too and
+    each solid's outline is drawn (:meth:`weirsph.scene.geometry.Solid.outline`)."""
     wall = (fr.kind == WALL) | (fr.kind == WALL_FIRST)
     fluid = ~wall & (fr.kind != GHOST)   # a thin plate's ghosts stand in the water: not drawn
     walls = discs = None
-    polygons = [s for s in (solids or ()) if isinstance(s, PolygonSolid)]
-    if wall.any() and polygons:
+    solids = list(solids or ())
+    if wall.any() and any(s.follows_boundary for s in solids):
         n = int(wall.sum())
         walls = EllipseCollection(
             np.full(n, dx), np.full(n, dx), np.zeros(n), units="xy",
@@ -74,9 +73,10 @@ def draw_particles(ax, fr, dx: float, pstar: np.ndarray, norm, cmap, fluid_size:
         )
         walls.set_array(pstar[wall])
         ax.add_collection(walls)
-        for s in polygons:
-            px, pz = s.polygon.exterior.xy
-            ax.plot(px, pz, color="k", lw=0.8)
+        for s in solids:
+            line = s.outline()
+            if line is not None:
+                ax.plot(*line, color="k", lw=0.8)
     # walls: outlined squares of side dx (drawn first, under the fluid)
     elif wall.any():
         h = 0.5 * dx

@@ -15,7 +15,6 @@ from ..analysis import geometry as geo
 from ..analysis.interpolate import shepard_grid
 from ..io.output import RunFileError
 from ..particles import GHOST
-from ..scene.geometry import PolygonSolid
 from .common import (
     color_limits, draw_particles, is_wall, output_dir, pressure_scale, run_label, save, time_tag, water_mask,
 )
@@ -85,7 +84,7 @@ def _draw_snapshot(result, k: int, path: Path) -> Path:
     cb.set_label(clabel)
     t = fr.time
     tstar = t * math.sqrt(g / H) if g > 0 and H > 0 else float("nan")
-    shapes = "discs" if any(isinstance(s, PolygonSolid) for s in result.scene.solids(t)) else "squares"
+    shapes = "discs" if any(s.follows_boundary for s in result.scene.solids(t)) else "squares"
     ax.set_title(
         f"{result.scene_name}: t = {t:.4g} s, t* = t$\\sqrt{{g/H}}$ = {tstar:.3g}\n"
         f"{run_label(result)}; {int(fluid.sum())} fluid, {int(wall.sum())} wall particles ({shapes})",

@@ -3,12 +3,16 @@
 Every check of :mod:`weirsph.scene.validate` and every lattice operation of
 :mod:`weirsph.compile` sees a solid only through :class:`Solid`: which lattice points it
 holds (:meth:`Solid.contains`, vectorised), its bounding box, its label, kind and index, when
-it goes (``remove_at``), the opening it leaves to another solid, and the strips behind its
+it goes (``remove_at``), the opening it leaves to another solid, the strips behind its
 faces where its dummy layers continue when it is thinner than ``wall_layers`` dx
-(:meth:`Solid.backing_strips`).  :class:`RectSolid` implements it for the rectangles of
-``[[wall]]`` and ``[[plate]]``, :class:`PolygonSolid` for the polygons of ``[[wall]]`` (its
-predicates, areas and distances from shapely).  A scene with a polygon wall gets dummies that
-follow its solids' boundary (:func:`boundary_layers`) instead of lattice cells.
+(:meth:`Solid.backing_strips`), how its dummies are placed (:attr:`Solid.follows_boundary`),
+the region behind its first dummy layer that the run's containment check watches
+(:meth:`Solid.containment_core`) and the outline a figure draws of it (:meth:`Solid.outline`).
+:class:`RectSolid` implements it for the rectangles of ``[[wall]]`` and ``[[plate]]``,
+:class:`PolygonSolid` for the polygons of ``[[wall]]`` and the bevelled plates (its
+predicates, areas and distances from shapely).  A scene with a polygon gets dummies that
+follow its solids' boundary (:func:`boundary_layers`) instead of lattice cells.  The particle
+spacing of a scene, dx = depth/resolution, is :func:`spacing`'s.
 
 Dummy layers behind a thin wall (:func:`backing`): a wall face needs ``wall_layers`` lattice
 layers of dummies behind it to cover the kernel support (METHOD §4).  A wall thinner than
@@ -31,11 +35,17 @@ import shapely
 
 from .. import portable as pm
 
-__all__ = ["Rect", "Solid", "RectSolid", "PolygonSolid", "FluidShape", "solids_of", "plate_rect", "backing",
+__all__ = ["spacing", "Rect", "Solid", "RectSolid", "PolygonSolid", "FluidShape", "solids_of", "plate_rect", "backing",
            "polygon_area", "FluidReach", "lattice_axes", "lattice_origin", "structure_lines", "StructureLine",
            "lattice_fit", "fitting_resolutions", "built_line", "STRUCTURE_TOLERANCE", "narrowest_width", "boundary_layers", "ring_points",
-           "solid_union", "CORNER_ANGLE", "outline_points", "ARC_SAGITTA", "ogee_outline", "wes_crest_z",
+           "solid_union", "boundary_core", "CORNER_ANGLE", "outline_points", "ARC_SAGITTA", "ogee_outline", "wes_crest_z",
            "WES_UPSTREAM", "wall_outline", "wes_upstream", "bevelled_plate_points"]
+
+
+def spacing(data: dict) -> float:
+    """The particle spacing dx = depth/resolution of a scene table [m] (also the smoothing
+    length): the one place it is derived, so that every part of a run agrees on it to the bit."""
+    return data["depth"] / data["resolution"]
 
 
 @dataclass(frozen=True)
@@ -89,6 +99,13 @@ class Solid(ABC):
     index: int                  #: position in the scene's list of that kind
     name: str | None
     remove_at: float | None     #: time it goes [s] (a gate), None if it stays
+    rect: Rect | None = None    #: its rectangle [m] where it is one, None for a polygon
+    #: how its dummies are placed: False, in the lattice's cells inside it, the layers behind
+    #: its faces (:func:`weirsph.compile.wall_dummies`); True, in layers that follow the
+    #: boundary of the scene's solids together, off the lattice (:func:`boundary_layers`).
+    #: One solid that follows its boundary, present or not yet gone, puts every solid's
+    #: dummies so.
+    follows_boundary: bool = False
 
     @property
     def label(self) -> str:
@@ -106,6 +123,22 @@ class Solid(ABC):
     @abstractmethod
     def bounds(self) -> Rect:
         """The bounding box [m]."""
+
+    @abstractmethod
+    def shape(self):
+        """It as a shapely geometry [m]."""
+
+    @abstractmethod
+    def containment_core(self, dx: float, origin: tuple[float, float]) -> tuple[float, float, float, float] | None:
+        """(x0, x1, z0, z1) [m] of the region behind its first dummy layer on the lattice of
+        spacing ``dx`` [m] and origin ``origin`` [m], where a water particle has leaked
+        through it; None for a solid whose dummies follow the boundary, whose region is that
+        of all such solids together, shrunk by dx/2 (:func:`boundary_core`)."""
+
+    @abstractmethod
+    def outline(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(x, z) [m] of the outline a figure of the particles draws of it, or None where its
+        dummies, squares on the lattice's cells, show its shape themselves."""
 
     @abstractmethod
     def thickness(self) -> float:
@@ -148,6 +181,21 @@ class RectSolid(Solid):
 
     def bounds(self) -> Rect:
         return self.rect
+
+    def shape(self):
+        r = self.rect
+        return shapely.box(r.x0, r.z0, r.x1, r.z1)
+
+    def containment_core(self, dx: float, origin: tuple[float, float]) -> tuple[float, float, float, float]:
+        """Its rectangle as the lattice builds it (each edge on its nearest lattice line,
+        :func:`built_line`), shrunk by dx/2 on every side [m]."""
+        r, half = self.rect, 0.5 * dx
+        ox, oz = origin
+        return (built_line(r.x0, dx, ox) + half, built_line(r.x1, dx, ox) - half,
+                built_line(r.z0, dx, oz) + half, built_line(r.z1, dx, oz) - half)
+
+    def outline(self) -> None:
+        return None
 
     def thickness(self) -> float:
         r = self.rect
@@ -332,7 +380,10 @@ def wall_outline(w: dict):
 class PolygonSolid(Solid):
     """A polygonal wall ``shape = "polygon"``, ``points = [[x, z], ...]`` (closed implicitly,
     either orientation), with circular arcs for the edges named in ``arcs``
-    (:func:`outline_points`); shapely does its predicates, areas and distances."""
+    (:func:`outline_points`); shapely does its predicates, areas and distances.  Its dummies
+    follow the boundary of the scene's solids (:func:`boundary_layers`)."""
+
+    follows_boundary = True
 
     def __init__(self, kind: str, index: int, points, name: str | None = None, remove_at: float | None = None,
                  arcs=None):
@@ -353,6 +404,18 @@ class PolygonSolid(Solid):
     def bounds(self) -> Rect:
         x0, z0, x1, z1 = self.polygon.bounds
         return Rect(x0, x1, z0, z1)
+
+    def shape(self):
+        return self.polygon
+
+    def containment_core(self, dx: float, origin: tuple[float, float]) -> None:
+        """None: the region behind its dummies is that of the solids that follow their
+        boundary together (:func:`boundary_core`)."""
+        return None
+
+    def outline(self) -> tuple[np.ndarray, np.ndarray]:
+        """Its exterior ring: its dummies, off the lattice, do not draw its shape."""
+        return self.polygon.exterior.xy
 
     def thickness(self) -> float:
         """The narrowest part's width [m] (:func:`narrowest_width` at a spacing of a hundredth
@@ -375,11 +438,23 @@ class PolygonSolid(Solid):
 
 
 def solid_geometry(s: Solid):
-    """A solid as a shapely geometry."""
-    if isinstance(s, PolygonSolid):
-        return s.polygon
-    r = s.bounds()
-    return shapely.box(r.x0, r.z0, r.x1, r.z1)
+    """A solid as a shapely geometry (:meth:`Solid.shape`)."""
+    return s.shape()
+
+
+def boundary_core(solids, dx: float):
+    """The solids among ``solids`` whose dummies follow the boundary, together, shrunk by dx/2
+    [m] (a mitred inward offset): the region behind their first dummy layer, where a water
+    particle has leaked through them, as a prepared shapely geometry; None where there are
+    none or nothing is left of them."""
+    shapes = [s.shape() for s in solids if s.follows_boundary]
+    if not shapes:
+        return None
+    core = shapely.union_all(shapes).buffer(-0.5 * dx, join_style="mitre", mitre_limit=10.0)
+    if core.is_empty:
+        return None
+    shapely.prepare(core)
+    return core
 
 
 def solid_union(solids, extra: list[Rect] = ()):
@@ -451,7 +526,7 @@ def boundary_layers(geom, dx: float, layers: int) -> list[np.ndarray]:
 
 def plate_rect(data: dict, plate: dict) -> Rect:
     """A plate is a wall of `layers` dummy layers whose upstream face is at x [m]."""
-    dx = data["depth"] / data["resolution"]
+    dx = spacing(data)
     return Rect(plate["x"], plate["x"] + plate["layers"] * dx, *plate["z"])
 
 
@@ -461,7 +536,7 @@ def bevelled_plate_points(data: dict, plate: dict) -> list[list[float]]:
     plate's full thickness (a laboratory weir plate's chamfer, which leaves the sharp upstream
     edge for the nappe to spring from)."""
     r = plate_rect(data, plate)
-    dx = data["depth"] / data["resolution"]
+    dx = spacing(data)
     run = (r.x1 - r.x0) - dx
     drop = run / pm.tan(math.radians(plate["bevel"]))
     return [[r.x0, r.z0], [r.x0, r.z1], [r.x0 + dx, r.z1], [r.x1, r.z1 - drop], [r.x1, r.z0]]
@@ -540,7 +615,7 @@ def structure_lines(data: dict) -> list[StructureLine]:
     above the water shapes no flow, the water's level does).  None in a scene with a
     polygon wall or a bevelled plate: every dummy there follows the solids' outline, so
     every line stands where drawn (:func:`weirsph.compile.boundary_dummies`)."""
-    if any(isinstance(s, PolygonSolid) for s in solids_of(data, None)):
+    if any(s.follows_boundary for s in solids_of(data, None)):
         return []
     dom = Rect(*data["domain"]["x"], *data["domain"]["z"])
     tol = 1e-9 * max(dom.x1 - dom.x0, dom.z1 - dom.z0)
@@ -611,7 +686,7 @@ def lattice_origin(data: dict, dx: float | None = None) -> tuple[float, float]:
     which an edge at x = 0 or z = 0 is a lattice line, where that line is one already (to
     one part in 1e9 of dx) or the scene has none.  Returned in [-dx/2, dx/2]."""
     if dx is None:
-        dx = data["depth"] / data["resolution"]
+        dx = spacing(data)
     origin = [0.0, 0.0]
     for axis, k in (("x", 0), ("z", 1)):
         line = next((ln for ln in structure_lines(data) if ln.axis == axis), None)
@@ -630,7 +705,7 @@ def lattice_fit(data: dict, dx: float | None = None,
     lattice is the scene's (:func:`lattice_origin`) unless ``origin`` names the one a run was
     built on."""
     if dx is None:
-        dx = data["depth"] / data["resolution"]
+        dx = spacing(data)
     if origin is None:
         origin = lattice_origin(data, dx)
     return [(ln, ln.shift(dx, origin)) for ln in structure_lines(data) if not ln.honoured(dx, origin)]
@@ -640,7 +715,7 @@ def fitting_resolutions(data: dict, span: float = 1.0) -> tuple[float | None, fl
     """The nearest resolutions below and above the scene's at which every structure line is
     honoured (within ``span`` of the resolution, relative; None where there is none)."""
     res = float(data["resolution"])
-    dx = data["depth"] / res
+    dx = spacing(data)
     lines = structure_lines(data)
     candidates = set()
     for axis in ("x", "z"):

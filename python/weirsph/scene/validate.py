@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import shapely
 
-from .geometry import (FluidReach, FluidShape, PolygonSolid, Rect, Solid, wes_upstream, backing, outline_points, lattice_origin,
+from .geometry import (FluidReach, FluidShape, Rect, Solid, spacing, wes_upstream, backing, outline_points, lattice_origin,
                        plate_rect, polygon_area, wall_outline,
                        solid_union, solids_of)
 from .overrides import set_key
@@ -54,7 +54,7 @@ class Scene:
     @property
     def dx(self) -> float:
         """Particle spacing = smoothing length d [m]: depth / resolution."""
-        return self.data["depth"] / self.data["resolution"]
+        return spacing(self.data)
 
     @property
     def lattice_origin(self) -> tuple[float, float]:
@@ -112,7 +112,7 @@ def _check_courant(top: dict) -> None:
 
 
 def _check_geometry(data: dict) -> None:
-    dx = data["depth"] / data["resolution"]
+    dx = spacing(data)
     dom = Rect(*data["domain"]["x"], *data["domain"]["z"])
     tol = 1e-9 * max(dom.x1 - dom.x0, dom.z1 - dom.z0)
     layers = data["wall_layers"]
@@ -120,7 +120,9 @@ def _check_geometry(data: dict) -> None:
     for s in solids:
         r = s.bounds()
         if s.kind == "wall":
-            size = s.thickness() if not isinstance(s, PolygonSolid) else math.inf   # (_check_thin_parts)
+            # a solid whose dummies follow the boundary: its thin parts are found with the
+            # others' (_check_thin_parts)
+            size = s.thickness() if not s.follows_boundary else math.inf
             if size < dx * (1 - 1e-9):
                 raise SceneError(
                     f"{s.label}: thickness {size:g} m is smaller than the particle spacing dx = {dx:g} m; "
@@ -246,7 +248,7 @@ def _check_wall_shapes(data: dict) -> None:
         # the cut drops run / tan(bevel) from the crest; it must end above the plate's foot
         # (compared without the division, which a bevel of a few ulp would make overflow)
         r = plate_rect(data, p)
-        run = (r.x1 - r.x0) - data["depth"] / data["resolution"]
+        run = (r.x1 - r.x0) - spacing(data)
         height = r.z1 - r.z0
         b = math.radians(p["bevel"])
         if run * math.cos(b) >= height * math.sin(b):
@@ -319,7 +321,7 @@ def _check_thin_parts(data: dict, dx: float) -> None:
     (no lattice row fits in it, and its dummy layers would not cover the kernel support).  The
     parts the opening by a square of side dx (a mitred buffer in and out) removes are the thin
     ones; each is reported with the polygon it lies in."""
-    if not any(isinstance(s, PolygonSolid) for s in solids_of(data, None)):
+    if not any(s.follows_boundary for s in solids_of(data, None)):
         return
     r = 0.5 * dx * (1 - 1e-6)
     for t in _removal_instants(data):
@@ -331,7 +333,7 @@ def _check_thin_parts(data: dict, dx: float) -> None:
             if part.is_empty or part.area <= 0.02 * dx * dx:
                 continue
             for s in solids:
-                if isinstance(s, PolygonSolid) and s.polygon.intersection(part).area > 0.01 * dx * dx:
+                if s.follows_boundary and s.shape().intersection(part).area > 0.01 * dx * dx:
                     c = part.representative_point()
                     raise SceneError(
                         f"{s.label}: a part of it near x = {c.x:.4g} m, z = {c.y:.4g} m "
@@ -492,7 +494,7 @@ def _check_buffer_order(inflow: dict, outflow: dict, dx: float) -> None:
 
 
 def _check_open_boundaries(top: dict) -> None:
-    dx = top["depth"] / top["resolution"]
+    dx = spacing(top)
     dom = Rect(*top["domain"]["x"], *top["domain"]["z"])
     inflow = top["inflow"]
     if inflow is not None:
@@ -712,7 +714,7 @@ def validate(data: dict, source: str = "", origin: str = "<python>") -> Scene:
             raise SceneError(f"key 'settle' = {top['settle']!r}: the water settles before t = 0 only in a closed scene, "
                              f"and this one has {', '.join(repr(k) for k in opened)}")
     derived = ("courant",) if top["courant"] is None else ()
-    dx = top["depth"] / top["resolution"]
+    dx = spacing(top)
     if not (0 < dx < math.inf):  # both > 0 and finite, but their quotient under- or overflows
         raise SceneError(
             f"keys 'depth' = {top['depth']!r} and 'resolution' = {top['resolution']!r}: the particle spacing "

@@ -55,7 +55,7 @@ import numpy as np
 from ..analysis.geometry import gravity, inflow_discharge
 from ..compile import lattice_crest
 from ..hydraulics import belanger_ratio, rehbock_cd
-from ..scene.geometry import RectSolid, water_top, built_line, lattice_fit
+from ..scene.geometry import water_top, built_line, lattice_fit
 from .broad_crest import CD_BOS, CD_BOS_RANGE
 from .sluice import CC_PUBLISHED, contraction_from_discharge
 from .weir import settled_time
@@ -363,7 +363,7 @@ def _gate(sc):
     z_dom = sc["domain"]["z"]
     solids = [s for s in sc.solids(None) if s.remove_at is None]
     for s in solids:
-        if s.kind != "plate" or not isinstance(s, RectSolid):
+        if s.kind != "plate" or s.rect is None:
             continue
         r = s.bounds()
         xm = 0.5 * (r.x0 + r.x1)
@@ -387,7 +387,7 @@ def _broad_crest(sc):
     (x0d, x1d), (z0d, z1d) = sc["domain"]["x"], sc["domain"]["z"]
     water = water_top(sc.data)
     for s in sc.solids(None):
-        if s.kind != "wall" or not isinstance(s, RectSolid) or s.remove_at is not None:
+        if s.kind != "wall" or s.rect is None or s.remove_at is not None:
             continue
         r = s.bounds()
         if r.x0 <= x0d or r.x1 >= x1d or not z0d < r.z1 < min(z1d, water):
