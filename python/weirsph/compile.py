@@ -65,7 +65,7 @@ class Compiled:
     grid: Grid
     #: (number, (4, 16) array) of the thin plates at t = 0: mid-plane x, bottom z, top z, reach [m]
     plates: tuple = (0, None)
-    #: names of the effects that run (:data:`weirsph.effects.REGISTRY`), in the order they run
+    #: names of the effects that run (:data:`EFFECT_CLASSES`), in the order they run
     effects: tuple[str, ...] = ()
     n_initial: Mapping[str, int] = field(default_factory=lambda: MappingProxyType({}))
 
@@ -105,6 +105,36 @@ class Compiled:
             "grid": [self.grid.xmin, self.grid.zmin, self.grid.cell_size, self.grid.ncx, self.grid.ncz],
             "lattice_origin": list(s.lattice_origin),
         }
+
+
+#: the effects a scene can switch on, name -> class, in the order they run: each class of
+#: :mod:`weirsph.effects` that declares its ``order`` enters itself here when it is defined
+#: (:func:`register_effect`; the effects are a higher layer, which this module never imports)
+EFFECT_CLASSES: dict[str, type] = {}
+
+
+def register_effect(cls: type) -> None:
+    """Enter an effect class into :data:`EFFECT_CLASSES`, kept sorted by ``order``.
+
+    ``cls`` declares ``name`` (unique), ``order`` (unique: its place in the run order, the
+    smallest first) and the classmethod ``enabled(scene, store, plates) -> bool``.
+    """
+    for other in EFFECT_CLASSES.values():
+        if other.name == cls.name or other.order == cls.order:
+            raise TypeError(f"effect {cls.name} (order {cls.order}): {other.__qualname__} already has "
+                            f"name {other.name!r} and order {other.order}")
+    ranked = sorted([*EFFECT_CLASSES.values(), cls], key=lambda c: c.order)
+    EFFECT_CLASSES.clear()
+    EFFECT_CLASSES.update((c.name, c) for c in ranked)
+
+
+def switched_on(scene: Scene, store: ParticleStore, plates: tuple) -> tuple[str, ...]:
+    """Names of the effects that a scene compiled to ``store`` and ``plates`` (the particles
+    and the thin plates at t = 0) switches on, in the order they run: those of
+    :data:`EFFECT_CLASSES` whose ``enabled`` holds."""
+    if not EFFECT_CLASSES:
+        raise RuntimeError("no effect is registered: weirsph.effects has not been imported")
+    return tuple(name for name, cls in EFFECT_CLASSES.items() if cls.enabled(scene, store, plates))
 
 
 #: peak bytes of compile_scene per cell of its padded lattice (coordinates, masks and the
@@ -534,37 +564,13 @@ def compile_scene(scene: Scene, capacity: int | None = None) -> Compiled:
     grid = Grid(x0 - pad, z0 - pad, cell, int(math.ceil((x1 - x0 + 2 * pad) / cell)),
                 int(math.ceil((z1 - z0 + 2 * pad) / cell)))
 
-    # the effects that run, in the order they run (their after_step hooks, their series)
-    effects = []
-    if store.count(WALL) + store.count(WALL_FIRST):
-        effects.append("wall_pressure")
-    if scene.removal_times():
-        effects.append("gates")
-    if scene["inflow"] is not None:
-        effects.append("inflow_buffer")
-    if scene["outflow"] is not None:
-        effects.append("outflow_buffer" if scene["outflow"]["depth"] is None else "tailwater_outflow")
-    if scene["sink"]:
-        effects.append("sinks")
-    if scene["probe"]:
-        effects.append("probes")
-    if scene["steady_stop"] is not None:
-        effects.append("steady_stop")
-    if plates[0]:
-        effects.append("thin_plates")
-    if scene.effects["hydrostatic_correction"]:
-        effects.append("hydrostatic_correction")
-    if scene.effects["wall_repulsion"] and store.count(WALL_FIRST):
-        effects.append("wall_repulsion")
-    if scene.effects["wall_suction"]:
-        effects.append("wall_suction")
-    if scene["nu"] > 0:
-        effects.append("laminar_viscosity")
     # the compiled scene is the run's starting point, never its state: a simulation copies
     # the store and the plate geometry, so these arrays are made read-only
     for name in store.ARRAYS:
         getattr(store, name).flags.writeable = False
     plates[1].flags.writeable = False
+    # the effects that run, in the order they run (their after_step hooks, their series)
+    effects = switched_on(scene, store, plates)
     return Compiled(
         scene=scene,
         dx=dx,
@@ -576,6 +582,6 @@ def compile_scene(scene: Scene, capacity: int | None = None) -> Compiled:
         store=store,
         grid=grid,
         plates=plates,
-        effects=tuple(effects),
+        effects=effects,
         n_initial=MappingProxyType({"fluid": n_fluid, "wall": store.n - n_fluid}),
     )

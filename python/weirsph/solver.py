@@ -98,9 +98,10 @@ class Simulation:
         #: Fortran core's step (neighbour search, sweeps, integration) and each effect's hook
         self.core_seconds = 0.0
         self.effect_seconds = {e.name: 0.0 for e in self.effects}
-        # the record's entries by name, from the resolved parameters and the effects' own;
-        # the flag word from the terms the effects switch on
-        values = compiled.parameters() | {k: v for e in self.effects for k, v in e.record().items()}
+        # the record's entries by name: those every sweep reads from the resolved parameters,
+        # a term's own from the effect that switches it on; the flag word from their terms
+        shared = {k: v for k, v in compiled.parameters().items() if core.OWNER.get(k) is None}
+        values = shared | {k: v for e in self.effects for k, v in e.record().items()}
         self.physics = core.physics(values, sorted(self.terms & set(core.FLAGS)))
         for e in self.effects:
             e.start(self)

@@ -5,17 +5,23 @@
 ``effects`` parameter writes it and a checkpoint keys its state) to its class;
 :func:`build_effects` makes the effects a compiled scene asks for, in the order they run.
 
-Adding an effect: a module here with its class (a subclass of :class:`Effect`, or of
+Adding an effect: a module here with its class, a subclass of :class:`Effect` (or of
 :class:`Term` for a Fortran term without a Python hook, its term named in
-:data:`weirsph.effects.base.TERMS`), its line in :data:`REGISTRY`, and the condition under
-which ``compile_scene`` lists its name (the compiled scene, a lower layer, knows effects by
-name only).  The solver needs no change: it asks every effect the protocol's questions.
+:data:`weirsph.effects.base.TERMS`) that declares its name, its place in the run order
+(``order``), when a scene switches it on (``enabled``), its scene keys, its Fortran terms and
+its record entries; and the module's line in ``meson.build``.  Every module of this package
+is imported here, and each class that declares an ``order`` registers itself as it is
+defined, so :data:`REGISTRY` and ``compile_scene`` find it; the solver needs no change: it
+asks every effect the protocol's questions.
 """
 
 from __future__ import annotations
 
+import importlib
+import pkgutil
 from types import MappingProxyType
 
+from ..compile import EFFECT_CLASSES
 from .base import TERMS, Effect, Term, plain_number
 from .gates import Gates
 from .inflow import InflowBuffer
@@ -27,11 +33,13 @@ from .tailwater import TailwaterOutflow
 from .terms import HydrostaticCorrection, ThinPlates, WallPressure, WallRepulsion, WallSuction
 from .viscosity import LaminarViscosity
 
-#: effect name -> class
-REGISTRY = MappingProxyType({cls.name: cls for cls in (
-    WallPressure, Gates, InflowBuffer, OutflowBuffer, TailwaterOutflow, Sinks, Probes, SteadyStop,
-    ThinPlates, HydrostaticCorrection, WallRepulsion, WallSuction, LaminarViscosity,
-)})
+# every module of the package, so that each effect class is defined, hence registered
+for _module in pkgutil.iter_modules(__path__):
+    importlib.import_module(f"{__name__}.{_module.name}")
+
+#: effect name -> class, every registered effect in the order they run
+#: (:data:`weirsph.compile.EFFECT_CLASSES`, of which this is a read-only view)
+REGISTRY = MappingProxyType(EFFECT_CLASSES)
 
 
 def build_effects(compiled) -> list[Effect]:

@@ -1,14 +1,36 @@
 """The Effect protocol: one declared interface for every optional piece of physics or
 bookkeeping a compiled scene switches on (METHOD §5-7).
 
+An effect declares itself in its class, and nothing else names it:
+
+  name            its key in the registry, in the run file's ``effects`` parameter and in
+                  a checkpoint
+  order           its place in the run order, the smallest first (its after_step hook and
+                  its series run in it); a class that declares one is registered as it is
+                  defined (:func:`weirsph.compile.register_effect`) and listed by
+                  ``compile_scene`` whenever
+  enabled         (a classmethod) holds for the scene, its particles at t = 0 and its thin
+                  plates at t = 0
+  scene_keys      the scene keys that are its own (``scene/schema.py``; dotted below a
+                  table: ``effects.wall_suction``, ``wall.remove_at``): those ``enabled``
+                  reads and those that set it up
+  example         for an effect that no built-in scene switches on as it is: a built-in
+                  scene and the overrides with which it does (``tests/test_effects_base.py``
+                  compiles it)
+  particle_fields the per-particle fields of the core's layout that exist for its terms
+                  alone (names of :data:`weirsph.core.AUX`); none of today's effects has one
+
 An effect may do any of these, and every one has a default that does nothing, so the
 solver asks every effect the same questions and never tests for a hook or a name:
 
   terms           the Fortran terms of the right-hand side it switches on (:data:`TERMS`);
                   a pure Fortran term (wall pressure, thin plates, the hydrostatic
-                  correction, the wall repulsion) is an effect with this and nothing else
+                  correction, the wall repulsion) is an effect with this, its record entries
+                  and its declarations, and no hook
   record          the entries of the core's parameter record its terms read, by name
-                  (fortran/parameters.f90: a term's own constants, e.g. a viscosity)
+                  (fortran/parameters.f90: a term's own constants, e.g. a viscosity; the
+                  record's shared constants dx, rho0, c0, gx, gz come from the compiled
+                  scene's parameters)
   adds_energy     whether energy enters the scene through it (an inflow): the energy-growth
                   check runs only when no effect adds energy
   start           puts its initial particles into the simulation's store at t = 0
@@ -42,6 +64,7 @@ from typing import ClassVar, Mapping
 import numpy as np
 
 from .. import core
+from ..compile import register_effect
 
 #: the Fortran terms an effect can switch on (what the right-hand side needs from it): each
 #: flag of the core's flag word (hydrostatic_correction, wall_repulsion, inflow_pressure, ...:
@@ -58,10 +81,18 @@ class Effect:
     """Base of every effect: the protocol above, each part with its do-nothing default.
 
     A subclass sets ``name`` (its key in the registry, in the run file's ``effects``
-    parameter and in a checkpoint) and overrides what it does.
+    parameter and in a checkpoint), declares when it runs (``order``, ``enabled``) and
+    overrides what it does.  A subclass without ``order`` of its own is not registered: it
+    runs only where a caller lists it in a compiled scene's ``effects``.
     """
 
     name: ClassVar[str] = ""
+    #: place in the run order (None: not registered)
+    order: ClassVar[int | None] = None
+    scene_keys: ClassVar[tuple[str, ...]] = ()
+    #: (built-in scene, overrides) that switch it on, where no built-in scene as it is does
+    example: ClassVar[tuple[str, Mapping] | None] = None
+    particle_fields: ClassVar[tuple[str, ...]] = ()
     terms: ClassVar[frozenset[str]] = frozenset()
     adds_energy: ClassVar[bool] = False
     checkpointed: ClassVar[bool] = True
@@ -83,6 +114,25 @@ class Effect:
         unknown = cls.terms - TERMS
         if unknown:
             raise TypeError(f"effect {cls.name}: unknown Fortran terms {sorted(unknown)} (known: {sorted(TERMS)})")
+        if "order" in cls.__dict__ and cls.order is not None:
+            if cls.enabled.__func__ is Effect.enabled.__func__:
+                raise TypeError(f"effect {cls.name} declares its order but not when it is enabled")
+            register_effect(cls)
+
+    @classmethod
+    def enabled(cls, scene, store, plates) -> bool:
+        """Whether a scene switches the effect on.
+
+        Parameters
+        ----------
+        scene : weirsph.scene.Scene
+            The validated scene.
+        store : weirsph.particles.ParticleStore
+            Its particles at t = 0 (fluid and dummies), read only.
+        plates : tuple
+            (count, (4, MAX_THIN_PLATES) geometry) of its thin plates at t = 0.
+        """
+        return False
 
     def __init__(self, compiled):
         self.c = compiled

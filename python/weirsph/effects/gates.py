@@ -15,6 +15,10 @@ class Gates(Effect):
     so the new first layer and the layers behind it are right."""
 
     name = "gates"
+    order = 20
+    scene_keys = ("wall.remove_at", "plate.remove_at")
+    # weir_gate's gate is gone at t = 0 (remove_at = 0), before any step
+    example = ("hydrostatic_tank", {"plate": [{"x": 0.8, "z": [0.5, 0.9], "remove_at": 0.01, "name": "gate"}]})
     state_keys = ("times", "injected", "deleted")
 
     def __init__(self, compiled):
@@ -22,6 +26,10 @@ class Gates(Effect):
         self.times = list(compiled.scene.removal_times())
         self.injected = 0
         self.deleted = 0
+
+    @classmethod
+    def enabled(cls, scene, store, plates) -> bool:
+        return bool(scene.removal_times())
 
     def state_dict(self) -> dict:
         """Removal times still to come (the gates already removed are gone from the list)."""

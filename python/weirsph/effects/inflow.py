@@ -40,12 +40,18 @@ class InflowBuffer(Effect):
     """
 
     name = "inflow_buffer"
+    order = 30
+    scene_keys = ("inflow",)
     terms = frozenset({"inflow_pressure"})
     adds_energy = True
     series_names = ("inflow_depth", "inflow_velocity", "inflow_buffer_count", "inflow_returned")
     # the rows' phases are the buffer particles' positions (in the store); H carries the
     # relaxation state of a measured depth
     state_keys = ("H", "velocity_now", "injected", "deleted", "returned")
+
+    @classmethod
+    def enabled(cls, scene, store, plates) -> bool:
+        return scene["inflow"] is not None
 
     def __init__(self, compiled):
         super().__init__(compiled)

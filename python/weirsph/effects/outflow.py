@@ -15,8 +15,14 @@ class OutflowBuffer(Effect):
     velocity (zero gradients at the outlet); particles leaving it are deleted."""
 
     name = "outflow_buffer"
+    order = 40
+    scene_keys = ("outflow",)
     series_names = ("outflow_buffer_count",)
     state_keys = ("injected", "deleted")
+
+    @classmethod
+    def enabled(cls, scene, store, plates) -> bool:
+        return scene["outflow"] is not None and scene["outflow"]["depth"] is None
 
     def __init__(self, compiled):
         super().__init__(compiled)

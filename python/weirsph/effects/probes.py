@@ -31,8 +31,14 @@ from .base import Effect
 
 class Probes(Effect):
     name = "probes"
+    order = 60
+    scene_keys = ("probe",)
     # everything a probe needs is derived from the scene: no state to checkpoint
     state_keys = ()
+
+    @classmethod
+    def enabled(cls, scene, store, plates) -> bool:
+        return bool(scene["probe"])
 
     def __init__(self, compiled):
         super().__init__(compiled)

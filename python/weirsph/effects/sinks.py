@@ -12,7 +12,13 @@ class Sinks(Effect):
     """Rectangles where fluid (and outflow) particles are removed, e.g. under a free fall."""
 
     name = "sinks"
+    order = 50
+    scene_keys = ("sink",)
     state_keys = ("injected", "deleted")
+
+    @classmethod
+    def enabled(cls, scene, store, plates) -> bool:
+        return bool(scene["sink"])
 
     def __init__(self, compiled):
         super().__init__(compiled)

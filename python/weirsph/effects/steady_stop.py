@@ -37,7 +37,13 @@ class SteadyStop(Effect):
     """
 
     name = "steady_stop"
+    order = 70
+    scene_keys = ("steady_stop",)
     state_keys = ("hist", "stopped_at", "released")
+
+    @classmethod
+    def enabled(cls, scene, store, plates) -> bool:
+        return scene["steady_stop"] is not None
 
     def __init__(self, compiled):
         super().__init__(compiled)

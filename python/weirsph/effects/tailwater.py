@@ -81,10 +81,16 @@ class TailwaterOutflow(Effect):
     """
 
     name = "tailwater_outflow"
+    order = 45  # beside the free outflow (40): a scene's outflow is the one or the other
+    scene_keys = ("outflow",)
     adds_energy = True
     series_names = ("outflow_depth", "outflow_velocity", "outflow_buffer_count", "outflow_removed")
     state_keys = ("velocity_now", "injected", "deleted", "removed", "level_now", "velocity_mean",
                   "hold_offset", "hold_integral", "hold_position", "hold_next")
+
+    @classmethod
+    def enabled(cls, scene, store, plates) -> bool:
+        return scene["outflow"] is not None and scene["outflow"]["depth"] is not None
 
     def __init__(self, compiled):
         super().__init__(compiled)

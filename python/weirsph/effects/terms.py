@@ -1,31 +1,68 @@
 """The pure Fortran terms: effects that switch on a term of the right-hand side and have
-no Python hook (METHOD §3-4)."""
+no Python hook (METHOD §3-4).  Each declares when a scene runs it and the record entries
+its term reads; the term itself is Fortran's."""
 
 from __future__ import annotations
 
+from ..particles import WALL, WALL_FIRST
 from .base import Term
 
 
 class WallPressure(Term):
-    """Dummy-particle pressures of the walls, extrapolated from the fluid (METHOD §4)."""
+    """Dummy-particle pressures of the walls, extrapolated from the fluid (METHOD §4): on
+    wherever the scene has wall dummies at t = 0."""
 
     name = "wall_pressure"
+    order = 10
     terms = frozenset({"wall_pressure"})
+
+    @classmethod
+    def enabled(cls, scene, store, plates) -> bool:
+        return store.count(WALL) + store.count(WALL_FIRST) > 0
 
 
 class ThinPlates(Term):
     """Plates thinner than ``wall_layers``: one set of dummy columns per face, each seen
-    only from its own side (``fortran/thin_plates.f90``)."""
+    only from its own side (``fortran/thin_plates.f90``); on wherever such a plate is
+    present at t = 0."""
 
     name = "thin_plates"
+    order = 80
     terms = frozenset({"thin_plates"})
+
+    @classmethod
+    def enabled(cls, scene, store, plates) -> bool:
+        return plates[0] > 0
 
 
 class HydrostaticCorrection(Term):
     """The hydrostatic correction Pi_ij of the continuity equation (METHOD §3)."""
 
     name = "hydrostatic_correction"
+    order = 90
+    scene_keys = ("effects.hydrostatic_correction",)
     terms = frozenset({"hydrostatic_correction"})
+
+    @classmethod
+    def enabled(cls, scene, store, plates) -> bool:
+        return bool(scene.effects["hydrostatic_correction"])
+
+
+class WallRepulsion(Term):
+    """The repulsive force of the first dummy layer, strength ``repulsion_d`` = D [m^2/s^2]
+    (METHOD §4): on where the scene asks for it and has a first dummy layer."""
+
+    name = "wall_repulsion"
+    order = 100
+    scene_keys = ("effects.wall_repulsion", "repulsion_coefficient")
+    terms = frozenset({"wall_repulsion"})
+
+    @classmethod
+    def enabled(cls, scene, store, plates) -> bool:
+        return bool(scene.effects["wall_repulsion"]) and store.count(WALL_FIRST) > 0
+
+    def record(self) -> dict:
+        return {"repulsion_d": self.c.repulsion_d}
 
 
 class WallSuction(Term):
@@ -33,11 +70,11 @@ class WallSuction(Term):
     a convex crest turns faster than gravity would (the ogee above its design head)."""
 
     name = "wall_suction"
+    order = 110
+    scene_keys = ("effects.wall_suction",)
     terms = frozenset({"wall_suction"})
+    example = ("hydrostatic_tank", {"effects.wall_suction": True})
 
-
-class WallRepulsion(Term):
-    """The repulsive force of the first dummy layer, strength ``repulsion_d`` (METHOD §4)."""
-
-    name = "wall_repulsion"
-    terms = frozenset({"wall_repulsion"})
+    @classmethod
+    def enabled(cls, scene, store, plates) -> bool:
+        return bool(scene.effects["wall_suction"])

@@ -17,7 +17,14 @@ class LaminarViscosity(Term):
     """du_i/dt += (nu/rho_i) sum_j V_j (rho_i + rho_j) F r^2/(r^2 + 0.01 d^2) (u_i - u_j)."""
 
     name = "laminar_viscosity"
+    order = 120
+    scene_keys = ("nu",)
     terms = frozenset({"laminar_viscosity"})
+    example = ("hydrostatic_tank", {"nu": 1e-6})
+
+    @classmethod
+    def enabled(cls, scene, store, plates) -> bool:
+        return scene["nu"] > 0
 
     def record(self) -> dict:
         return {"nu": float(self.c.scene["nu"])}
