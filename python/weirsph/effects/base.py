@@ -115,7 +115,7 @@ class Effect:
         if unknown:
             raise TypeError(f"effect {cls.name}: unknown Fortran terms {sorted(unknown)} (known: {sorted(TERMS)})")
         if "order" in cls.__dict__ and cls.order is not None:
-            if cls.enabled.__func__ is Effect.enabled.__func__:
+            if getattr(cls.enabled, "__func__", cls.enabled) is Effect.enabled.__func__:
                 raise TypeError(f"effect {cls.name} declares its order but not when it is enabled")
             register_effect(cls)
 
