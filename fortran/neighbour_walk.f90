@@ -79,8 +79,9 @@ contains
   !> reach of a thin plate (only then are its pairs tested for visibility).
   pure subroutine start_walk(search, i, xi, zi, walk)
     type(neighbour_search), intent(in) :: search
-    integer(ik), intent(in) :: i
-    real(dp), intent(in) :: xi, zi
+    ! by value: a caller's particle record is then not taken to be seen through them
+    integer(ik), value :: i
+    real(dp), value :: xi, zi
     type(walk_cursor), intent(out) :: walk
     walk%i = i
     walk%xi = xi
@@ -103,33 +104,44 @@ contains
     real(dp), intent(in) :: r2max, x(*), z(*)
     integer(ik), intent(in) :: kind(*), face(*)
     type(neighbour_list), intent(inout) :: list
-    integer(ik) :: j, k, n
-    real(dp) :: xij, zij, r2
+    ! one loop per kind of partner, each without the other's tests
+    if (partners == fluid_sources) then
+      call next_sources(search, walk, r2max, x, z, kind, face, list)
+    else
+      call next_others(search, walk, r2max, x, z, face, list)
+    end if
+  end subroutine next_neighbours
+
+  !> next_neighbours for the partners other_particles: every j /= i.
+  pure subroutine next_others(search, walk, r2max, x, z, face, list)
+    type(neighbour_search), intent(in) :: search
+    type(walk_cursor), intent(inout) :: walk
+    real(dp), intent(in) :: r2max, x(*), z(*)
+    integer(ik), intent(in) :: face(*)
+    type(neighbour_list), intent(inout) :: list
+    integer(ik) :: i, j, k, n, r
+    real(dp) :: xi, zi, xij, zij, r2
+    logical :: near
+    ! the walk's fields in locals: the list's stores cannot then be taken to change them
+    i = walk%i
+    xi = walk%xi
+    zi = walk%zi
+    near = walk%near
     n = 0
-    do while (walk%r <= walk_rows)
-      do k = walk%k, walk%klast(walk%r)
-        if (n == list_len) then
-          walk%k = k
-          list%n = n
-          return
-        end if
+    r = walk%r
+    k = walk%k
+    do while (r <= walk_rows)
+      do while (k <= walk%klast(r))
+        if (n == list_len) go to 100
         j = search%order(k)
-        if (partners == fluid_sources) then
-          if (.not. is_fluid_source(kind(j))) cycle
-        else
-          if (j == walk%i) cycle
-        end if
-        xij = walk%xi - x(j)
-        zij = walk%zi - z(j)
+        k = k + 1
+        if (j == i) cycle
+        xij = xi - x(j)
+        zij = zi - z(j)
         r2 = xij*xij + zij*zij
         if (r2 >= r2max) cycle
-        if (walk%near) then
-          if (partners == fluid_sources) then
-            ! the source sees the boundary particle i (a face dummy shows one side only)
-            if (.not. pair_visible(search%plates, x(j), z(j), walk%xi, walk%zi, face(walk%i))) cycle
-          else
-            if (.not. pair_visible(search%plates, walk%xi, walk%zi, x(j), z(j), face(j))) cycle
-          end if
+        if (near) then
+          if (.not. pair_visible(search%plates, xi, zi, x(j), z(j), face(j))) cycle
         end if
         n = n + 1
         list%j(n) = j
@@ -137,11 +149,59 @@ contains
         list%zij(n) = zij
         list%r2(n) = r2
       end do
-      walk%r = walk%r + 1
-      if (walk%r <= walk_rows) walk%k = walk%kfirst(walk%r)
+      r = r + 1
+      if (r <= walk_rows) k = walk%kfirst(r)
     end do
+100 walk%r = r
+    walk%k = k
     list%n = n
-  end subroutine next_neighbours
+  end subroutine next_others
+
+  !> next_neighbours for the partners fluid_sources: the fluid sources j of a boundary
+  !> particle i, each seeing i from its own side of a plate (a face dummy shows one side only).
+  pure subroutine next_sources(search, walk, r2max, x, z, kind, face, list)
+    type(neighbour_search), intent(in) :: search
+    type(walk_cursor), intent(inout) :: walk
+    real(dp), intent(in) :: r2max, x(*), z(*)
+    integer(ik), intent(in) :: kind(*), face(*)
+    type(neighbour_list), intent(inout) :: list
+    integer(ik) :: j, k, n, r, facei
+    real(dp) :: xi, zi, xij, zij, r2
+    logical :: near
+    xi = walk%xi
+    zi = walk%zi
+    near = walk%near
+    facei = 0
+    if (near) facei = face(walk%i)
+    n = 0
+    r = walk%r
+    k = walk%k
+    do while (r <= walk_rows)
+      do while (k <= walk%klast(r))
+        if (n == list_len) go to 100
+        j = search%order(k)
+        k = k + 1
+        if (.not. is_fluid_source(kind(j))) cycle
+        xij = xi - x(j)
+        zij = zi - z(j)
+        r2 = xij*xij + zij*zij
+        if (r2 >= r2max) cycle
+        if (near) then
+          if (.not. pair_visible(search%plates, x(j), z(j), xi, zi, facei)) cycle
+        end if
+        n = n + 1
+        list%j(n) = j
+        list%xij(n) = xij
+        list%zij(n) = zij
+        list%r2(n) = r2
+      end do
+      r = r + 1
+      if (r <= walk_rows) k = walk%kfirst(r)
+    end do
+100 walk%r = r
+    walk%k = k
+    list%n = n
+  end subroutine next_sources
 
   !> The particles j /= i around particle i with squared distance below r2max (the walk,
   !> with no plates): nfound of them, the first size(found) stored in found (in the order of

@@ -104,8 +104,8 @@ contains
     real(dp), intent(out) :: div, diff
     real(dp) :: drho
     div = b%vol*((a%u - b%u)*g%xij + (a%w - b%w)*g%zij)*g%f
-    drho = a%rho - b%rho
-    if (corrected) drho = drho + (a%hrc2 + b%hrc2)*(b%phi - a%phi)
+    ! a select, not a branch: both are evaluated, so a vector loop needs no control flow
+    drho = merge(a%rho - b%rho + (a%hrc2 + b%hrc2)*(b%phi - a%phi), a%rho - b%rho, corrected)
     diff = max(a%c, b%c)*b%vol*drho*g%f*g%r
   end subroutine continuity_pair
 

@@ -115,7 +115,8 @@ contains
     call fluid_eos(store, prm)
     call boundary_pressure(store, prm, search)
     call pack_neighbours(store%cap, store%n, work%ldp, store%state, store%kind, store%aux, search%order, work%packed)
-    call fluid_rates(store, prm, search, work)
+    ! the work array as an array of its own: the blocks index it with a stride known here
+    call fluid_rates(store, prm, search, work%ldp, work%packed)
     if (flag_on(prm, flag_laminar_viscosity)) call viscous_rates(store, prm, search)
   end subroutine force_sweep
 
@@ -124,20 +125,22 @@ contains
   !> particle), writing only to particle i: results do not depend on the thread count, nor on
   !> how the particles are dealt out (dynamically, in chunks of 256, since walls and buffers
   !> cost next to nothing here). The walk (neighbour_walk.f90) is in blocks of its candidates
-  !> (neighbour_blocks.f90), except for a particle near a thin plate, whose visible
-  !> neighbours are summed one by one (plate_sums). Buffers move with their own (prescribed
-  !> or frozen) velocity; walls stay put.
+  !> (neighbour_blocks.f90: pair_block), except for a particle near a thin plate, whose
+  !> visible neighbours are summed one by one (plate_sums). Buffers move with their own
+  !> (prescribed or frozen) velocity; walls stay put.
   !>
   !> A term's lines here are its use: its switch and constants (pair_constants, read before
   !> the loop), its pair function summed behind the switch, its sum added to the rates after
-  !> the walk (and its locals in the OpenMP lists). The repulsion is a short loop of its own
-  !> over a block that holds a first-layer dummy; a term most scenes leave off walks apart
+  !> the walk (and its locals in the OpenMP lists); in the blocks, its lanes in pair_block or
+  !> a block of its own, as the repulsion's (repulsion_block, which returns at once where no
+  !> first-layer dummy is among the candidates); a term most scenes leave off walks apart
   !> (viscous_rates), so that the walk every scene runs carries no switch for it.
-  subroutine fluid_rates(store, prm, search, work)
+  subroutine fluid_rates(store, prm, search, ldp, packed)
     type(particle_store), intent(in) :: store
     type(physics), intent(in) :: prm
     type(neighbour_search), intent(in) :: search
-    type(sweep_work), intent(in) :: work
+    integer(ik), intent(in) :: ldp
+    real(dp), intent(in) :: packed(ldp, n_packed)
 
     integer(ik) :: i, k, kk, kb, l, r
     real(dp) :: xij, zij, r2, frep, wt, rvalid, sdiv, sdiff, sfx, sfz, srx, srz
@@ -151,7 +154,7 @@ contains
     corrected = c%corrected
     repulsion = c%repulsion
 
-    !$omp parallel do schedule(dynamic, 256) default(none) shared(store, search, work, c) &
+    !$omp parallel do schedule(dynamic, 256) default(none) shared(store, search, ldp, packed, c) &
     !$omp firstprivate(corrected, repulsion) &
     !$omp private(i, k, kk, kb, l, r, a, walk, xij, zij, r2, frep, wt, rvalid, adiv, adiff, afx, afz, arx, arz) &
     !$omp private(sdiv, sdiff, sfx, sfz, srx, srz)
@@ -187,20 +190,20 @@ contains
             rvalid = real(walk%klast(r) - kb + 1, dp)
             ! the block twice, each with the switch a constant (no switch inside its vector loop)
             if (corrected) then
-              call pair_block(kb, rvalid, a, work%ldp, work%packed, c, .true., adiv, adiff, afx, afz)
+              call pair_block(kb, rvalid, a, ldp, packed, c, .true., adiv, adiff, afx, afz)
             else
-              call pair_block(kb, rvalid, a, work%ldp, work%packed, c, .false., adiv, adiff, afx, afz)
+              call pair_block(kb, rvalid, a, ldp, packed, c, .false., adiv, adiff, afx, afz)
             end if
             ! the repulsion of a first-layer dummy closer than dx (METHOD §4), where the block
             ! holds one: most blocks hold none
-            if (repulsion .and. any(work%packed(kb:kb + lanes - 1, pk_wall_first) > 0.5_dp)) then
+            if (repulsion .and. any(packed(kb:kb + lanes - 1, pk_wall_first) > 0.5_dp)) then
               !$omp simd private(k, xij, zij, r2, frep, wt)
               do l = 1, lanes
                 k = kb + l - 1
-                xij = a%x - work%packed(k, pk_x)
-                zij = a%z - work%packed(k, pk_z)
+                xij = a%x - packed(k, pk_x)
+                zij = a%z - packed(k, pk_z)
                 r2 = xij*xij + zij*zij
-                wt = merge(work%packed(k, pk_wall_first), 0.0_dp, r2 < c%r02 .and. lane_pos(l) <= rvalid)
+                wt = merge(packed(k, pk_wall_first), 0.0_dp, r2 < c%r02 .and. lane_pos(l) <= rvalid)
                 ! r2 kept from 0 only for the lanes that weigh 0 (particle i itself among them)
                 frep = wall_repulsion_pair(max(r2, 1.0e-3_dp*c%r02), c%r02)
                 arx(l) = arx(l) + wt*(frep*xij)
@@ -235,7 +238,7 @@ contains
     type(particle_store), intent(in) :: store
     type(neighbour_search), intent(in) :: search
     type(walk_cursor), intent(inout) :: walk
-    type(particle_values), intent(in) :: a
+    type(particle_values), value :: a   ! a copy: fluid_rates keeps its own in registers
     type(pair_constants), intent(in) :: c
     real(dp), intent(out) :: sdiv, sdiff, sfx, sfz, srx, srz
     type(neighbour_list) :: list
