@@ -32,7 +32,7 @@ module weirsph_boundary_pressure
   use weirsph_kernel, only: support_radius2, kernel_norm, kernel_tail, gauss_exp
   use weirsph_eos, only: tait_density, set_aux
   use weirsph_store, only: particle_store
-  use weirsph_neighbour_walk, only: neighbour_search, walk_cursor, neighbour_list, start_walk, next_neighbours, &
+  use weirsph_neighbour_walk, only: neighbour_search, walk_cursor, neighbour_list, list_len, start_walk, next_neighbours, &
                                     fluid_sources
   implicit none
   private
@@ -121,7 +121,6 @@ contains
     do
       call next_neighbours(search, walk, fluid_sources, r2max, store%state(:, ix), store%state(:, iz), &
                            store%kind, store%face, list)
-      if (list%n == 0) exit
       do m = 1, list%n
         j = list%j(m)
         wbj = phi*(gauss_exp(list%r2(m)*inv_d2) - kernel_tail)
@@ -133,6 +132,7 @@ contains
           sww = sww + store%state(j, iw)*wbj
         end if
       end do
+      if (list%n < list_len) exit  ! a list not full is the walk's last
     end do
     found = sw > 0.0_dp
     p = 0.0_dp

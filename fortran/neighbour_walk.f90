@@ -19,9 +19,11 @@
 !>       call start_walk(search, i, xi, zi, walk)
 !>       do
 !>         call next_neighbours(search, walk, partners, r2max, x, z, kind, face, list)
-!>         if (list%n == 0) exit
 !>         do m = 1, list%n
 !>           ... the pair (i, list%j(m)): its terms, added to i's sums
+!>         end do
+!>         if (list%n < list_len) exit  ! a list not full is the walk's last
+!>       end do
 !>
 !>   - the candidate ranges themselves (walk%kfirst, walk%klast), for the fluid rates' blocks
 !>     of `lanes` candidates (neighbour_blocks.f90), which weigh the support test instead of
@@ -93,8 +95,8 @@ contains
     walk%k = walk%kfirst(1)
   end subroutine start_walk
 
-  !> The next visible neighbours of the walk (at most list_len; list%n = 0 once the walk is
-  !> over): the candidates j that are partners of i, closer than sqrt(r2max) and, near a
+  !> The next visible neighbours of the walk (at most list_len; fewer, down to none, once
+  !> the walk is over): the candidates j that are partners of i, closer than sqrt(r2max) and, near a
   !> plate, visible. x, z: every particle's position; kind is read for fluid_sources, face
   !> near a plate.
   pure subroutine next_neighbours(search, walk, partners, r2max, x, z, kind, face, list)
@@ -219,11 +221,11 @@ contains
     call start_walk(search, i, x(i), z(i), walk)
     do
       call next_neighbours(search, walk, other_particles, r2max, x, z, none, none, list)
-      if (list%n == 0) exit
       do m = 1, list%n
         if (nfound + m <= size(found)) found(nfound + m) = list%j(m)
       end do
       nfound = nfound + list%n
+      if (list%n < list_len) exit  ! a list not full is the walk's last
     end do
   end subroutine neighbours_of
 end module weirsph_neighbour_walk

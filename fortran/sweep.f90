@@ -25,7 +25,7 @@ module weirsph_sweep
   use weirsph_cell_list, only: make_grid, build_cell_list, walk_rows, walk_reach
   use weirsph_thin_plates, only: plate_set
   use weirsph_store, only: particle_store, sweep_work
-  use weirsph_neighbour_walk, only: neighbour_search, walk_cursor, neighbour_list, start_walk, next_neighbours, &
+  use weirsph_neighbour_walk, only: neighbour_search, walk_cursor, neighbour_list, list_len, start_walk, next_neighbours, &
                                     other_particles
   use weirsph_pair_terms, only: particle_values, pair_geometry, pair_constants, values_of, geometry_of, constants_of, &
                                 continuity_pair, pressure_pair, wall_repulsion_pair, viscous_pair
@@ -255,7 +255,6 @@ contains
     do
       call next_neighbours(search, walk, other_particles, c%r2max, store%state(:, ix), store%state(:, iz), &
                            store%kind, store%face, list)
-      if (list%n == 0) exit
       do m = 1, list%n
         j = list%j(m)
         g = geometry_of(list%xij(m), list%zij(m), list%r2(m), c)
@@ -272,6 +271,7 @@ contains
           srz = srz + frep*g%zij
         end if
       end do
+      if (list%n < list_len) exit  ! a list not full is the walk's last
     end do
   end subroutine plate_sums
 
@@ -304,7 +304,6 @@ contains
       do
         call next_neighbours(search, walk, other_particles, c%r2max, store%state(:, ix), store%state(:, iz), &
                              store%kind, store%face, list)
-        if (list%n == 0) exit
         do m = 1, list%n
           j = list%j(m)
           g = geometry_of(list%xij(m), list%zij(m), list%r2(m), c)
@@ -313,6 +312,7 @@ contains
           svx = svx + fv*(a%u - b%u)
           svz = svz + fv*(a%w - b%w)
         end do
+        if (list%n < list_len) exit  ! a list not full is the walk's last
       end do
       store%rates(i, iu) = store%rates(i, iu) + c%nu*svx/a%rho
       store%rates(i, iw) = store%rates(i, iw) + c%nu*svz/a%rho
