@@ -121,7 +121,7 @@ contains
     real(dp), intent(in) :: r2max, x(*), z(*)
     integer(ik), intent(in) :: face(*)
     type(neighbour_list), intent(inout) :: list
-    integer(ik) :: i, j, k, n, r
+    integer(ik) :: i, j, k, n, r, last
     real(dp) :: xi, zi, xij, zij, r2
     logical :: near
     ! the walk's fields in locals: the list's stores cannot then be taken to change them
@@ -133,7 +133,8 @@ contains
     r = walk%r
     k = walk%k
     do while (r <= walk_rows)
-      do while (k <= walk%klast(r))
+      last = walk%klast(r)
+      do while (k <= last)
         if (n == list_len) go to 100
         j = search%order(k)
         k = k + 1
@@ -167,7 +168,7 @@ contains
     real(dp), intent(in) :: r2max, x(*), z(*)
     integer(ik), intent(in) :: kind(*), face(*)
     type(neighbour_list), intent(inout) :: list
-    integer(ik) :: j, k, n, r, facei
+    integer(ik) :: j, k, n, r, last, facei
     real(dp) :: xi, zi, xij, zij, r2
     logical :: near
     xi = walk%xi
@@ -179,7 +180,8 @@ contains
     r = walk%r
     k = walk%k
     do while (r <= walk_rows)
-      do while (k <= walk%klast(r))
+      last = walk%klast(r)
+      do while (k <= last)
         if (n == list_len) go to 100
         j = search%order(k)
         k = k + 1
