@@ -242,6 +242,31 @@ def test_neighbour_counts_match_brute_force(layout):
         core.threads(before)
 
 
+@pytest.mark.parametrize("around", [63, 64, 65, 128, 129])
+def test_walks_of_exactly_one_or_two_full_lists(around):
+    """A particle with as many neighbours as the walk's lists hold (64,
+    fortran/neighbour_walk.f90: list_len), one fewer, one more, or twice as many: the walk
+    hands them out in lists and stops at the first list that is not full, so none may be lost
+    or counted twice at a list's edge. Particle 0 sits at the centre of a ring of ``around``
+    particles inside its support."""
+    support = 0.06
+    angle = 2 * math.pi * np.arange(around) / around
+    radius = 0.5 * support
+    x = np.concatenate([[0.5], 0.5 + radius * np.cos(angle)])
+    z = np.concatenate([[0.5], 0.5 + radius * np.sin(angle)])
+    grid = grid_around(x, z, support)
+    pairs, npairs, status, *_ = cell_pairs(x, z, support, grid)
+    assert status == 0
+    expected = brute_set(x, z, support)
+    assert npairs == len(expected) and pairs == expected
+    assert sum(1 for i, _ in expected if i == 0) == around
+    counts = np.zeros(x.size, dtype=np.int32)
+    cell_of, order = np.zeros(x.size, dtype=np.int32), np.zeros(x.size, dtype=np.int32)
+    cell_start = np.zeros(grid.ncell + 1, dtype=np.int32)
+    assert core.neighbour_counts(x, z, support, grid, cell_of, cell_start, order, counts) == 0
+    assert counts[0] == around
+
+
 def test_cell_list_alone_is_the_sweeps_list():
     """core.cell_list (the profile's neighbour-search timing) builds the same list as the
     search behind neighbour_pairs, sorted by cell; a particle outside the grid is named."""
