@@ -26,7 +26,11 @@ fortranobject_c = incdir_f2py / 'fortranobject.c'
 # -ffp-contract=off: no multiply-add is fused, so every target rounds every operation alike
 # and a run is the same bit for bit on a build for any instruction set (the regression
 # digests of tests/test_regression.py hold for all of them).
-fortran_args = ['-fno-range-check', '-fno-semantic-interposition', '-ffp-contract=off']
+# --param=max-inline-insns-auto=40 (30 at -O3): the kernel's exponential (kernel.f90:
+# gauss_exp, about 35 instructions) inlines into the neighbour blocks; called, it would stop
+# their loop from being vectorised (benchmarks/README.md, "The blocks on AVX2").
+fortran_args = ['-fno-range-check', '-fno-semantic-interposition', '-ffp-contract=off',
+                '--param=max-inline-insns-auto=40']
 # The instruction set (option cpu): the neighbour blocks (fortran/neighbour_blocks.f90) need
 # vector gathers, AVX2 or AVX-512 on x86-64; the baseline x86-64 target (SSE2) has none and
 # runs them lane by lane, about half as fast as AVX2 (benchmarks/README.md). 'native' (the

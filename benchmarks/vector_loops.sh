@@ -16,7 +16,9 @@ cpu=${1:-native}
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 sources=$(sed -n "/static_library('weirsph_fortran'/,/fortran_args/p" meson.build | grep -o "fortran/[a-z_]*\.f90")
-flags=(-O3 -march="$cpu" -fopenmp -ffp-contract=off -fno-range-check -fno-semantic-interposition -fPIC -flto)
+flags=(-O3 -march="$cpu" -fopenmp -ffp-contract=off -fno-range-check -fno-semantic-interposition --param=max-inline-insns-auto=40 -fPIC -flto)
+# as meson.build: AVX-512 at its full width where the target may have it
+if [ "$cpu" = native ] || [[ "$cpu" == x86-64-v4* ]]; then flags+=(-mprefer-vector-width=512); fi
 objects=()
 for f in $sources fortran/api.f90; do
   o="$work/$(basename "$f" .f90).o"

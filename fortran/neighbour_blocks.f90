@@ -90,9 +90,11 @@ contains
       g%xij = a%x - packed(k, pk_x)
       g%zij = a%z - packed(k, pk_z)
       g%r2 = g%xij*g%xij + g%zij*g%zij
-      ! a weight, not a select of the terms: a select would leave their loads (gauss_exp's
-      ! table among them) behind a branch, which the compiler cannot vectorise
-      wt = merge(1.0_dp, 0.0_dp, g%r2 < c%r2max .and. lane_pos(l) <= rvalid)
+      ! a weight, not a select of the terms: a select would leave their loads behind a
+      ! branch, which the compiler cannot vectorise; and a product of two weights, not one
+      ! weight of two conditions, whose second the compiler reads by a masked load (slow on
+      ! AMD's AVX2: the block's hottest instruction waited on it, benchmarks/README.md)
+      wt = merge(1.0_dp, 0.0_dp, g%r2 < c%r2max)*merge(1.0_dp, 0.0_dp, lane_pos(l) <= rvalid)
       g%f = c%fac*gauss_exp(min(g%r2*c%inv_d2, c%s2max))
       g%r = sqrt(g%r2)
       b = particle_values(packed(k, pk_x), packed(k, pk_z), packed(k, pk_u), packed(k, pk_w), packed(k, pk_rho), &

@@ -111,28 +111,34 @@ CASES = {
 #: structures lay on lattice lines from (0, 0), or their dummies follow the outline);
 #: tank_viscous, weir_gate_viscous and ogee_suction added when every pair sum came to go
 #: through one neighbour walk (fortran/neighbour_walk.f90), recorded with the code before it
-#: (c15d5f2) and the same after it, as every other digest
+#: (c15d5f2) and the same after it, as every other digest; every digest updated when the
+#: kernel's exponential (kernel.f90: gauss_exp) lost its table for a reduction by ln 2 and a
+#: polynomial (no gather of table entries in the blocks' vector loop, slow on AVX2): each
+#: pair's exp(-s^2) differs from the table's by a few ulp at most (both within 1.5 ulp of
+#: exp: tests/test_kernel.py), and the cases' moments moved by 9e-16 at most after their
+#: steps (regression_moments.json, rewritten with them); the blocks' lane weights as a
+#: product of two (no masked load) changed no bit: with the table, all 20 digests stayed
 DIGESTS = {
-    "bevelled_weir": "0af377d2176bf57d",
-    "broad_crested_weir": "3d001109264a5d15",
-    "dam_break": "5ff2d457ac0cba73",
-    "dam_break_ritter": "3a251f3083106aa2",
-    "dam_break_stoker": "9dfc7afc676cacbc",
-    "dam_break_symplectic": "5910d5061eff2f9e",
-    "draining_tank": "086f00ccb6c093a7",
-    "hydraulic_jump": "acf3b3815a554cb5",
-    "hydrostatic_tank": "974de656a4970c9e",
-    "hydrostatic_tank_uncorrected": "bcccc61bea0a0a02",
-    "ogee_spillway": "d9ddc1d232eb3f43",
-    "open_channel": "5380740e718fcd9e",
-    "sharp_crested_weir": "e9f0d02e60adef72",
-    "sloped_tank": "58fdd08d949a6a84",
-    "sluice_gate": "0b24afa87ad0d8e1",
-    "tank_with_step": "a8ec1c33bab4fffc",
-    "weir_gate": "d3d6c240e1360163",
-    "tank_viscous": "2c0c1082e521ad1e",
-    "weir_gate_viscous": "789082e5d6ced7a5",
-    "ogee_suction": "0097ac5ac0353a10",
+    "bevelled_weir": "b181ad585f45eca0",
+    "broad_crested_weir": "e0629d5c9e551531",
+    "dam_break": "49ed6232fc31d18d",
+    "dam_break_ritter": "b84827dffc3c8cc6",
+    "dam_break_stoker": "4035c629a6f75784",
+    "dam_break_symplectic": "7552f29414cc117a",
+    "draining_tank": "2efb4e4100f13c16",
+    "hydraulic_jump": "60cb06f316c42dd8",
+    "hydrostatic_tank": "9c54bff8b852d100",
+    "hydrostatic_tank_uncorrected": "b570ac2c16cf980d",
+    "ogee_spillway": "9c238c025055f583",
+    "open_channel": "2c1da5c03e2d91d1",
+    "sharp_crested_weir": "c4c477fe5b7e9dd1",
+    "sloped_tank": "10a4c06c73a5ac9d",
+    "sluice_gate": "376729efb9aab6ba",
+    "tank_with_step": "e90d66361dd82d43",
+    "weir_gate": "d64e61dbb8044753",
+    "tank_viscous": "5aa84fb0d0e5684d",
+    "weir_gate_viscous": "0acbbf1287d7dcbf",
+    "ogee_suction": "ea2df57c097a4e49",
 }
 
 #: the committed moments of each case's state (python tests/test_regression.py --moments)
