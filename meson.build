@@ -26,9 +26,11 @@ fortranobject_c = incdir_f2py / 'fortranobject.c'
 # -ffp-contract=off: no multiply-add is fused, so every target rounds every operation alike
 # and a run is the same bit for bit on a build for any instruction set (the regression
 # digests of tests/test_regression.py hold for all of them).
-# --param=max-inline-insns-auto=40 (30 at -O3): the kernel's exponential (kernel.f90:
-# gauss_exp, about 35 instructions) inlines into the neighbour blocks; called, it would stop
-# their loop from being vectorised (benchmarks/README.md, "The blocks on AVX2").
+# --param=max-inline-insns-auto=40 (30 at -O3): the pair records' gathering of particle i's
+# values (pair_terms.f90: values_of) inlines into the fluid rates, where GCC called it at
+# five places: the sweep 4 % faster (benchmarks/README.md, "The blocks on AVX2"); the
+# kernel's exponential stays inlined into the blocks' vector loop as it grows (a call there
+# would stop the loop from being vectorised).
 fortran_args = ['-fno-range-check', '-fno-semantic-interposition', '-ffp-contract=off',
                 '--param=max-inline-insns-auto=40']
 # The instruction set (option cpu): the neighbour blocks (fortran/neighbour_blocks.f90) need

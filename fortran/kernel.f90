@@ -5,9 +5,8 @@
 !>   grad_i W = F(r) x_ij  with  F = -2 phi exp(-s^2) / d^2
 !>
 !> Writing the gradient as F x_ij means a pair needs one exp and no square root, and that
-!> exp is exp(-s^2) on 0 <= s^2 < kappa^2 only: gauss_exp evaluates it by a reduction to
-!> |r| <= ln 2/2 and a polynomial, as accurate as the library exp and several times cheaper
-!> per pair.
+!> exp is exp(-s^2) on 0 <= s^2 < kappa^2 only: gauss_exp evaluates it from a table and a
+!> short polynomial, as accurate as the library exp and several times cheaper per pair.
 module weirsph_kernel
   use weirsph_kinds, only: dp
   use, intrinsic :: iso_fortran_env, only: int64
@@ -26,54 +25,54 @@ module weirsph_kernel
   !> paper's 28 neighbours of an interior lattice particle.
   real(dp), parameter :: support_margin = 1.0_dp - 1.0e-12_dp
 
-  !> gauss_exp's argument reduction exp(x) = 2^k exp(r), x = -s^2, k the integer nearest
-  !> x/ln 2, r = x - k ln 2 (Cody & Waite: ln 2 in two parts, ln2_hi with 32 significant
-  !> bits so that k ln2_hi is exact for |k| < 2^20)
-  real(dp), parameter :: log2e = 1.4426950408889634_dp
-  real(dp), parameter :: ln2_hi = 6.93147180369123816490e-01_dp, ln2_lo = 1.90821492927058770002e-10_dp
-  !> 1.5 * 2^52: adding it to a value in (-2^51, 2^51) rounds the value to an integer held in
-  !> the low bits of the sum (ties to even); its bit pattern
-  real(dp), parameter :: round_shift = 6755399441055744.0_dp
+  !> gauss_exp's table: exp(-j/64) for j = 0 .. 64 kappa^2 (577 values, 4.6 kB), evaluated
+  !> by the compiler (correctly rounded).
+  integer, parameter :: table_steps = 64
+  integer, parameter :: table_last = nint(table_steps*kappa*kappa)
+  integer :: table_j  ! the implied-do index of exp_table's constructor, never assigned at run time
+  real(dp), parameter :: exp_table(0:table_last) = &
+    [(exp(-real(table_j, dp)/real(table_steps, dp)), table_j = 0, table_last)]
+  !> Taylor coefficients (-1)^k / k! of exp(-t), k = 0 .. 6
+  !> 2^52: adding it to a value in [0, 2^51) rounds the value to an integer; its bit pattern
+  real(dp), parameter :: round_shift = 4503599627370496.0_dp
   integer(int64), parameter :: round_shift_bits = transfer(round_shift, 0_int64)
-  !> q(r) = (exp(r) - 1 - r)/r^2 on |r| <= ln 2 / 2, degree 9, near-minimax (Chebyshev fit,
-  !> scripts/exp_coefficients.py): exp(r) = 1 + r + r^2 q(r) within 1.3e-17
-  real(dp), parameter :: q0 = 0.5000000000000001_dp, q1 = 0.16666666666666669_dp, q2 = 0.041666666666624164_dp, &
-                         q3 = 0.008333333333330065_dp, q4 = 0.0013888888917196719_dp, &
-                         q5 = 0.00019841269863040545_dp, q6 = 2.4801521322368692e-05_dp, &
-                         q7 = 2.7557268480310024e-06_dp, q8 = 2.7620075879983367e-07_dp, &
-                         q9 = 2.5100375832561234e-08_dp
+  real(dp), parameter :: c2 = 1.0_dp/2.0_dp, c3 = 1.0_dp/6.0_dp, c4 = 1.0_dp/24.0_dp, &
+                         c5 = 1.0_dp/120.0_dp, c6 = 1.0_dp/720.0_dp
 
 contains
 
   !> exp(-s2) for 0 <= s2 <= kappa^2, the Gaussian of every pair (METHOD §2).
   !>
-  !> -s2 = k ln 2 + r with k the integer nearest -s2/ln 2 (-13 <= k <= 0) and |r| <= ln 2/2:
-  !> k ln2_hi is exact and -s2 - k ln2_hi is too (Sterbenz: the two are within a factor 2),
-  !> so r carries one rounding. exp(r) = 1 + (r + r^2 q(r)), the small part added last;
-  !> 2^k is built in the exponent bits, and multiplying by it is exact. Within about 1 ulp
-  !> of exp(-s2) (tests/test_kernel.py measures it in extended precision). No table, no
-  !> branch, no library call: every lane of a vector loop evaluates it in registers (a
-  !> table's entries are loaded lane by lane where the target has no fast gather, AVX2
-  !> among them), and the result is the same on every thread and machine.
+  !> s2 = j/64 + t with j the integer nearest 64 s2: 64 s2 is exact (a power of two) and so
+  !> is t = s2 - j/64 (Sterbenz), |t| <= 1/128. Then exp(-s2) = exp(-j/64) exp(-t), the first
+  !> factor from the table, the second from its Taylor polynomial to t^6, whose remainder
+  !> (1/128)^7/7! = 3.5e-19 is far below the double-precision rounding 1.1e-16. Adding the
+  !> small exp(-t) - 1 part last leaves the table's and the sum's roundings: within about
+  !> 1 ulp of exp(-s2) (tests/test_kernel.py measures it in extended precision). No
+  !> branch, no library call, the same result on every thread and machine.
   !>
-  !> k is found by adding 1.5 * 2^52, which rounds to an integer held in the low bits of the
-  !> sum, rather than by a conversion to an integer: x86 has no vector conversion from double
-  !> to a 64-bit integer before AVX-512, so this keeps the neighbour loop's vector code
-  !> (neighbour_blocks.f90) at full width on AVX2.
+  !> The polynomial goes by Estrin's scheme, not Horner's: the same operations on a chain of
+  !> dependent ones half as long, so that a block's lanes (neighbour_blocks.f90) wait less
+  !> on it: the sweep 3 to 4 % faster on AMD's AVX2 (benchmarks/README.md, "The blocks on
+  !> AVX2"). The table stays: its entries are loaded lane by lane on AVX2, which has no fast
+  !> gather, but a table-free exp (a reduction by ln 2 and a degree-11 polynomial, 30 more
+  !> operations a pair) measured 3 to 6 % slower there still.
+  !>
+  !> j is found by adding 2^52, which rounds 64 s2 to an integer held in the low bits of the
+  !> sum (ties to even), rather than by a conversion to an integer: x86 has no vector
+  !> conversion from double to a 64-bit integer before AVX-512, and a 32-bit index halves
+  !> the vector width, so this keeps the neighbour loop's vector code (sweep.f90) at full width.
   pure elemental real(dp) function gauss_exp(s2) result(e)
     real(dp), intent(in) :: s2
-    real(dp) :: y, k, r, r2, r4, q
-    y = s2*(-log2e) + round_shift
-    k = y - round_shift
-    r = (-s2 - k*ln2_hi) - k*ln2_lo
-    ! q by Estrin's scheme: the same operations as Horner's, on a dependency chain a third
-    ! as long, so that the lanes' exponentials overlap the rest of a block
-    r2 = r*r
-    r4 = r2*r2
-    q = ((q0 + q1*r) + (q2 + q3*r)*r2) + ((q4 + q5*r) + (q6 + q7*r)*r2)*r4 + (q8 + q9*r)*(r4*r4)
-    e = 1.0_dp + (r + r2*q)
-    ! 2^k: k + 1023 in the exponent field (k is in y's low bits, two's complement)
-    e = e*transfer(ishft(transfer(y, 0_int64) - round_shift_bits + 1023_int64, 52), 0.0_dp)
+    integer(int64) :: j
+    real(dp) :: y, t, t2
+    y = real(table_steps, dp)*s2 + round_shift
+    j = transfer(y, 0_int64) - round_shift_bits
+    t = s2 - (y - round_shift)/real(table_steps, dp)
+    ! exp(-t) - 1 is below 0.008 in size, so its rounding hardly reaches the sum
+    t2 = t*t
+    e = exp_table(j)*(-t*((1.0_dp - t*c2) + t2*((c3 - t*c4) + t2*(c5 - t*c6))))
+    e = exp_table(j) + e
   end function gauss_exp
 
   !> Squared support radius (kappa d)^2, less the margin above.

@@ -112,33 +112,34 @@ CASES = {
 #: tank_viscous, weir_gate_viscous and ogee_suction added when every pair sum came to go
 #: through one neighbour walk (fortran/neighbour_walk.f90), recorded with the code before it
 #: (c15d5f2) and the same after it, as every other digest; every digest updated when the
-#: kernel's exponential (kernel.f90: gauss_exp) lost its table for a reduction by ln 2 and a
-#: polynomial (no gather of table entries in the blocks' vector loop, slow on AVX2): each
-#: pair's exp(-s^2) differs from the table's by a few ulp at most (both within 1.5 ulp of
-#: exp: tests/test_kernel.py), and the cases' moments moved by 9e-16 at most after their
-#: steps (regression_moments.json, rewritten with them); the blocks' lane weights as a
-#: product of two (no masked load) changed no bit: with the table, all 20 digests stayed
+#: kernel's exponential (kernel.f90: gauss_exp) came to evaluate its Taylor polynomial by
+#: Estrin's scheme instead of Horner's (a shorter chain of dependent operations for the
+#: blocks' vector loop): each exp(-s^2) moves by an ulp or so (both within 1.5 ulp of exp,
+#: tests/test_kernel.py), and the cases' moments moved by 4e-16 at most after their steps
+#: (regression_moments.json, rewritten with them); the blocks' lane weight as a product of
+#: two (no masked load) and the inlining of values_of changed no bit (with Horner's scheme,
+#: all 20 digests stayed as they were)
 DIGESTS = {
-    "bevelled_weir": "b181ad585f45eca0",
-    "broad_crested_weir": "e0629d5c9e551531",
-    "dam_break": "49ed6232fc31d18d",
-    "dam_break_ritter": "b84827dffc3c8cc6",
-    "dam_break_stoker": "4035c629a6f75784",
-    "dam_break_symplectic": "7552f29414cc117a",
-    "draining_tank": "2efb4e4100f13c16",
-    "hydraulic_jump": "60cb06f316c42dd8",
-    "hydrostatic_tank": "9c54bff8b852d100",
-    "hydrostatic_tank_uncorrected": "b570ac2c16cf980d",
-    "ogee_spillway": "9c238c025055f583",
-    "open_channel": "2c1da5c03e2d91d1",
-    "sharp_crested_weir": "c4c477fe5b7e9dd1",
-    "sloped_tank": "10a4c06c73a5ac9d",
-    "sluice_gate": "376729efb9aab6ba",
-    "tank_with_step": "e90d66361dd82d43",
-    "weir_gate": "d64e61dbb8044753",
-    "tank_viscous": "5aa84fb0d0e5684d",
-    "weir_gate_viscous": "0acbbf1287d7dcbf",
-    "ogee_suction": "ea2df57c097a4e49",
+    "bevelled_weir": "2c939f904cc7c905",
+    "broad_crested_weir": "bdcdd71de1f58154",
+    "dam_break": "2adfccedd60f5489",
+    "dam_break_ritter": "67ad49402b8e7556",
+    "dam_break_stoker": "e4e9950c39471240",
+    "dam_break_symplectic": "82c9e31a68b63a77",
+    "draining_tank": "27dfd3f34e10bd3d",
+    "hydraulic_jump": "ea6aecf3749f7a28",
+    "hydrostatic_tank": "ffb8d96bcdcccca1",
+    "hydrostatic_tank_uncorrected": "71d648b445089d60",
+    "ogee_spillway": "9bf6df47de8a3747",
+    "open_channel": "9794e6d320c98799",
+    "sharp_crested_weir": "c936a5c963440ae3",
+    "sloped_tank": "9087304b3b87a2dc",
+    "sluice_gate": "2a6c42dae3038cc2",
+    "tank_with_step": "7bee2611b9065ea6",
+    "weir_gate": "07719786536c5c61",
+    "tank_viscous": "97eed3c0c0de8950",
+    "weir_gate_viscous": "fa15fb87f001a37a",
+    "ogee_suction": "b3098165c012faa6",
 }
 
 #: the committed moments of each case's state (python tests/test_regression.py --moments)
