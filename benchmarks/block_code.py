@@ -8,7 +8,8 @@ into it (continuity_pair and pressure_pair of pair_terms.f90, gauss_exp of kerne
 
 Prints, for those instructions: all of them, the stack loads and stores (a memory operand on
 %rsp or %rbp: spills, reloads, and the lanes' partial sums where they live on the stack),
-the vector gathers, and the scalar loads that assemble a vector lane by lane.
+the vector gathers, the masked loads (vmaskmovpd: slow on AMD's AVX2) and the scalar loads
+that assemble a vector lane by lane (the kernel's table entries where no gather is emitted).
 """
 
 import re
@@ -59,7 +60,7 @@ def counts(dis_path):
             continue
         site = next((f"sweep.f90:{ln}" for f, ln in places if f == "sweep.f90"), "?")
         c = sites.setdefault(site, {"instructions": 0, "stack loads": 0, "stack stores": 0, "gathers": 0,
-                                    "lane loads": 0})
+                                    "masked loads": 0, "lane loads": 0})
         op, args = m.group(1), m.group(2)
         c["instructions"] += 1
         operands = re.split(r",(?![^()]*\))", args)
@@ -71,6 +72,8 @@ def counts(dis_path):
                 c["stack loads"] += 1
         if "gather" in op:
             c["gathers"] += 1
+        if op.startswith(("vmaskmov", "vpmaskmov")) and not on_stack[-1]:
+            c["masked loads"] += 1
         # one double loaded into a lane of a vector: a gather done by hand
         if op in ("vmovhpd", "vmovlpd", "vpinsrq") and "(" in args and not any(on_stack):
             c["lane loads"] += 1
