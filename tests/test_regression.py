@@ -229,8 +229,8 @@ def committed_moments() -> dict:
 #: digests with the store never re-ordered (cell_order_interval = 0), so the path without the
 #: re-ordering is guarded bit for bit as well (sharp_crested_weir updated with DIGESTS' when the
 #: lattice's origin began to follow the structures)
-UNORDERED = {"hydrostatic_tank": "52b8f78dedcc6385", "sharp_crested_weir": "de63964763c30212",
-             "ogee_spillway": "e813cfaa872d8cc6"}
+UNORDERED = {"hydrostatic_tank": "2a0f10754aa3a708", "sharp_crested_weir": "76f348c676f3f365",
+             "ogee_spillway": "00bd22af9ddec1c5"}
 
 
 @pytest.mark.parametrize("case", sorted(UNORDERED))

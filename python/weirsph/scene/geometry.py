@@ -26,6 +26,7 @@ face, ``fortran/thin_plates.f90``).
 
 from __future__ import annotations
 
+import functools
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
@@ -322,9 +323,19 @@ def ogee_outline(crest, design_head: float, height: float, toe_radius: float):
     ``crest`` = (x, z): up the face to the upstream arcs (:data:`WES_UPSTREAM`), over the apex,
     down the downstream quadrant (:func:`wes_crest_z`, chords within ARC_SAGITTA Hd of the curve)
     to the point where a circular toe of radius ``toe_radius`` tangent to it meets the floor
-    tangentially (none for 0: the curve runs to the floor), then back along the floor."""
+    tangentially (none for 0: the curve runs to the floor), then back along the floor.
+
+    Fresh lists on every call, from one computation per set of arguments: a scene's compile
+    asks for its ogee's outline a dozen times (validation, the lattice's origin, the walls),
+    and each takes about a second (the toe's bisection in weirsph.portable's scalar power)."""
     xc, zc = map(float, crest)
-    hd, P, rt = float(design_head), float(height), float(toe_radius)
+    points, arcs = _ogee_outline(xc, zc, float(design_head), float(height), float(toe_radius))
+    return [list(p) for p in points], [list(a) for a in arcs]
+
+
+@functools.lru_cache(maxsize=64)
+def _ogee_outline(xc: float, zc: float, hd: float, P: float, rt: float):
+    """:func:`ogee_outline` as tuples (immutable, so that the cache hands out no shared list)."""
     floor = -P
     n, K = WES_EXPONENT, WES_K
 
@@ -367,7 +378,7 @@ def ogee_outline(crest, design_head: float, height: float, toe_radius: float):
         cx = xc + x_t + rt * pm.sin(th)
         arcs.append([len(points) - 1, cx, zc + floor + rt, 1])
         points.append((cx, zc + floor))
-    return [list(p) for p in points], arcs
+    return tuple(tuple(p) for p in points), tuple(tuple(a) for a in arcs)
 
 
 def wall_outline(w: dict):
