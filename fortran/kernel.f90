@@ -53,7 +53,7 @@ contains
   !>
   !> The polynomial goes by Estrin's scheme, not Horner's: the same operations on a chain of
   !> dependent ones half as long, so that a block's lanes (neighbour_blocks.f90) wait less
-  !> on it: the sweep 3 to 4 % faster on AMD's AVX2 (benchmarks/README.md, "The blocks on
+  !> on it: the sweep 7 to 10 % faster on AMD's AVX2 (benchmarks/README.md, "The blocks on
   !> AVX2"). The table stays: its entries are loaded lane by lane on AVX2, which has no fast
   !> gather, but a table-free exp (a reduction by ln 2 and a degree-11 polynomial, 30 more
   !> operations a pair) measured 3 to 6 % slower there still.
