@@ -203,6 +203,8 @@ contains
                 xij = a%x - packed(k, pk_x)
                 zij = a%z - packed(k, pk_z)
                 r2 = xij*xij + zij*zij
+                ! one weight of both tests: as a product of two (pair_block's form) this loop
+                ! ran 3 to 5 % slower (benchmarks/README.md, "The blocks on AVX2")
                 wt = merge(packed(k, pk_wall_first), 0.0_dp, r2 < c%r02 .and. lane_pos(l) <= rvalid)
                 ! r2 kept from 0 only for the lanes that weigh 0 (particle i itself among them)
                 frep = wall_repulsion_pair(max(r2, 1.0e-3_dp*c%r02), c%r02)
