@@ -21,6 +21,24 @@ def _outline(toe=0.05):
     return np.asarray(outline_points(pts, arcs)), pts, arcs
 
 
+def test_the_outline_is_computed_once_and_handed_out_fresh():
+    """The outline is cached per set of arguments (a compile asks for it a dozen times), yet a
+    caller that changes the lists it got changes nothing for the next caller, and other
+    arguments get their own outline."""
+    from weirsph.scene.geometry import _ogee_outline
+    _ogee_outline.cache_clear()
+    pts, arcs = ogee_outline(APEX, HD, P, 0.05)
+    again, arcs_again = ogee_outline(list(APEX), HD, P, 0.05)
+    assert _ogee_outline.cache_info().misses == 1 and _ogee_outline.cache_info().hits == 1
+    assert again == pts and arcs_again == arcs and again is not pts and again[0] is not pts[0]
+    pts[0][0] = -1.0
+    arcs[0].append("x")
+    third, arcs_third = ogee_outline(APEX, HD, P, 0.05)
+    assert third == again and arcs_third == arcs_again
+    other, _ = ogee_outline(APEX, HD, P, 0.0)
+    assert other != again and _ogee_outline.cache_info().misses == 2
+
+
 def test_the_upstream_arcs_meet_tangentially_and_end_on_the_vertical_face():
     """Each upstream arc's centre lies on the normal through the last one's end (tangent
     arcs), they end where the standard says (x = -0.175, -0.276, -0.2818 Hd), and the last
