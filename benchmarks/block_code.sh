@@ -18,22 +18,14 @@ targets=("$@")
 [ ${#targets[@]} -eq 0 ] && targets=(native)
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
-sources=$(sed -n "/static_library('weirsph_fortran'/,/fortran_args/p" meson.build | grep -o "fortran/[a-z_]*\.f90")
+source benchmarks/release_core.sh
+LINK_ARGS=()
 echo "gfortran $(gfortran -dumpfullversion)"
 for cpu in "${targets[@]}"; do
-  flags=(-O3 -g -march="$cpu" -fopenmp -ffp-contract=off -fno-range-check -fno-semantic-interposition --param=max-inline-insns-auto=40 -fPIC -flto)
-  # as meson.build: AVX-512 at its full width where the target may have it
-  if [ "$cpu" = native ] || [[ "$cpu" == x86-64-v4* ]]; then flags+=(-mprefer-vector-width=512); fi
   rm -rf "$work"/*
-  objects=()
-  for f in $sources fortran/api.f90; do
-    o="$work/$(basename "$f" .f90).o"
-    gfortran "${flags[@]}" -J "$work" -c "$f" -o "$o"
-    objects+=("$o")
-  done
-  gfortran "${flags[@]}" -shared -o "$work/core.so" "${objects[@]}"
+  release_core "$work" "$cpu" -g
   objdump -d -l --inlines --no-show-raw-insn "$work/core.so" > "$work/core.dis"
-  python "$(dirname "$0")/block_code.py" "$work/core.dis" "-march=$cpu"
+  python benchmarks/block_code.py "$work/core.dis" "-march=$cpu"
   # KEEP_DIS=PREFIX keeps each disassembly as PREFIX.TARGET.dis
   if [ -n "${KEEP_DIS:-}" ]; then cp "$work/core.dis" "$KEEP_DIS.$cpu.dis"; fi
 done

@@ -15,17 +15,9 @@ cd "$(dirname "$0")/.."
 cpu=${1:-native}
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
-sources=$(sed -n "/static_library('weirsph_fortran'/,/fortran_args/p" meson.build | grep -o "fortran/[a-z_]*\.f90")
-flags=(-O3 -march="$cpu" -fopenmp -ffp-contract=off -fno-range-check -fno-semantic-interposition --param=max-inline-insns-auto=40 -fPIC -flto)
-# as meson.build: AVX-512 at its full width where the target may have it
-if [ "$cpu" = native ] || [[ "$cpu" == x86-64-v4* ]]; then flags+=(-mprefer-vector-width=512); fi
-objects=()
-for f in $sources fortran/api.f90; do
-  o="$work/$(basename "$f" .f90).o"
-  gfortran "${flags[@]}" -J "$work" -c "$f" -o "$o"
-  objects+=("$o")
-done
-gfortran "${flags[@]}" -shared -o "$work/core.so" "${objects[@]}" -fopt-info-vec-optimized 2> "$work/report.txt"
+source benchmarks/release_core.sh
+LINK_ARGS=(-fopt-info-vec-optimized)
+release_core "$work" "$cpu" 2> "$work/report.txt"
 echo "gfortran $(gfortran -dumpfullversion), -march=$cpu"
 grep "loop vectorized" "$work/report.txt" | sed -E 's/^([^:]+):([0-9]+):[0-9]+: optimized: loop vectorized using ([0-9]+) byte vectors.*/\1:\2 \3-byte/' \
   | sort | uniq -c | sort -k2
