@@ -12,6 +12,9 @@
 !> columns; core_sizes), the neighbours' fields in cell order (neighbour_blocks.f90), and the
 !> turbulence closure's work array turb (ldt >= n + lanes rows in cell order, ntb = n_turb
 !> columns where the closure is on; any shape else, as it is not touched: turbulence.f90).
+!> force_sweep and time_step also take the wall particles' index (wall_distance.f90: nwall
+!> positions wall_xz in the order of the cells of their own grid wxmin .. wncz, wall_start
+!> its cells' first rows; nwall = 0 and arrays of any size where no term needs it).
 
 !> Kernel values W and gradient factors F (grad_i W = F x_ij) at squared distances r2.
 subroutine kernel_values(n, r2, d, w, f)
@@ -172,14 +175,19 @@ end subroutine neighbour_counts
 !> f2py takes from the arrays: a new aux field changes nothing here.
 subroutine force_sweep(cap, n, nst, nax, state, m, kind, face, surface, aux, rates, nrec, record, flags, n_plates, ncols, &
                        plates, xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, ldp, npack, &
-                       packed, ldt, ntb, turb, status)
+                       packed, ldt, ntb, turb, nwall, ldw, wall_xz, wcell1, wall_start, wxmin, wzmin, wcell_size, wncx, &
+                       wncz, status)
   use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
   use weirsph_parameters, only: physics
   use weirsph_store, only: particle_store, sweep_work
   use weirsph_neighbour_walk, only: neighbour_search
-  use weirsph_sweep, only: prepare_call, sweep => force_sweep
+  use weirsph_sweep, only: prepare_call, attach_walls, sweep => force_sweep
   implicit none
   integer(c_int32_t), intent(in) :: cap, n, nst, nax, nrec, flags, n_plates, ncols, ncx, ncz, ncell1, ldp, npack, ldt, ntb
+  integer(c_int32_t), intent(in) :: nwall, ldw, wcell1, wncx, wncz
+  real(c_double), intent(in), target :: wall_xz(ldw, 2)
+  integer(c_int32_t), intent(in), target :: wall_start(wcell1)
+  real(c_double), intent(in) :: wxmin, wzmin, wcell_size
   real(c_double), intent(inout), target :: state(cap, nst), aux(nax, cap), rates(cap, nst), packed(ldp, npack)
   real(c_double), intent(inout), target :: turb(ldt, ntb)
   real(c_double), intent(in), target :: m(cap)
@@ -195,6 +203,8 @@ subroutine force_sweep(cap, n, nst, nax, state, m, kind, face, surface, aux, rat
                     ncell1, xmin, zmin, cell_size, ncx, ncz, cell_of, cell_start, order, ldp, npack, packed, ldt, ntb, turb, &
                     store, prm, search, work, status)
   if (status /= 0) return
+  call attach_walls(nwall, ldw, wall_xz, wcell1, wall_start, wxmin, wzmin, wcell_size, wncx, wncz, work, status)
+  if (status /= 0) return
   call sweep(store, prm, search, work, status)
 end subroutine force_sweep
 
@@ -204,17 +214,22 @@ end subroutine force_sweep
 !> arguments as force_sweep, or an unknown scheme) and the offending particle (1-based).
 subroutine time_step(scheme, cap, n, nst, nax, state, m, kind, face, surface, aux, rates, y0, acc, nrec, record, flags, &
                      n_plates, ncols, plates, xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, &
-                     ldp, npack, packed, ldt, ntb, turb, courant, dt_max, dt, status, bad)
+                     ldp, npack, packed, ldt, ntb, turb, nwall, ldw, wall_xz, wcell1, wall_start, wxmin, wzmin, &
+                     wcell_size, wncx, wncz, courant, dt_max, dt, status, bad)
   use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
   use weirsph_parameters, only: physics
   use weirsph_store, only: particle_store, sweep_work
   use weirsph_neighbour_walk, only: neighbour_search
-  use weirsph_sweep, only: prepare_call
+  use weirsph_sweep, only: prepare_call, attach_walls
   use weirsph_time_stages, only: rk4_step, symplectic_step, step_scheme_rk4, step_scheme_symplectic
   implicit none
   integer(c_int32_t), intent(in) :: scheme, cap, n, nst, nax, nrec, flags, n_plates, ncols, ncx, ncz, ncell1, ldp, npack, &
                                    ldt, ntb
   real(c_double), intent(inout), target :: turb(ldt, ntb)
+  integer(c_int32_t), intent(in) :: nwall, ldw, wcell1, wncx, wncz
+  real(c_double), intent(in), target :: wall_xz(ldw, 2)
+  integer(c_int32_t), intent(in), target :: wall_start(wcell1)
+  real(c_double), intent(in) :: wxmin, wzmin, wcell_size
   real(c_double), intent(inout), target :: state(cap, nst), aux(nax, cap), rates(cap, nst), packed(ldp, npack)
   real(c_double), intent(inout), target :: y0(cap, nst), acc(cap, nst)
   real(c_double), intent(in), target :: m(cap)
@@ -233,6 +248,8 @@ subroutine time_step(scheme, cap, n, nst, nax, state, m, kind, face, surface, au
   call prepare_call(cap, n, nst, nax, state, m, kind, face, surface, aux, rates, nrec, record, flags, n_plates, ncols, plates, &
                     ncell1, xmin, zmin, cell_size, ncx, ncz, cell_of, cell_start, order, ldp, npack, packed, ldt, ntb, turb, &
                     store, prm, search, work, status)
+  if (status /= 0) return
+  call attach_walls(nwall, ldw, wall_xz, wcell1, wall_start, wxmin, wzmin, wcell_size, wncx, wncz, work, status)
   if (status /= 0) return
   work%y0 => y0
   work%acc => acc

@@ -9,6 +9,7 @@
 !> blocks as explicit arrays, passed from these records without a copy (contiguous).
 module weirsph_store
   use weirsph_kinds, only: dp, ik
+  use weirsph_wall_distance, only: wall_index
   implicit none
   private
   public :: particle_store, sweep_work
@@ -29,10 +30,13 @@ module weirsph_store
   !> neighbour blocks (neighbour_blocks.f90); y0 and acc (cap, nstate), the start of a step
   !> and RK4's weighted sum of rates (time_stages.f90; unassociated for a lone sweep, acc
   !> for the symplectic step); turb (ldt rows in cell order, n_turb columns), the turbulence
-  !> closure's nu_t, q and L (turbulence.f90), rewritten by every sweep that runs it.
+  !> closure's nu_t, q and L (turbulence.f90), rewritten by every sweep that runs it; walls,
+  !> the wall particles' index for the distances beyond the support (wall_distance.f90; none
+  !> unless attached: attach_walls, sweep.f90).
   type :: sweep_work
     integer(ik) :: ldp = 0, ldt = 0
     real(dp), pointer, contiguous :: packed(:, :) => null(), turb(:, :) => null()
     real(dp), pointer, contiguous :: y0(:, :) => null(), acc(:, :) => null()
+    type(wall_index) :: walls
   end type sweep_work
 end module weirsph_store

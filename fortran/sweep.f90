@@ -38,7 +38,7 @@ module weirsph_sweep
   use weirsph_turbulence, only: strain_rates, eddy_viscous_rates, held_eddy_rates
   implicit none
   private
-  public :: prepare_call, force_sweep, fluid_eos
+  public :: prepare_call, attach_walls, force_sweep, fluid_eos
 
 contains
 
@@ -96,6 +96,35 @@ contains
     work%turb => turb
   end subroutine prepare_call
 
+  !> Attach the wall particles' index of a call (wall_distance.f90) to its work records:
+  !> nwall positions wall_xz(1:nwall, :) in the order of the cells of the grid (wxmin, wzmin,
+  !> wcell_size, wncx, wncz), wall_start its cells' first rows. nwall = 0: no index (the arrays
+  !> are not read). status = -1 if wall_xz has fewer than nwall rows (ldw), wall_start fewer
+  !> than wncx wncz + 1 entries (wcell1), its last entry is not nwall + 1, or the grid is empty.
+  subroutine attach_walls(nwall, ldw, wall_xz, wcell1, wall_start, wxmin, wzmin, wcell_size, wncx, wncz, work, status)
+    integer(ik), intent(in) :: nwall, ldw, wcell1, wncx, wncz
+    real(dp), intent(in), target :: wall_xz(ldw, 2)
+    integer(ik), intent(in), target :: wall_start(wcell1)
+    real(dp), intent(in) :: wxmin, wzmin, wcell_size
+    type(sweep_work), intent(inout) :: work
+    integer(ik), intent(out) :: status
+    status = 0
+    work%walls%n = 0
+    if (nwall <= 0) return
+    call make_grid(wcell1, wxmin, wzmin, wcell_size, wncx, wncz, work%walls%grid, status)
+    if (status /= 0 .or. ldw < nwall .or. wncx < 1 .or. wncz < 1 .or. .not. (wcell_size > 0.0_dp)) then
+      status = -1
+      return
+    end if
+    if (wall_start(wncx*wncz + 1) /= nwall + 1) then
+      status = -1
+      return
+    end if
+    work%walls%n = nwall
+    work%walls%xz => wall_xz
+    work%walls%cell_start => wall_start
+  end subroutine attach_walls
+
   !> Aux fields of every particle that is not a wall, from its density (Tait EOS).
   subroutine fluid_eos(store, prm)
     type(particle_store), intent(in) :: store
@@ -139,7 +168,7 @@ contains
       if (held .and. later) then
         call held_eddy_rates(store, work%ldt, work%turb)
       else
-        call strain_rates(store, prm, search, work%ldp, work%packed, work%ldt, work%turb)
+        call strain_rates(store, prm, search, work%ldp, work%packed, work%ldt, work%turb, work%walls)
         call eddy_viscous_rates(store, prm, search, work%ldp, work%packed, work%ldt, work%turb, held)
       end if
     end if

@@ -16,8 +16,10 @@
 !>
 !>      which is the Smagorinsky model of the SPS closure (Dalrymple & Rogers 2006, Coastal
 !>      Eng. 53: 141-147: l = Cs dx) or Prandtl's mixing length damped at a wall (y the
-!>      distance from the nearest dummy less dx/2, the wall's face, seen within the support),
-!>      or a constant nu0; and the SPS closure's isotropic stress q = (2/3) C_I dx^2 |S|^2
+!>      distance from the nearest dummy less dx/2, the wall's face: the nearest visible one
+!>      within the support, else the nearest in the wall index, wall_distance.f90, which the
+!>      scene builds where l_max/kappa reaches past the support), or a constant nu0; and the
+!>      SPS closure's isotropic stress q = (2/3) C_I dx^2 |S|^2
 !>      (its tau/rho = 2 nu_t S - q I, the trace of 2 nu_t S being nearly zero here).
 !>
 !>   2. eddy_viscous_rates: for every water particle i,
@@ -75,6 +77,7 @@ module weirsph_turbulence
   use weirsph_neighbour_blocks, only: lanes, lane_pos, n_packed, pk_x, pk_z, pk_u, pk_w, pk_rho, pk_vol, pk_fluid_like, &
                                       lane_sum
   use weirsph_kernel, only: gauss_exp
+  use weirsph_wall_distance, only: wall_index, nearest_wall_r2
   implicit none
   private
   public :: strain_rates, eddy_viscous_rates, held_eddy_rates, largest_eddy_viscosity, portable_log
@@ -95,13 +98,14 @@ contains
 
   !> Walk 1: nu_t, q and L of every particle that is not a wall into its row of turb (the
   !> walls' rows and the lanes rows past the last particle are zero).
-  subroutine strain_rates(store, prm, search, ldp, packed, ldt, turb)
+  subroutine strain_rates(store, prm, search, ldp, packed, ldt, turb, walls)
     type(particle_store), intent(in) :: store
     type(physics), intent(in) :: prm
     type(neighbour_search), intent(in) :: search
     integer(ik), intent(in) :: ldp, ldt
     real(dp), intent(in) :: packed(ldp, n_packed)
     real(dp), intent(inout) :: turb(ldt, n_turb)
+    type(wall_index), intent(in) :: walls
     integer(ik) :: i, kk, kb, r
     real(dp) :: dx, nu0, len2, kappa, ci, ks, wkappa, rvalid, det, dw2, y, lxx, lxz, lzz, gxx, gxz, gzx, gzz, s2, l2
     real(dp) :: sums(n_strain), acc(lanes, n_strain), adw(lanes), wsums(n_wall)
@@ -120,7 +124,7 @@ contains
     wkappa = prm%v(par_wall_kappa)
     rough = ks > 0.0_dp
     !$omp parallel do schedule(dynamic, 256) default(none) &
-    !$omp shared(store, search, ldp, packed, c, turb, dx, nu0, len2, kappa, ci, ks, wkappa, rough) &
+    !$omp shared(store, search, ldp, packed, c, turb, walls, dx, nu0, len2, kappa, ci, ks, wkappa, rough) &
     !$omp private(i, kk, kb, r, rvalid, det, dw2, y, lxx, lxz, lzz, gxx, gxz, gzx, gzz, s2, l2, sums, acc, adw, wsums, &
     !$omp         a, walk)
     do kk = 1, store%n
@@ -165,9 +169,14 @@ contains
       ! 2 S:S, S_xz = (du/dz + dw/dx)/2
       s2 = 2.0_dp*(gxx*gxx + gzz*gzz) + (gxz + gzx)**2
       l2 = len2
-      if (kappa > 0.0_dp .and. dw2 < huge(1.0_dp)) then
-        y = max(sqrt(dw2) - 0.5_dp*dx, 0.0_dp)
-        l2 = min(l2, (kappa*y)**2)
+      if (kappa > 0.0_dp) then
+        ! no wall within the support: the nearest in the wall index, where the scene needs
+        ! one (the damping's reach l_max/kappa past the support), else none (huge)
+        if (.not. (dw2 < huge(1.0_dp))) dw2 = nearest_wall_r2(walls, a%x, a%z)
+        if (dw2 < huge(1.0_dp)) then
+          y = max(sqrt(dw2) - 0.5_dp*dx, 0.0_dp)
+          l2 = min(l2, (kappa*y)**2)
+        end if
       end if
       turb(kk, it_nu) = nu0 + l2*sqrt(s2)
       turb(kk, it_q) = (2.0_dp/3.0_dp)*ci*dx*dx*s2

@@ -74,6 +74,9 @@ class Physics:
     #: the log-law wall function (with turbulence): the walls' roughness ks [m] (0: free slip) and its kappa
     wall_roughness: float = 0.0
     wall_kappa: float = 0.0
+    #: the sweep takes the wall index (core.wall_index) where the physics reaches past the
+    #: support (core.wall_reach): the mixing length sees walls beyond it
+    wall_index: int = 0
     #: thin plates: (4, MAX_THIN_PLATES) Fortran-order array of mid-plane x, bottom z, top z, reach [m]
     plates: np.ndarray = field(default_factory=lambda: core.no_plates()[1])
     n_plates: int = 0
@@ -111,7 +114,7 @@ class Physics:
             suction=bool(self.suction),
             plates=self.plates[:, : self.n_plates].T.copy(),
             turbulence=(dict(nu0=self.eddy_nu0, length=self.eddy_length, kappa=self.eddy_kappa, ci=self.eddy_ci,
-                             ks=self.wall_roughness, wall_kappa=self.wall_kappa)
+                             ks=self.wall_roughness, wall_kappa=self.wall_kappa, far_walls=bool(self.wall_index))
                         if self.turbulence else None),
         )
 
@@ -121,8 +124,16 @@ def sweep(store: ParticleStore, phys: Physics, grid: Grid | None = None):
     if grid is None:
         grid = grid_around(store.x, store.z, KAPPA * phys.dx)
     cell_start = np.zeros(grid.ncell + 1, dtype=np.int32)
-    status = core.force_sweep(store, phys.record(), grid, cell_start, phys.plate_args())
+    status = core.force_sweep(store, phys.record(), grid, cell_start, phys.plate_args(), walls_of(store, phys, grid))
     return status, cell_start
+
+
+def walls_of(store: ParticleStore, phys: Physics, grid: Grid) -> core.WallIndex:
+    """The wall index of the store's walls where ``phys.wall_index`` asks for one, else none."""
+    if not phys.wall_index:
+        return core.NO_WALL_INDEX
+    walls = (store.kinds == WALL) | (store.kinds == WALL_FIRST)
+    return core.wall_index(store.x[walls], store.z[walls], core.wall_reach(phys.record()), grid)
 
 
 def random_scene(rng: np.random.Generator, phys: Physics, nx=14, nz=10, jitter=0.25, buffers=True):

@@ -374,7 +374,8 @@ def force_sweep(
     }
 
 
-def eddy_viscosity(x, z, u, w, rho, vol, kind, i_all, j_all, *, dx, nu0, length, kappa, ci, ks=0.0, wall_kappa=0.0):
+def eddy_viscosity(x, z, u, w, rho, vol, kind, i_all, j_all, *, dx, nu0, length, kappa, ci, ks=0.0, wall_kappa=0.0,
+                   far_walls=False):
     """The eddy-viscosity closure (fortran/turbulence.f90) by brute force, on the pairs (i_all,
     j_all) of the sweep (both directions, visibility applied) and the sweep's rho and V.
 
@@ -382,7 +383,9 @@ def eddy_viscosity(x, z, u, w, rho, vol, kind, i_all, j_all, *, dx, nu0, length,
         M_i = sum_j V_j (x_j - x_i) (x) grad_i W_ij,   L_i = M_i^-1 (det M_i >= 0.02, else none)
         G_i = [sum_j V_j (u_j - u_i) (x) grad_i W_ij] L_i,   S = (G + G^T)/2,   |S|^2 = 2 S:S
         nu_i = nu0 + l^2 |S|,  l = min(length, kappa y),  y = (distance to the nearest wall
-               particle within the support) - dx/2 (kappa > 0 and such a particle only)
+               particle within the support) - dx/2 (kappa > 0 and such a particle only);
+               with ``far_walls``, where none is within the support, the nearest of all the
+               wall particles (the core's wall index, fortran/wall_distance.f90)
         q_i = (2/3) ci dx^2 |S|^2
     (nu_i = nu0, q_i = 0 where M_i is not inverted).  For every fluid particle i:
         a_i = (1/rho_i) sum_j V_j (rho_i nu_i + rho_j nu_j) (x_ij . grad_i W_ij)/(r^2 + 0.01 dx^2) (u_i - u_j)
@@ -443,6 +446,10 @@ def eddy_viscosity(x, z, u, w, rho, vol, kind, i_all, j_all, *, dx, nu0, length,
     S = 0.5 * (G + np.transpose(G, (0, 2, 1)))
     s2 = 2.0 * np.einsum("nab,nab->n", S, S)
     l2 = np.full(n, float(length) ** 2)
+    if kappa > 0 and far_walls:
+        walls = np.flatnonzero(is_wall)
+        for i in np.flatnonzero(~is_wall & ~np.isfinite(nearest)):
+            nearest[i] = np.hypot(x[i] - x[walls], z[i] - z[walls]).min()
     if kappa > 0:
         y = np.maximum(nearest - 0.5 * dx, 0.0)
         l2 = np.where(np.isfinite(nearest), np.minimum(l2, (kappa * y) ** 2), l2)

@@ -137,7 +137,11 @@ CASES = {
 #: (fortran/turbulence.f90; packed's new column pk_fluid_like, which no other sum reads):
 #: every other digest unchanged, bit for bit; rough_channel with the log-law wall function and the
 #: inflow's log-law profile (wall_roughness), rough_channel_held with the closure held over the
-#: step (turbulence_update = "step", flag turbulence_held): every other digest unchanged
+#: step (turbulence_update = "step", flag turbulence_held): every other digest unchanged;
+#: weir_gate_mixing_length updated when the mixing length's wall damping came to see the walls
+#: beyond the kernel's support (the wall index, fortran/wall_distance.f90: its l_max/kappa of
+#: 49 mm reaches past the support): every other digest unchanged (rough_channel's reach at
+#: h/dx = 10 ends within the support, so it builds no index)
 DIGESTS = {
     "bevelled_weir": "2c939f904cc7c905",
     "broad_crested_weir": "bdcdd71de1f58154",
@@ -162,7 +166,7 @@ DIGESTS = {
     "dam_break_shifting": "4476a029c14c8c79",
     "weir_gate_shifting": "b91c69e11a830f67",
     "hydraulic_jump_sps": "38f714782703b64d",
-    "weir_gate_mixing_length": "c7dc27b0d0a8ffe7",
+    "weir_gate_mixing_length": "3462045be527d3cd",
     "rough_channel": "9fdeba45d6aefc5b",
     "rough_channel_held": "b5c4192090be8279",
 }

@@ -187,11 +187,17 @@ def test_strain_rate_exact_in_uniform_shear(jitter):
     assert np.abs(store.eddy_fields()[fl, 0]).max() <= 1e-9 * (cs * DX) ** 2 * omega
 
 
-def test_mixing_length_damped_at_the_bed():
+@pytest.mark.parametrize("lmax, index", [(0.9 * DX, False), (2.0 * DX, False), (2.0 * DX, True)],
+                         ids=["within-support", "far-no-index", "far-index"])
+def test_mixing_length_damped_at_the_bed(lmax, index):
     """In the same shear, the mixing length's nu_t = min(l_max, kappa y)^2 |gamma| with y the
-    height above the bed's face: the bed's row has y = dx/2, the rows beyond the support l_max."""
-    gamma, lmax, kappa = 2.0, 0.9 * DX, 0.41
-    phys = Physics(dx=DX, gz=0.0, turbulence=1, eddy_length=lmax, eddy_kappa=kappa)
+    height above the bed's face: the bed's row has y = dx/2.  Where l_max/kappa ends within
+    the support (l_max = 0.9 dx) that is every row; where it reaches past it (l_max = 2 dx:
+    kappa y < l_max up to y = 4.9 dx), the rows beyond the support (z >= 3 dx) are damped too
+    with the wall index, and take l_max without it."""
+    gamma, kappa = 2.0, 0.41
+    phys = Physics(dx=DX, gz=0.0, turbulence=1, eddy_length=lmax, eddy_kappa=kappa, wall_index=int(index))
+    assert (core.wall_reach(phys.record()) > 0) == (lmax > DX)
     store = lattice_with_bed()
     n = store.n
     fl = store.kind[:n] == FLUID
@@ -199,10 +205,54 @@ def test_mixing_length_damped_at_the_bed():
     assert sweep(store, phys)[0] == 0
     z = store.z[fl]
     y = z - 0.5 * DX                    # above the bed's face; its nearest dummy is straight below
-    seen = z < 3.0 * DX                 # dummies within the support (3 dx) of the first two rows
+    seen = (z < 3.0 * DX) | index       # dummies within the support (3 dx) of the first two rows
     expect = np.where(seen, np.minimum(lmax, kappa * y), lmax) ** 2 * gamma
     np.testing.assert_allclose(store.eddy_fields()[fl, 0], expect, rtol=1e-9)
     assert expect.min() < 0.1 * expect.max()
+    beyond = (z >= 3.0 * DX) & (kappa * y < lmax)
+    assert beyond.any() == (lmax > DX)  # rows that only the index damps, where it can
+
+
+@pytest.mark.parametrize("seed", [3, 8])
+def test_far_wall_damping_matches_reference(seed):
+    """The mixing length with l_max/kappa past the support (l_max = 2 dx) and the wall index:
+    nu_t and the closure's share against the reference's nearest wall of all, on the random
+    block (its corner's two walls); the particles beyond the support are damped (nu_t differs
+    from the run without the index)."""
+    phys = Physics(dx=DX, inflow=1, turbulence=1, eddy_length=2.0 * DX, eddy_kappa=0.41, wall_index=1)
+    store = random_scene(np.random.default_rng(seed), phys)
+    expected = reference_of(store, phys)
+    on, part = closure_part(store, phys)
+    fl = store.kind[: store.n] == FLUID
+    exp_part = expected["parts"]["turbulence"]
+    assert np.abs(part - exp_part).max() <= 1e-10 * math.sqrt(np.mean(exp_part[fl] ** 2))
+    nu = on.eddy_fields()[:, 0]
+    assert np.abs(nu - expected["nu_t"]).max() <= 1e-12 * np.abs(expected["nu_t"]).max()
+    without = store.copy()
+    assert sweep(without, Physics(**{**vars(phys), "wall_index": 0}))[0] == 0
+    changed = np.abs(without.eddy_fields()[:, 0] - nu) > 1e-12 * np.abs(nu).max()
+    assert changed[fl].sum() >= 10
+
+
+def test_wall_index_only_where_the_physics_needs_it():
+    """core.wall_reach: l_max/kappa + dx/2 where that passes the support (3 dx) and the mixing
+    length damps at walls; 0 for the SPS closure, the constant, a short mixing length, or no
+    closure; and the index holds every wall particle in cell order."""
+    def reach(**kw):
+        return core.wall_reach(Physics(dx=DX, **kw).record())
+    assert reach(turbulence=1, eddy_length=2.0 * DX, eddy_kappa=0.41) == pytest.approx(2.0 * DX / 0.41 + 0.5 * DX)
+    assert reach(turbulence=1, eddy_length=0.9 * DX, eddy_kappa=0.41) == 0.0
+    assert reach(turbulence=1, eddy_length=0.12 * DX, eddy_ci=0.0066) == 0.0
+    assert reach(turbulence=1, eddy_nu0=1e-3) == 0.0
+    assert reach() == 0.0
+    store = lattice_with_bed()
+    walls = (store.kinds == WALL) | (store.kinds == WALL_FIRST)
+    from helpers import grid_around
+    index = core.wall_index(store.x[walls], store.z[walls], 5.4 * DX, grid_around(store.x, store.z, 3.0 * DX))
+    assert index.n == walls.sum() and index.cell_start[-1] == index.n + 1
+    got = sorted(map(tuple, index.xz))
+    assert got == sorted(zip(store.x[walls], store.z[walls]))
+    assert core.wall_index(store.x[:0], store.z[:0], 5.4 * DX, grid_around(store.x, store.z, 3.0 * DX)) is core.NO_WALL_INDEX
 
 
 @pytest.mark.parametrize("model", ["constant", "mixing_length"])

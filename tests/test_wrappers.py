@@ -280,7 +280,8 @@ def test_unknown_scheme_refused(scene):
     s = store
     dt, status, bad = _core.time_step(
         len(core.SCHEMES) + 1, s.n, s.state, s.m, s.kind, s.face, s.surface, s.aux.T, s.rates, s.y0, s.acc, rec.record, rec.flags,
-        count, geometry, *grid.args(), s.cell_of, cell_start, s.order, s.packed, s.turbulence, 0.4, 1.0)
+        count, geometry, *grid.args(), s.cell_of, cell_start, s.order, s.packed, s.turbulence, *core.NO_WALL_INDEX.args(),
+            0.4, 1.0)
     assert status == -1 and dt == 0.0
     assert np.array_equal(store.state, before)
 

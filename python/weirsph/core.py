@@ -35,6 +35,10 @@ calls a sweep or a step (the solver, the tests, the benchmarks) builds them ther
 scalar parameter is its index and name in ``parameters.f90``, its use in the Fortran, and
 its value among the named values given to :func:`physics`; nothing here changes.
 
+:class:`WallIndex` is the wall particles indexed by cell for the terms that need the nearest
+wall beyond the kernel's support (``fortran/wall_distance.f90``); :func:`wall_reach` says how
+far a run's physics needs it, :func:`wall_index` builds it, :data:`NO_WALL_INDEX` is none.
+
 The other functions are thin wrappers of the core's routines: they take a
 :class:`~weirsph.particles.ParticleStore` (or anything with its arrays), a grid (anything
 with ``args() -> (xmin, zmin, cell_size, ncx, ncz)``) and caller-owned output arrays, and
@@ -58,7 +62,8 @@ from . import _core  # noqa: E402
 __all__ = [
     "RECORD", "FLAGS", "OWNER", "STATE", "AUX", "KAPPA", "MAX_THIN_PLATES", "LANES", "N_PACKED", "N_TURB", "SCHEMES", "Physics", "physics", "no_plates",
     "force_sweep", "step", "kernel_values", "gaussian_exp", "log_values", "eos_pressure", "eos_density", "neighbour_pairs",
-    "neighbour_counts", "cell_list", "threads", "particle_kind_codes", "particle_shift",
+    "neighbour_counts", "cell_list", "threads", "particle_kind_codes", "particle_shift", "WallIndex", "wall_reach",
+    "wall_index", "NO_WALL_INDEX",
 ]
 
 
@@ -134,30 +139,93 @@ def _plates(plates) -> tuple[int, np.ndarray]:
     return (int(count), _NO_PLATES[1] if geometry is None else geometry)
 
 
-def force_sweep(store, phys: Physics, grid, cell_start: np.ndarray, plates=None) -> int:
+@dataclass(frozen=True, eq=False)
+class WallIndex:
+    """The wall particles indexed by cell (``fortran/wall_distance.f90``): their positions
+    ``xz`` (n, 2) in the order of the cells of their own grid (cells of ``cell_size``, at least
+    half the reach), ``cell_start`` the first row of each cell (1-based, ncx ncz + 1 entries).
+    ``n = 0``: no index, the terms see a wall only within the kernel's support."""
+
+    n: int
+    xz: np.ndarray
+    cell_start: np.ndarray
+    xmin: float = 0.0
+    zmin: float = 0.0
+    cell_size: float = 1.0
+    ncx: int = 1
+    ncz: int = 1
+
+    def args(self) -> tuple:
+        return (self.n, self.xz, self.cell_start, self.xmin, self.zmin, self.cell_size, self.ncx, self.ncz)
+
+
+#: no wall index (the arrays are not read)
+NO_WALL_INDEX = WallIndex(0, np.zeros((1, 2), order="F"), np.array([1, 1], dtype=np.int32))
+
+
+def wall_reach(phys: Physics) -> float:
+    """How far from the walls the run's terms need the nearest wall particle's distance beyond
+    the kernel's support [m], or 0.
+
+    The mixing length's damping l = min(l_max, kappa y), y the distance less dx/2, acts up to
+    the distance l_max/kappa + dx/2; where that is past the support (KAPPA dx) the closure
+    needs the wall index (``fortran/turbulence.f90``).
+    """
+    if not (phys.on("turbulence") and phys["eddy_kappa"] > 0.0):
+        return 0.0
+    dx = phys["dx"]
+    reach = phys["eddy_length"] / phys["eddy_kappa"] + 0.5 * dx
+    return reach if reach > KAPPA * dx else 0.0
+
+
+def wall_index(x: np.ndarray, z: np.ndarray, reach: float, grid) -> WallIndex:
+    """The wall particles at (x, z) indexed for nearest-wall searches up to ``reach`` [m]
+    (:class:`WallIndex`), over the same extent as ``grid`` (the neighbour search's, with
+    ``args() -> (xmin, zmin, cell_size, ncx, ncz)``); :data:`NO_WALL_INDEX` if reach <= 0 or
+    there are no walls.  The cell list is the core's (a stable counting sort)."""
+    n = int(np.size(x))
+    if not reach > 0.0 or n == 0:
+        return NO_WALL_INDEX
+    xmin, zmin, size, ncx, ncz = grid.args()
+    cell = 0.5 * float(reach)
+    wncx = max(1, int(np.ceil(ncx * size / cell)))
+    wncz = max(1, int(np.ceil(ncz * size / cell)))
+    cell_of = np.zeros(n, dtype=np.int32)
+    order = np.zeros(n, dtype=np.int32)
+    start = np.zeros(wncx * wncz + 1, dtype=np.int32)
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    z = np.ascontiguousarray(z, dtype=np.float64)
+    status = int(_core.cell_list(x, z, float(xmin), float(zmin), cell, wncx, wncz, cell_of, start, order))
+    if status != 0:
+        raise ValueError(f"wall index: wall particle {status} lies outside the grid")
+    xz = np.asfortranarray(np.column_stack([x[order - 1], z[order - 1]]))
+    return WallIndex(n, xz, start, float(xmin), float(zmin), cell, wncx, wncz)
+
+
+def force_sweep(store, phys: Physics, grid, cell_start: np.ndarray, plates=None, walls: WallIndex | None = None) -> int:
     """One force sweep on the store's own arrays (rates, aux and the boundary particles'
-    state updated in place).  ``plates``: (count, (4, MAX_THIN_PLATES) geometry), or None.
-    Returns the status: 0, -1 (bad arguments) or the index (1-based) of a particle outside
-    the grid."""
+    state updated in place).  ``plates``: (count, (4, MAX_THIN_PLATES) geometry), or None;
+    ``walls``: the wall index (:func:`wall_index`), or None.  Returns the status: 0, -1 (bad
+    arguments) or the index (1-based) of a particle outside the grid."""
     s = store
     count, geometry = _plates(plates)
     return int(_core.force_sweep(
         s.n, s.state, s.m, s.kind, s.face, s.surface, s.aux.T, s.rates, phys.record, phys.flags, count, geometry,
-        *grid.args(), s.cell_of, cell_start, s.order, s.packed, s.turbulence,
+        *grid.args(), s.cell_of, cell_start, s.order, s.packed, s.turbulence, *(walls or NO_WALL_INDEX).args(),
     ))
 
 
 def step(routine: str, store, phys: Physics, grid, cell_start: np.ndarray, courant: float, dt_max: float,
-         plates=None) -> tuple[float, int, int]:
+         plates=None, walls: WallIndex | None = None) -> tuple[float, int, int]:
     """One step of the integrator ``routine`` (a name of SCHEMES: ``"rk4_step"`` or
     ``"symplectic_step"``) on the store's own arrays; returns (dt, status, bad)
-    (``fortran/api.f90``: time_step)."""
+    (``fortran/api.f90``: time_step).  ``plates`` and ``walls`` as :func:`force_sweep`."""
     s = store
     count, geometry = _plates(plates)
     dt, status, bad = _core.time_step(
         SCHEMES.index(routine) + 1, s.n, s.state, s.m, s.kind, s.face, s.surface, s.aux.T, s.rates, s.y0, s.acc,
         phys.record, phys.flags, count, geometry, *grid.args(), s.cell_of, cell_start, s.order, s.packed, s.turbulence,
-        courant, dt_max,
+        *(walls or NO_WALL_INDEX).args(), courant, dt_max,
     )
     return float(dt), int(status), int(bad)
 

@@ -131,6 +131,7 @@ class Simulation:
         shared = {k: v for k, v in compiled.parameters().items() if core.OWNER.get(k) is None}
         values = shared | {k: v for e in self.effects for k, v in e.record().items()}
         self.physics = core.physics(values, sorted(self.terms & set(core.FLAGS)))
+        self.refresh_wall_index()
         for e in self.effects:
             e.start(self)
         self.n_present0 = self.n_present()
@@ -251,6 +252,23 @@ class Simulation:
         if self.c.scene.removal_times():
             # the thin plates present at the checkpoint's time (a gate may have gone since t = 0)
             self.plates = wall_dummies(self.c.scene, self.t)[5]
+        self.refresh_wall_index()
+
+    def refresh_wall_index(self) -> None:
+        """Index the store's wall particles for the terms that need the nearest wall beyond the
+        kernel's support (:func:`weirsph.core.wall_reach`: the mixing length's wall damping
+        where l_max/kappa reaches past it), or set none.
+
+        The walls do not move: the index is built when the store's walls are (at the start,
+        when a gate removes one, on a restore), not per step.
+        """
+        reach = core.wall_reach(self.physics)
+        if reach > 0.0:
+            s = self.store
+            walls = np.flatnonzero((s.kinds == WALL) | (s.kinds == WALL_FIRST))
+            self.wall_index = core.wall_index(s.x[walls], s.z[walls], reach, self.c.grid)
+        else:
+            self.wall_index = core.NO_WALL_INDEX
 
     def refresh_walls(self) -> None:
         """Recompute the wall cores of the walls present now, for the containment check.
@@ -305,6 +323,7 @@ class Simulation:
         s.add(x, z, 0.0, 0.0, c.rho0, c.rho0 * c.dx * c.dx, kind, face)
         self.plates = plates
         self.refresh_walls()
+        self.refresh_wall_index()
 
     def n_present(self) -> int:
         """Count the fluid and buffer particles: what open boundaries inject and delete.
@@ -431,7 +450,7 @@ class Simulation:
             On an internal error of the core (work arrays too small).
         """
         s, g = self.store, self.c.grid
-        status = core.force_sweep(s, self.physics, g, self.cell_start, self.plates)
+        status = core.force_sweep(s, self.physics, g, self.cell_start, self.plates, self.wall_index)
         check_status(self, -1 if status < 0 else min(status, 1), status)
 
     def step(self, dt_max: float) -> float:
@@ -461,7 +480,7 @@ class Simulation:
         s, g = self.store, self.c.grid
         t0 = time.perf_counter()
         dt, status, bad = core.step(self.integrator.routine, s, self.physics, g, self.cell_start, self.courant, dt_max,
-                                    self.plates)
+                                    self.plates, self.wall_index)
         self.core_seconds += time.perf_counter() - t0
         check_status(self, status, bad)
         if self.plates[0]:
