@@ -1,6 +1,7 @@
 """The cost of the turbulence closure per step, paired: the jump without it, with the SPS
 closure, with the mixing length and with a constant eddy viscosity, each walked in every
-sweep, and the SPS and mixing-length closures held over the step (turbulence_update = "step").
+sweep, the SPS and mixing-length closures held over the step (turbulence_update = "step"), and
+the mixing length held over 2 and 4 steps (turbulence_interval).
 
     python benchmarks/turbulence_cost.py --resolution 4 --steps 100 --rounds 7 --threads 1 2
 
@@ -31,6 +32,8 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=7)
     ap.add_argument("--warmup", type=int, default=50, help="steps of each variant before timing")
     ap.add_argument("--threads", type=int, nargs="+", default=[1])
+    ap.add_argument("--intervals", type=int, nargs="*", default=[2, 4],
+                    help="turbulence_interval of the mixing length's held rows")
     a = ap.parse_args()
     variants = {
         "none": {"turbulence": "none"},
@@ -41,6 +44,10 @@ def main() -> None:
         "mixing_length, held over the step": {"turbulence": "mixing_length", "mixing_length": a.mixing_length,
                                               "turbulence_update": "step"},
     }
+    for k in a.intervals:
+        variants[f"mixing_length, held over {k} steps"] = {
+            "turbulence": "mixing_length", "mixing_length": a.mixing_length, "turbulence_update": "step",
+            "turbulence_interval": k}
     sims = {}
     for name, over in variants.items():
         scene = weirsph.load_scene(a.scene, resolution=a.resolution, t_end=100.0, output_interval=100.0,
@@ -56,12 +63,15 @@ def main() -> None:
         times = paired_step_times(sims, a.steps, a.rounds)
         base = statistics.median(times["none"])
         print(f"\n{threads} thread(s)\n")
-        print("| closure | median step [ms] | against none, ratio of medians | against none, median of the rounds' ratios |")
-        print("|---|---|---|---|")
+        print("| closure | median step [ms] | against none, ratio of medians | against none, median of the rounds' "
+              "ratios | share of steps that walk |")
+        print("|---|---|---|---|---|")
         for name in variants:
             med = statistics.median(times[name])
             by_round = statistics.median(t / b for t, b in zip(times[name], times["none"]))
-            print(f"| {name} | {1e3 * med:.3f} | {med / base:.3f} | {by_round:.3f} |")
+            sim = sims[name]
+            walks = f"{sim.closure_walks / sim.steps:.3f}" if sim.physics.on("turbulence") else "-"
+            print(f"| {name} | {1e3 * med:.3f} | {med / base:.3f} | {by_round:.3f} | {walks} |")
 
 
 if __name__ == "__main__":

@@ -39,7 +39,8 @@ module weirsph_parameters
   integer, parameter, public :: par_eddy_ci = 11     !< C_I of the SPS isotropic stress (2/3) C_I dx^2 |S|^2 (0: none) [-]
   integer, parameter, public :: par_wall_roughness = 12  !< equivalent sand roughness ks of the log-law wall function (0: none) [m]
   integer, parameter, public :: par_wall_kappa = 13   !< von Karman's kappa of the wall function's log law [-]
-  integer, parameter, public :: n_par = 13
+  integer, parameter, public :: par_eddy_interval = 14  !< steps a held closure's acceleration serves (turbulence_held) [-]
+  integer, parameter, public :: n_par = 14
 
   !> the flag word: bit of each switch
   integer, parameter, public :: flag_hydrostatic_correction = 0  !< Pi_ij in the diffusion (METHOD §3); off: Ferrari's original
@@ -50,7 +51,10 @@ module weirsph_parameters
   integer, parameter, public :: flag_tensile_control = 5         !< tensile-instability control (Sun et al. 2018)
   integer, parameter, public :: flag_turbulence = 6             !< eddy-viscosity closure, free-slip walls (turbulence.f90)
   integer, parameter, public :: flag_turbulence_held = 7        !< the closure walked once a step, held over its stages
-  integer, parameter, public :: n_flags = 8
+  !> a step that walks no closure: every sweep adds the held acceleration of the last step that
+  !> walked (with flag_turbulence_held; Python sets it for the steps between walks)
+  integer, parameter, public :: flag_turbulence_reuse = 8
+  integer, parameter, public :: n_flags = 9
   integer, parameter, public :: no_flag = -1  !< owner of a record entry that every sweep reads
 
   !> store columns (state, rates) and aux fields
@@ -64,10 +68,11 @@ module weirsph_parameters
   !> log-law wall function's bed shear (x, z) [m/s^2] (zero without a wall roughness); then,
   !> a row per particle in the store's order (row i: particle i), the closure's whole
   !> acceleration (x, z) [m/s^2] of the step's first sweep, which the later sweeps of the step
-  !> add again where flag_turbulence_held is on
+  !> (and of the steps that reuse it, flag_turbulence_reuse) add again where
+  !> flag_turbulence_held is on, and its nu_t [m^2/s] for their step limit
   integer, parameter, public :: it_nu = 1, it_q = 2, it_lxx = 3, it_lxz = 4, it_lzz = 5, it_wall_x = 6, it_wall_z = 7
   integer, parameter, public :: n_turb_cells = 7  !< the columns in the cell list's order
-  integer, parameter, public :: it_held_x = 8, it_held_z = 9, n_turb = 9
+  integer, parameter, public :: it_held_x = 8, it_held_z = 9, it_held_nu = 10, n_turb = 10
   !> thin plates one call takes at most (thin_plates.f90)
   integer, parameter, public :: max_thin_plates = 16
   !> length of one exported name
@@ -116,6 +121,8 @@ contains
     owner(par_wall_roughness) = flag_turbulence
     names(par_wall_kappa) = "wall_kappa"
     owner(par_wall_kappa) = flag_turbulence
+    names(par_eddy_interval) = "eddy_interval"
+    owner(par_eddy_interval) = flag_turbulence_held
   end subroutine record_layout
 
   !> Name of each flag bit, by bit + 1.
@@ -130,6 +137,7 @@ contains
     names(flag_tensile_control + 1) = "tensile_instability_control"
     names(flag_turbulence + 1) = "turbulence"
     names(flag_turbulence_held + 1) = "turbulence_held"
+    names(flag_turbulence_reuse + 1) = "turbulence_reuse"
   end subroutine flag_layout
 
   !> Name of each state (and rates) column.

@@ -19,7 +19,7 @@
 module weirsph_sweep
   use weirsph_kinds, only: dp, ik
   use weirsph_parameters, only: physics, flag_on, flag_laminar_viscosity, flag_tensile_control, flag_turbulence, &
-                                flag_turbulence_held, n_par, &
+                                flag_turbulence_held, flag_turbulence_reuse, n_par, &
                                 par_dx, par_rho0, par_c0, &
                                 max_thin_plates, nstate, naux, n_turb, ix, iz, iu, iw, irho
   use weirsph_particle_kinds, only: is_wall, kind_fluid, kind_wall_first, kind_inflow, kind_outflow
@@ -165,7 +165,8 @@ contains
       held = flag_on(prm, flag_turbulence_held)
       later = .false.
       if (present(later_stage)) later = later_stage
-      if (held .and. later) then
+      ! a step between walks (flag_turbulence_reuse) holds the last walk's in every sweep
+      if (held .and. (later .or. flag_on(prm, flag_turbulence_reuse))) then
         call held_eddy_rates(store, work%ldt, work%turb)
       else
         call strain_rates(store, prm, search, work%ldp, work%packed, work%ldt, work%turb, work%walls)

@@ -12,8 +12,8 @@
 !> their own velocity and keep u, w and rho as the first sweep of the step left them.
 module weirsph_time_stages
   use weirsph_kinds, only: dp, ik
-  use weirsph_parameters, only: physics, flag_on, flag_laminar_viscosity, flag_turbulence, par_dx, par_c0, par_nu, &
-                                nstate, ix, iz, iu, iw, irho
+  use weirsph_parameters, only: physics, flag_on, flag_laminar_viscosity, flag_turbulence, flag_turbulence_held, par_dx, &
+                                par_c0, par_nu, par_eddy_interval, nstate, ix, iz, iu, iw, irho
   use weirsph_particle_kinds, only: kind_fluid, is_wall
   use weirsph_store, only: particle_store, sweep_work
   use weirsph_neighbour_walk, only: neighbour_search
@@ -201,9 +201,11 @@ contains
       return
     end if
     call stable_dt(store%cap, store%n, store%state, store%kind, store%rates, prm, courant, dt_max, dt, bad)
-    ! the eddy viscosity's diffusion, as the laminar one's: dt <= 0.125 d^2/nu_t (turbulence.f90)
+    ! the eddy viscosity's diffusion, as the laminar one's: dt <= 0.125 d^2/nu_t (turbulence.f90);
+    ! a held closure that serves k steps is an explicit step of k dt for it: k dt <= 0.125 d^2/nu_t
     if (bad == 0 .and. flag_on(prm, flag_turbulence)) then
-      numax = largest_eddy_viscosity(store, search, work%ldt, work%turb)
+      numax = largest_eddy_viscosity(store, search, work%ldt, work%turb, flag_on(prm, flag_turbulence_held))
+      if (flag_on(prm, flag_turbulence_held)) numax = max(1.0_dp, prm%v(par_eddy_interval))*numax
       if (numax > 0.0_dp) dt = min(dt, 0.125_dp*prm%v(par_dx)**2/numax)
     end if
     status = step_ok

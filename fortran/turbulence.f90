@@ -67,8 +67,8 @@ module weirsph_turbulence
   use weirsph_parameters, only: physics, par_dx, par_eddy_nu0, par_eddy_length, par_eddy_kappa, par_eddy_ci, &
                                 par_wall_roughness, par_wall_kappa, ix, iz, iu, iw, irho, ivol, &
                                 it_nu, it_q, it_lxx, it_lxz, it_lzz, it_wall_x, it_wall_z, n_turb_cells, it_held_x, &
-                                it_held_z, n_turb
-  use weirsph_particle_kinds, only: is_wall, kind_fluid
+                                it_held_z, it_held_nu, n_turb
+  use weirsph_particle_kinds, only: is_wall, kind_fluid, kind_inflow
   use weirsph_store, only: particle_store
   use weirsph_cell_list, only: walk_rows
   use weirsph_neighbour_walk, only: neighbour_search, walk_cursor, neighbour_list, list_len, start_walk, &
@@ -396,7 +396,7 @@ contains
 
   !> Walk 2: the eddy viscosity's and the isotropic stress's accelerations added to the water's
   !> du/dt, dw/dt, from turb as strain_rates left it; with hold, also written to the water's
-  !> rows of turb's held columns (store order) for held_eddy_rates.
+  !> and the inflow buffer's rows of turb's held columns (store order) for held_eddy_rates.
   subroutine eddy_viscous_rates(store, prm, search, ldp, packed, ldt, turb, hold)
     type(particle_store), intent(in) :: store
     type(physics), intent(in) :: prm
@@ -421,7 +421,9 @@ contains
     !$omp private(i, kk, kb, r, rvalid, mui, qi, svx, svz, gqx, gqz, ax, az, avx, avz, aqx, aqz, a, walk)
     do kk = 1, store%n
       i = search%order(kk)
-      if (store%kind(i) /= kind_fluid) cycle
+      ! with hold, the inflow buffer's particles too: their held rows serve them once they
+      ! have crossed into the water, in a step that reuses this walk's (flag_turbulence_reuse)
+      if (store%kind(i) /= kind_fluid .and. .not. (hold .and. store%kind(i) == kind_inflow)) cycle
       a = values_of(i, store%cap, store%state, store%aux)
       mui = a%rho*turb(kk, it_nu)
       qi = turb(kk, it_q)
@@ -459,6 +461,9 @@ contains
         end if
         turb(i, it_held_x) = ax
         turb(i, it_held_z) = az
+        turb(i, it_held_nu) = turb(kk, it_nu)
+        ! a buffer's velocity is prescribed: its rates are not changed
+        if (store%kind(i) /= kind_fluid) cycle
       end if
       store%rates(i, iu) = store%rates(i, iu) + svx/a%rho
       store%rates(i, iw) = store%rates(i, iw) + svz/a%rho
@@ -541,8 +546,10 @@ contains
 
   !> The closure's accelerations of the step's first sweep (eddy_viscous_rates with hold) added
   !> again to the water's du/dt, dw/dt: a later sweep of the step with flag_turbulence_held,
-  !> which walks neither walk. The particles are those of the first sweep (Python adds and
-  !> removes particles only between steps).
+  !> which walks neither walk, or any sweep of a step that reuses the last walk's
+  !> (flag_turbulence_reuse). The particles are those of the walk's sweep: Python adds and
+  !> removes particles only between steps, and walks again after it has added, removed,
+  !> reordered or changed the kind of any (python/weirsph/solver/stepping.py).
   subroutine held_eddy_rates(store, ldt, turb)
     type(particle_store), intent(in) :: store
     integer(ik), intent(in) :: ldt
@@ -557,14 +564,26 @@ contains
     !$omp end parallel do
   end subroutine held_eddy_rates
 
-  !> The largest nu_t of the water [m^2/s], for the step limit dt <= 0.125 d^2/nu_t.
-  real(dp) function largest_eddy_viscosity(store, search, ldt, turb) result(numax)
+  !> The largest nu_t of the water [m^2/s], for the step limit dt <= 0.125 d^2/nu_t: from the
+  !> rows in cell order of this sweep's walk, or with held (flag_turbulence_held) from the held
+  !> column in the store's order, which a step that reuses the last walk's (whose cell list
+  !> has changed since) reads as well (the same particles, the same largest value).
+  real(dp) function largest_eddy_viscosity(store, search, ldt, turb, held) result(numax)
     type(particle_store), intent(in) :: store
     type(neighbour_search), intent(in) :: search
     integer(ik), intent(in) :: ldt
     real(dp), intent(in) :: turb(ldt, n_turb)
-    integer(ik) :: kk
+    logical, intent(in) :: held
+    integer(ik) :: i, kk
     numax = 0.0_dp
+    if (held) then
+      !$omp parallel do schedule(static) default(none) shared(store, turb) private(i) reduction(max: numax)
+      do i = 1, store%n
+        if (store%kind(i) == kind_fluid) numax = max(numax, turb(i, it_held_nu))
+      end do
+      !$omp end parallel do
+      return
+    end if
     !$omp parallel do schedule(static) default(none) shared(store, search, turb) private(kk) reduction(max: numax)
     do kk = 1, store%n
       if (store%kind(search%order(kk)) == kind_fluid) numax = max(numax, turb(kk, it_nu))

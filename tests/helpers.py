@@ -67,6 +67,8 @@ class Physics:
     #: min(eddy_length, eddy_kappa y)^2 |S|, the isotropic stress's C_I eddy_ci
     turbulence: int = 0
     turbulence_held: int = 0  #: the closure's acceleration kept in the work array's held columns
+    turbulence_reuse: int = 0  #: every sweep adds the held acceleration (a step between walks)
+    eddy_interval: float = 1.0  #: steps the held acceleration serves (the step limit's factor)
     eddy_nu0: float = 0.0
     eddy_length: float = 0.0
     eddy_kappa: float = 0.0
@@ -92,6 +94,7 @@ class Physics:
             "tensile_instability_control": bool(self.tensile_control),
             "turbulence": bool(self.turbulence),
             "turbulence_held": bool(self.turbulence_held),
+            "turbulence_reuse": bool(self.turbulence_reuse),
         }
         return core.physics(vars(self), [name for name, on in flags.items() if on])
 

@@ -381,6 +381,31 @@ def test_a_new_row_carries_nothing_of_a_deleted_one():
     assert np.all(store.aux[new, 2] == 2.0 / 1000.0)
 
 
+def test_the_held_closure_rows_travel_with_their_particles():
+    """The work array's held columns (a closure held over steps, ParticleStore.HELD) are data of
+    each particle: a delete, a permute, a copy and a new capacity carry them with their rows, and
+    a new row's held nu_t is -1 (none yet: the next step walks)."""
+    store = ParticleStore(16)
+    store.add(np.arange(6.0), 0.0, 0.0, 0.0, 1000.0, 1.0, FLUID)
+    assert np.all(store.turbulence[:6, -1] == -1.0)
+    store.turbulence[:6, store.HELD] = np.arange(6.0)[:, None] + [0.1, 0.2, 0.3]
+    x_of = {float(x): float(x) for x in store.x}   # a particle is its x here
+
+    def held_follows():
+        return np.allclose(store.turbulence[: store.n, store.HELD], store.x[:, None] + [0.1, 0.2, 0.3])
+
+    store.delete(np.array([1, 4]))
+    assert held_follows()
+    store.permute(np.array([3, 0, 2, 1]))
+    assert held_follows()
+    store.reserve(64)
+    assert store.capacity == 64 and held_follows()
+    assert np.all(store.copy().turbulence[:4, store.HELD] == store.turbulence[:4, store.HELD])
+    store.add([9.0], 0.0, 0.0, 0.0, 1000.0, 1.0, FLUID)
+    assert store.turbulence[4, -1] == -1.0 and np.all(store.turbulence[4, store.HELD][:2] == 0.0)
+    assert set(x_of) >= set(map(float, store.x[:4]))
+
+
 def _effects_scene():
     """Every Python-side effect: a measured-depth inflow, the outflow, a sink, two gates (one
     removed before the checkpoint, one after), probes and the steady stop."""
@@ -434,6 +459,31 @@ def test_effect_states_round_trip_and_continue_bitwise(tmp_path):
         assert _bits(getattr(a.store, name)[: a.store.n]) == _bits(getattr(b.store, name)[: b.store.n]), name
     for ea, eb in zip(a.effects, b.effects):
         assert {k: _bits(v) for k, v in ea.state_dict().items()} == {k: _bits(v) for k, v in eb.state_dict().items()}
+
+
+@pytest.mark.parametrize("at", [6, 25])
+def test_a_closure_held_over_steps_resumes_bitwise(tmp_path, at):
+    """A closure held over 4 steps (turbulence_interval) checkpointed between two walks (step 6)
+    or just after a re-ordering of the store by cell (25): the checkpoint keeps the held
+    accelerations and the walk's step, and the restored run walks and reuses as the
+    uninterrupted one, to the same bits over 30 more steps."""
+    from test_turbulence import free_slip_box
+    scene = weirsph.load_scene({**free_slip_box(10, "step", "symplectic", interval=4), "cell_order_interval": 25})
+    a = Simulation(compile_scene(scene))
+    fl = a.store.mask(FLUID)
+    a.store.state[: a.store.n, 2][fl] = 0.01 * np.cos(2 * math.pi * a.store.z[fl])
+    _advance(a, at)
+    ckpt = checkpoint.capture(a, run_id="r", n_frames=1, n_series=at, next_series=0.0, last_frame_time=0.0,
+                              wall_seconds=0.0, checkpoint_every=None)
+    assert ckpt.simulation["closure_walk_step"] == 4 * ((at - 1) // 4)
+    checkpoint.save(tmp_path, ckpt)
+    b = Simulation(compile_scene(checkpoint.load(tmp_path).scene()))
+    checkpoint.restore(checkpoint.load(tmp_path), b)
+    walks_a, walks_b = a.closure_walks, b.closure_walks
+    assert _advance(a, 30) == _advance(b, 30)
+    assert a.closure_walks - walks_a == b.closure_walks - walks_b
+    for name in ParticleStore.ARRAYS:
+        assert _bits(getattr(a.store, name)[: a.store.n]) == _bits(getattr(b.store, name)[: b.store.n]), name
 
 
 # ---------------------------------------------------------------------------- instability

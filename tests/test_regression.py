@@ -82,6 +82,8 @@ CASES = {
     "rough_channel": ("rough_channel", {"resolution": 10}, 200),
     "rough_channel_held": ("rough_channel", {"resolution": 10, "turbulence_update": "step",
                                              "integrator": "symplectic"}, 200),
+    "rough_channel_interval": ("rough_channel", {"resolution": 10, "turbulence_update": "step",
+                                                 "turbulence_interval": 4, "integrator": "symplectic"}, 200),
 }
 
 #: sha256 (first 16 hex digits) of each case's state, recorded with commit 82190be's code;
@@ -141,7 +143,9 @@ CASES = {
 #: weir_gate_mixing_length updated when the mixing length's wall damping came to see the walls
 #: beyond the kernel's support (the wall index, fortran/wall_distance.f90: its l_max/kappa of
 #: 49 mm reaches past the support): every other digest unchanged (rough_channel's reach at
-#: h/dx = 10 ends within the support, so it builds no index)
+#: h/dx = 10 ends within the support, so it builds no index); rough_channel_interval with the
+#: closure held over 4 steps (turbulence_interval, flag turbulence_reuse; the work array's held
+#: nu_t column): every other digest unchanged
 DIGESTS = {
     "bevelled_weir": "2c939f904cc7c905",
     "broad_crested_weir": "bdcdd71de1f58154",
@@ -169,6 +173,7 @@ DIGESTS = {
     "weir_gate_mixing_length": "3462045be527d3cd",
     "rough_channel": "9fdeba45d6aefc5b",
     "rough_channel_held": "b5c4192090be8279",
+    "rough_channel_interval": "5bebe59d0887f6d4",
 }
 
 #: the committed moments of each case's state (python tests/test_regression.py --moments)

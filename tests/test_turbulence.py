@@ -112,9 +112,11 @@ def test_held_columns_hold_the_closures_acceleration(seed):
     assert sweep(plain, phys)[0] == 0
     np.testing.assert_array_equal(on.rates[: on.n], plain.rates[: plain.n])
     fl = store.kind[: store.n] == FLUID
-    kept = on.eddy_fields()[:, core.N_TURB - 2:]
+    kept = on.eddy_fields()[:, core.N_TURB - 3: core.N_TURB - 1]
     scale = math.sqrt(np.mean(part[fl] ** 2))
     assert np.abs(kept[fl] - part[fl]).max() <= 1e-12 * scale
+    # and the held nu_t is the walk's, particle by particle
+    np.testing.assert_array_equal(on.eddy_fields()[fl, core.N_TURB - 1], on.eddy_fields()[fl, 0])
 
 
 @pytest.mark.parametrize("layers", [1, 3])
@@ -300,11 +302,11 @@ NU_T = 0.01
 TAU = H * H / (4 * math.pi**2 * NU_T)
 
 
-def free_slip_box(resolution: int, update: str = "sweep", integrator: str = "rk4") -> dict:
+def free_slip_box(resolution: int, update: str = "sweep", integrator: str = "rk4", interval: int = 1) -> dict:
     """The closed box of tests/test_effects_viscosity.py with the constant eddy viscosity."""
     return {
         "name": "shear_box", "depth": H, "resolution": resolution, "t_end": TAU, "output_interval": TAU,
-        "turbulence_update": update, "integrator": integrator,
+        "turbulence_update": update, "integrator": integrator, "turbulence_interval": interval,
         "c0": 0.2, "gravity": [0.0, 0.0], "rho0": 1000.0, "eddy_viscosity": NU_T,
         "domain": {"x": [-0.3, L + 0.3], "z": [-0.3, H + 0.3]},
         "effects": {"hydrostatic_correction": False, "wall_repulsion": False, "turbulence": "constant"},
@@ -314,18 +316,23 @@ def free_slip_box(resolution: int, update: str = "sweep", integrator: str = "rk4
     }
 
 
-def decayed_mode_error(resolution: int, update: str = "sweep", integrator: str = "rk4"):
+def decayed_mode_error(resolution: int, update: str = "sweep", integrator: str = "rk4", interval: int = 1,
+                       walks: list | None = None):
     """Between free-slip walls the mode u = U cos(2 pi z/H) decays as exp(-nu_t (2 pi/H)^2 t)
     (du/dz = 0 at both walls, no net flux): the largest deviation over the box's middle at
     t = tau, relative to the exact amplitude, and the fitted amplitude over the exact one
-    and the steps' dt."""
-    sim = weirsph.Simulation(weirsph.compile_scene(weirsph.load_scene(free_slip_box(resolution, update, integrator))))
+    and the steps' dt.  ``walks``, if given, gets whether each step walked the closure."""
+    scene = free_slip_box(resolution, update, integrator, interval)
+    sim = weirsph.Simulation(weirsph.compile_scene(weirsph.load_scene(scene)))
     s = sim.store
     fl = s.mask(FLUID)
     s.state[: s.n, 2][fl] = U * np.cos(2 * math.pi * s.z[fl] / H)
     dts = []
     while sim.t < TAU - 1e-12:
+        before = sim.closure_walks
         dts.append(sim.step(TAU - sim.t))
+        if walks is not None:
+            walks.append(sim.closure_walks > before)
     mid = s.mask(FLUID) & (np.abs(s.x - 0.5 * L) < 0.5 * H)
     mode = np.cos(2 * math.pi * s.z[mid] / H)
     amplitude = U * math.exp(-sim.t / TAU)
@@ -468,3 +475,40 @@ def test_closure_held_over_the_step_is_first_order_in_time(integrator):
     expected = float(np.prod((1.0 - rate * dts) * np.exp(rate * dts)))
     assert expected < 0.995
     assert abs((amp_step / amp_sweep - 1.0) / (expected - 1.0) - 1.0) < 0.01
+
+
+@pytest.mark.parametrize("integrator", ["rk4", "symplectic"])
+def test_closure_held_over_steps_lags_as_predicted(integrator):
+    """turbulence_interval = 4 holds the closure's acceleration of a walk over the steps up to
+    the next: for the viscous decay each run of steps from a walk to the next multiplies the
+    mode by 1 - r T (T their summed dt) instead of exp(-r T), so at t = tau the amplitude is
+    the every-sweep one's times prod (1 - r T) exp(r T) over the runs, within 1 % of that
+    deviation; the step limit takes 4 dt <= 0.125 dx^2/nu_t; the closure walks every 4th step,
+    the re-orderings of the store by cell (every 25 steps) carrying the held rows along."""
+    _, amp_sweep, _ = decayed_mode_error(20, "sweep", integrator)
+    _, _, dts1 = decayed_mode_error(20, "step", integrator)
+    walks: list = []
+    _, amp_k, dts = decayed_mode_error(20, "step", integrator, interval=4, walks=walks)
+    assert dts.max() <= 0.25 * dts1.max() * (1 + 1e-12)     # the eddy viscosity's limit binds here
+    assert dts.max() >= 0.25 * dts1.max() * (1 - 1e-9)
+    walks = np.asarray(walks)
+    starts = np.flatnonzero(walks)
+    assert starts[0] == 0
+    np.testing.assert_array_equal(starts, np.arange(0, walks.size, 4))
+    rate = (1.0 - math.log(amp_sweep)) / TAU
+    runs = np.add.reduceat(dts, starts)
+    expected = float(np.prod((1.0 - rate * runs) * np.exp(rate * runs)))
+    assert expected < 0.995
+    assert abs((amp_k / amp_sweep - 1.0) / (expected - 1.0) - 1.0) < 0.01
+
+
+def test_closure_interval_needs_a_held_closure():
+    """turbulence_interval > 1 without a closure, or with turbulence_update = "sweep", is
+    refused by name; 0 is refused as not positive."""
+    base = free_slip_box(10)
+    for keys in ({"turbulence_interval": 4}, {"turbulence_interval": 4, "effects": {**base["effects"], "turbulence": "none"},
+                                               "turbulence_update": "step"}):
+        with pytest.raises(SceneError, match="turbulence_interval"):
+            weirsph.load_scene({**base, **keys})
+    with pytest.raises(SceneError, match="turbulence_interval"):
+        weirsph.load_scene({**base, "turbulence_interval": 0, "turbulence_update": "step"})

@@ -87,6 +87,11 @@ class ParticleStore:
     #: existed is read with them zero
     DERIVED = frozenset({"surface"})
 
+    #: the columns of ``turbulence`` that the core writes in the store's order (a closure's
+    #: acceleration held over steps, x and z, and its nu_t: fortran/parameters.f90,
+    #: it_held_x .. it_held_nu): per-particle data, which the rows' moves carry along
+    HELD = slice(N_TURB - 3, N_TURB)
+
     def __init__(self, capacity: int = 1024):
         self.n = 0
         self._allocate(max(int(capacity), 16))
@@ -103,7 +108,10 @@ class ParticleStore:
                 arr[:n] = getattr(self, name)[:n]
         self.__dict__.update(new)
         self.packed = np.zeros((capacity + LANES, N_PACKED), order="F")
+        old_turbulence = self.__dict__.get("turbulence")
         self.turbulence = np.zeros((capacity + LANES, N_TURB), order="F")
+        if old_turbulence is not None:
+            self.turbulence[:n, self.HELD] = old_turbulence[:n, self.HELD]
         self.capacity = capacity
 
     def copy(self) -> "ParticleStore":
@@ -112,6 +120,7 @@ class ParticleStore:
         out = ParticleStore(self.capacity)
         for name in self.ARRAYS:
             getattr(out, name)[...] = getattr(self, name)
+        out.turbulence[: self.n, self.HELD] = self.turbulence[: self.n, self.HELD]
         out.n = self.n
         return out
 
@@ -137,6 +146,9 @@ class ParticleStore:
         self.kind[s] = kind
         self.face[s] = face
         self.aux[s, AUX_FIELDS.index("vol")] = self.m[s] / self.state[s, STATE_FIELDS.index("rho")]  # V = m/rho until the next sweep
+        # no held closure yet: a held nu_t of -1 marks it (solver/stepping.py walks again)
+        self.turbulence[s, self.HELD] = 0.0
+        self.turbulence[s, N_TURB - 1] = -1.0
         self.n += k
         return s
 
@@ -155,6 +167,7 @@ class ParticleStore:
         for name in self.ARRAYS:
             arr = getattr(self, name)
             arr[holes] = arr[keep_tail]
+        self.turbulence[holes, self.HELD] = self.turbulence[keep_tail, self.HELD]
         self.n = n - k
         return k
 
@@ -168,16 +181,18 @@ class ParticleStore:
         for name in self.ARRAYS:
             arr = getattr(self, name)
             arr[:n] = arr[:n][perm]
+        self.turbulence[:n, self.HELD] = self.turbulence[:n, self.HELD][perm]
 
     def eddy_fields(self) -> np.ndarray:
         """The turbulence closure's fields of the live particles as the last sweep that ran it
         left them, in the store's order: (n, N_TURB), columns nu_t [m^2/s], q [m^2/s^2], L_xx,
         L_xz, L_zz, the wall function's acceleration (x, z) [m/s^2], then the acceleration held
-        over the step (x, z) [m/s^2] (``core.N_TURB``; ``fortran/parameters.f90``).  The first
+        over the step (x, z) [m/s^2] and its nu_t [m^2/s] (``core.N_TURB``;
+        ``fortran/parameters.f90``).  The first
         columns the core writes in the cell list's order, the held ones in the store's (both
         put in the store's order here).  Valid until the store's rows move (a delete, a
         permute, a new sweep)."""
-        cells = N_TURB - 2   # fortran/parameters.f90: n_turb_cells; it_held_x, it_held_z last
+        cells = N_TURB - 3   # fortran/parameters.f90: n_turb_cells; it_held_x, it_held_z, it_held_nu last
         out = np.zeros((self.n, N_TURB))
         out[self.order[: self.n] - 1, :cells] = self.turbulence[: self.n, :cells]
         out[:, cells:] = self.turbulence[: self.n, cells:]

@@ -67,10 +67,15 @@ import numpy as np
 from .. import core
 from ..compile import register_effect
 
+#: flags of the core's flag word that the time loop sets for a step, never a term of an effect:
+#: turbulence_reuse, a step between two walks of a closure held over steps (solver/stepping.py)
+STEP_FLAGS = frozenset({"turbulence_reuse"})
+
 #: the Fortran terms an effect can switch on (what the right-hand side needs from it): each
 #: flag of the core's flag word (hydrostatic_correction, wall_repulsion, inflow_pressure, ...:
-#: fortran/parameters.f90), and two that run wherever their particles are, with no flag
-TERMS = frozenset(core.FLAGS) | frozenset({
+#: fortran/parameters.f90) but the step flags, and two that run wherever their particles are,
+#: with no flag
+TERMS = (frozenset(core.FLAGS) - STEP_FLAGS) | frozenset({
     "wall_pressure",           #: dummy-particle pressures of the walls (METHOD §4)
     "thin_plates",             #: one set of dummy columns per face of a thin plate
 })

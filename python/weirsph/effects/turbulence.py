@@ -7,7 +7,10 @@ by ``[effects] turbulence``, one of
     isotropic stress q = (2/3) C_I dx^2 |S|^2 (C_I = ``sps_isotropic_coefficient``, 0.0066);
 ``"mixing_length"``
     Prandtl's nu_t = l^2 |S| with l = min(``mixing_length``, kappa y), y the distance from the
-    nearest wall face within the kernel's support (kappa = ``von_karman``, 0.41);
+    nearest wall face (kappa = ``von_karman``, 0.41): the nearest visible dummy within the
+    kernel's support, else the nearest wall particle of the wall index
+    (:func:`weirsph.core.wall_index`), which the simulation builds where l_max/kappa reaches
+    past the support;
 ``"constant"``
     nu_t = ``eddy_viscosity`` everywhere.
 
@@ -45,6 +48,8 @@ def eddy_record(scene) -> dict:
     ks = float(scene["wall_roughness"])
     rec["wall_roughness"] = ks
     rec["wall_kappa"] = float(scene["von_karman"]) if ks > 0 else 0.0
+    if scene["turbulence_update"] == "step":   # read with the held closure only (flag turbulence_held)
+        rec["eddy_interval"] = float(scene["turbulence_interval"])
     return rec
 
 
@@ -56,7 +61,7 @@ class Turbulence(Term):
     name = "turbulence"
     order = 121
     scene_keys = ("effects.turbulence", "smagorinsky_coefficient", "sps_isotropic_coefficient", "mixing_length",
-                  "von_karman", "eddy_viscosity", "wall_roughness", "turbulence_update")
+                  "von_karman", "eddy_viscosity", "wall_roughness", "turbulence_update", "turbulence_interval")
     terms = frozenset({"turbulence"})
     optional_terms = frozenset({"turbulence_held"})
 

@@ -254,8 +254,8 @@ TOP = {
                                          "only with effects.turbulence = \"sps\""),
     "mixing_length": Key(NUMBER, None, check=_positive, unit="m",
                          doc="the largest mixing length l_max of nu_t = l^2 |S|, l = min(l_max, kappa y) with y the "
-                             "distance from the nearest wall face (Prandtl's mixing length, damped at a wall), a wall "
-                             "seen within the kernel's support only: beyond 2.5 dx from one l = l_max; required "
+                             "distance from the nearest wall face (Prandtl's mixing length, damped at a wall, up to "
+                             "y = l_max/kappa however far past the kernel's support that is); required "
                              "with effects.turbulence = \"mixing_length\" and read only with it"),
     "von_karman": Key(NUMBER, 0.41, check=_nonnegative, unit="-",
                       doc="kappa of the mixing length's wall damping l <= kappa y (0: no damping) and of the wall "
@@ -267,6 +267,14 @@ TOP = {
                                  "(RK4's three, the symplectic corrector's): a first-order splitting in time of the "
                                  "turbulent stresses for a quarter (RK4) or half (symplectic) of the closure's walks; "
                                  "read only with an effects.turbulence"),
+    "turbulence_interval": Key((int,), 1, check=_positive, unit="-",
+                               doc="steps a held closure's accelerations serve (with turbulence_update = \"step\"): "
+                                   "the closure walks in the first sweep of every turbulence_interval-th step and its "
+                                   "accelerations are held over the steps between, a lag of up to that many steps in "
+                                   "the turbulent stresses; the step obeys turbulence_interval dt <= 0.125 dx^2/max "
+                                   "nu_t; the closure walks again after any step that added, removed, re-ordered or "
+                                   "changed the kind of a particle (an inflow's, an outflow's, the store's order by "
+                                   "cell); 1: every step"),
     "wall_roughness": Key(NUMBER, 0.0, check=_nonnegative, unit="m",
                           doc="the walls' equivalent sand roughness ks of a log-law wall function (Nikuradse's fully "
                               "rough law |u_t|/u* = ln(30 y/ks)/kappa): the water next to a wall feels the bed shear "

@@ -287,6 +287,10 @@ def _check_geometry(data: dict) -> None:
     for needs, key in (("mixing_length", "mixing_length"), ("constant", "eddy_viscosity")):
         if model == needs and data[key] is None:
             raise SceneError(f"key 'effects.turbulence' = {model!r} needs the key '{key}' [m{'' if key == 'mixing_length' else '^2/s'}]")
+    if int(data["turbulence_interval"]) > 1 and (model == "none" or data["turbulence_update"] != "step"):
+        raise SceneError(f"key 'turbulence_interval' = {data['turbulence_interval']!r} holds a closure's accelerations "
+                         f"over steps: it needs an effects.turbulence (it is {model!r}) and turbulence_update = "
+                         f"\"step\" (it is {data['turbulence_update']!r})")
     ks = float(data["wall_roughness"])
     if ks > 0:
         if model == "none":

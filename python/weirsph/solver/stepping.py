@@ -132,6 +132,7 @@ class Simulation:
         values = shared | {k: v for e in self.effects for k, v in e.record().items()}
         self.physics = core.physics(values, sorted(self.terms & set(core.FLAGS)))
         self.refresh_wall_index()
+        self._held_closure(sc)
         for e in self.effects:
             e.start(self)
         self.n_present0 = self.n_present()
@@ -198,6 +199,46 @@ class Simulation:
 
     #: scalars of the loop that change during a run (state_dict); the store and the effects are saved apart
     STATE_KEYS = ("t", "steps", "sweeps", "last_dt", "n_present0", "wall_cores", "energy0", "energy_ref")
+    #: what a held closure over several steps adds to them (turbulence_interval > 1; a checkpoint
+    #: without them restores none: the next step walks)
+    CLOSURE_KEYS = ("closure_walk_step", "closure_held")
+
+    def _held_closure(self, sc) -> None:
+        """The flag words of a closure held over several steps (``turbulence_interval`` k > 1
+        with ``turbulence_update = "step"``): the steps between walks reuse the held
+        accelerations of the last step that walked (flag ``turbulence_reuse``), the frames'
+        sweeps walk without touching them (no ``turbulence_held``)."""
+        self.closure_interval = int(sc["turbulence_interval"]) if self.physics.on("turbulence_held") else 1
+        #: steps whose first sweep walked the closure (every step's, without an interval)
+        self.closure_walks = 0
+        #: the step of the last walk whose held accelerations the next steps may reuse (None: walk)
+        self.closure_walk_step = None
+        if self.closure_interval > 1:
+            flags = self.physics.flags
+            self._reuse_physics = core.Physics(self.physics.record, flags | 1 << core.FLAGS.index("turbulence_reuse"))
+            self._frame_physics = core.Physics(self.physics.record, flags & ~(1 << core.FLAGS.index("turbulence_held")))
+
+    def _held_for_all_water(self) -> bool:
+        """Whether every water particle has a held acceleration (held nu_t >= 0): the walk
+        wrote one for the water and the inflow buffer, the store carries it along with its
+        rows (ParticleStore.HELD), a particle added since has -1."""
+        s = self.store
+        return bool(np.all(s.turbulence[: s.n, core.N_TURB - 1][s.kind[: s.n] == FLUID] >= 0.0))
+
+    def _step_physics(self) -> core.Physics:
+        """The flag word of the next step: the walk's, or the reuse's where the last walk was
+        fewer than turbulence_interval steps ago and every water particle has a held
+        acceleration (a particle added as water since, by a source or a checkpoint of a run
+        without them, makes the step walk)."""
+        if self.closure_interval == 1:
+            self.closure_walks += self.physics.on("turbulence")
+            return self.physics
+        last = self.closure_walk_step
+        if last is not None and self.steps - last < self.closure_interval and self._held_for_all_water():
+            return self._reuse_physics
+        self.closure_walk_step = self.steps
+        self.closure_walks += 1
+        return self.physics
 
     def state_dict(self) -> dict:
         """The loop's scalars that change during a run, for a checkpoint.
@@ -209,7 +250,7 @@ class Simulation:
             wall cores ((n, 4) array [m]), energy0 and energy_ref [J/m].  The store and the
             effects are saved apart.
         """
-        return {
+        state = {
             "t": self.t,
             "steps": self.steps,
             "sweeps": self.sweeps,
@@ -219,6 +260,13 @@ class Simulation:
             "energy0": self.energy0,
             "energy_ref": self.energy_ref,
         }
+        if self.closure_interval > 1:
+            # the held accelerations and nu_t (the work array's last three columns, store order)
+            # and the step that walked them
+            s = self.store
+            state["closure_walk_step"] = -1 if self.closure_walk_step is None else int(self.closure_walk_step)
+            state["closure_held"] = s.turbulence[: s.n, s.HELD].copy()
+        return state
 
     def load_state_dict(self, state: dict) -> None:
         """Restore the loop's scalars from :meth:`state_dict`'s table (a checkpoint's restore).
@@ -253,6 +301,15 @@ class Simulation:
             # the thin plates present at the checkpoint's time (a gate may have gone since t = 0)
             self.plates = wall_dummies(self.c.scene, self.t)[5]
         self.refresh_wall_index()
+        self.closure_walk_step = None
+        walk_step = int(state.get("closure_walk_step", -1))
+        if self.closure_interval > 1 and walk_step >= 0:
+            s = self.store
+            held = np.asarray(state["closure_held"], dtype=float).reshape(-1, 3)
+            if held.shape[0] != s.n:
+                raise ValueError(f"simulation state: closure_held has {held.shape[0]} rows for {s.n} particles")
+            s.turbulence[: s.n, s.HELD] = held
+            self.closure_walk_step = walk_step
 
     def refresh_wall_index(self) -> None:
         """Index the store's wall particles for the terms that need the nearest wall beyond the
@@ -450,7 +507,9 @@ class Simulation:
             On an internal error of the core (work arrays too small).
         """
         s, g = self.store, self.c.grid
-        status = core.force_sweep(s, self.physics, g, self.cell_start, self.plates, self.wall_index)
+        # a closure held over steps: this sweep walks it without touching what the steps hold
+        phys = self._frame_physics if self.closure_interval > 1 else self.physics
+        status = core.force_sweep(s, phys, g, self.cell_start, self.plates, self.wall_index)
         check_status(self, -1 if status < 0 else min(status, 1), status)
 
     def step(self, dt_max: float) -> float:
@@ -479,8 +538,8 @@ class Simulation:
         """
         s, g = self.store, self.c.grid
         t0 = time.perf_counter()
-        dt, status, bad = core.step(self.integrator.routine, s, self.physics, g, self.cell_start, self.courant, dt_max,
-                                    self.plates, self.wall_index)
+        dt, status, bad = core.step(self.integrator.routine, s, self._step_physics(), g, self.cell_start, self.courant,
+                                    dt_max, self.plates, self.wall_index)
         self.core_seconds += time.perf_counter() - t0
         check_status(self, status, bad)
         if self.plates[0]:
