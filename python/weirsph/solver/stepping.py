@@ -199,9 +199,6 @@ class Simulation:
 
     #: scalars of the loop that change during a run (state_dict); the store and the effects are saved apart
     STATE_KEYS = ("t", "steps", "sweeps", "last_dt", "n_present0", "wall_cores", "energy0", "energy_ref")
-    #: what a held closure over several steps adds to them (turbulence_interval > 1; a checkpoint
-    #: without them restores none: the next step walks)
-    CLOSURE_KEYS = ("closure_walk_step", "closure_held")
 
     def _held_closure(self, sc) -> None:
         """The flag words of a closure held over several steps (``turbulence_interval`` k > 1
@@ -247,8 +244,11 @@ class Simulation:
         -------
         dict
             :data:`STATE_KEYS` -> value: t [s], steps, sweeps, last_dt [s], n_present0, the
-            wall cores ((n, 4) array [m]), energy0 and energy_ref [J/m].  The store and the
-            effects are saved apart.
+            wall cores ((n, 4) array [m]), energy0 and energy_ref [J/m]; with a closure held
+            over several steps also ``closure_walk_step`` (the step of the last walk, -1 none)
+            and ``closure_held`` ((n, 3): the held accelerations [m/s^2] and nu_t [m^2/s] in
+            the store's order), which a checkpoint without them restores as none (the next
+            step walks).  The store and the effects are saved apart.
         """
         state = {
             "t": self.t,
