@@ -388,8 +388,7 @@ def test_the_held_closure_rows_travel_with_their_particles():
     store = ParticleStore(16)
     store.add(np.arange(6.0), 0.0, 0.0, 0.0, 1000.0, 1.0, FLUID)
     assert np.all(store.turbulence[:6, -1] == -1.0)
-    store.turbulence[:6, store.HELD] = np.arange(6.0)[:, None] + [0.1, 0.2, 0.3]
-    x_of = {float(x): float(x) for x in store.x}   # a particle is its x here
+    store.turbulence[:6, store.HELD] = np.arange(6.0)[:, None] + [0.1, 0.2, 0.3]   # a particle is its x here
 
     def held_follows():
         return np.allclose(store.turbulence[: store.n, store.HELD], store.x[:, None] + [0.1, 0.2, 0.3])
@@ -403,7 +402,6 @@ def test_the_held_closure_rows_travel_with_their_particles():
     assert np.all(store.copy().turbulence[:4, store.HELD] == store.turbulence[:4, store.HELD])
     store.add([9.0], 0.0, 0.0, 0.0, 1000.0, 1.0, FLUID)
     assert store.turbulence[4, -1] == -1.0 and np.all(store.turbulence[4, store.HELD][:2] == 0.0)
-    assert set(x_of) >= set(map(float, store.x[:4]))
 
 
 def _effects_scene():

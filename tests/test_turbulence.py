@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import reference as ref
-from helpers import Physics, random_scene, require_omp_threads, sweep
+from helpers import Physics, grid_around, random_scene, require_omp_threads, sweep
 import weirsph
 from weirsph import core
 from weirsph.particles import FLUID, WALL, WALL_FIRST, ParticleStore
@@ -249,7 +249,6 @@ def test_wall_index_only_where_the_physics_needs_it():
     assert reach() == 0.0
     store = lattice_with_bed()
     walls = (store.kinds == WALL) | (store.kinds == WALL_FIRST)
-    from helpers import grid_around
     index = core.wall_index(store.x[walls], store.z[walls], 5.4 * DX, grid_around(store.x, store.z, 3.0 * DX))
     assert index.n == walls.sum() and index.cell_start[-1] == index.n + 1
     got = sorted(map(tuple, index.xz))

@@ -272,9 +272,10 @@ TOP = {
                                    "the closure walks in the first sweep of every turbulence_interval-th step and its "
                                    "accelerations are held over the steps between, a lag of up to that many steps in "
                                    "the turbulent stresses; the step obeys turbulence_interval dt <= 0.125 dx^2/max "
-                                   "nu_t; the closure walks again after any step that added, removed, re-ordered or "
-                                   "changed the kind of a particle (an inflow's, an outflow's, the store's order by "
-                                   "cell); 1: every step"),
+                                   "nu_t (so it pays only where the acoustic limit is the smaller by that factor); the "
+                                   "held accelerations move with their particles (the store's deletes and "
+                                   "re-orderings), the inflow buffer's included, and a step walks early where a water "
+                                   "particle has none (one added since the walk); 1: every step"),
     "wall_roughness": Key(NUMBER, 0.0, check=_nonnegative, unit="m",
                           doc="the walls' equivalent sand roughness ks of a log-law wall function (Nikuradse's fully "
                               "rough law |u_t|/u* = ln(30 y/ks)/kappa): the water next to a wall feels the bed shear "
