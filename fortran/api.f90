@@ -173,7 +173,7 @@ end subroutine neighbour_counts
 !> -1 bad arguments (sweep.f90: prepare_call), > 0 index of a particle outside the grid.
 !> The blocks' widths nst and nax are the layout's nstate and naux (parameters.f90), which
 !> f2py takes from the arrays: a new aux field changes nothing here.
-subroutine force_sweep(cap, n, nst, nax, state, m, kind, face, surface, aux, rates, nrec, record, flags, n_plates, ncols, &
+subroutine force_sweep(cap, n, nst, nax, state, m, kind, face, surface, ghost, aux, rates, nrec, record, flags, n_plates, ncols, &
                        plates, xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, ldp, npack, &
                        packed, ldt, ntb, turb, nwall, ldw, wall_xz, wcell1, wall_start, wxmin, wzmin, wcell_size, wncx, &
                        wncz, status)
@@ -193,13 +193,15 @@ subroutine force_sweep(cap, n, nst, nax, state, m, kind, face, surface, aux, rat
   real(c_double), intent(in), target :: m(cap)
   integer(c_int32_t), intent(in), target :: kind(cap), face(cap)
   integer(c_int32_t), intent(inout), target :: surface(cap), cell_of(cap), cell_start(ncell1), order(cap)
+  real(c_double), intent(in), target :: ghost(cap, 2)
   real(c_double), intent(in) :: record(nrec), plates(4, ncols), xmin, zmin, cell_size
   integer(c_int32_t), intent(out) :: status
   type(particle_store) :: store
   type(physics) :: prm
   type(neighbour_search) :: search
   type(sweep_work) :: work
-  call prepare_call(cap, n, nst, nax, state, m, kind, face, surface, aux, rates, nrec, record, flags, n_plates, ncols, plates, &
+  call prepare_call(cap, n, nst, nax, state, m, kind, face, surface, ghost, aux, rates, nrec, record, flags, n_plates, &
+                    ncols, plates, &
                     ncell1, xmin, zmin, cell_size, ncx, ncz, cell_of, cell_start, order, ldp, npack, packed, ldt, ntb, turb, &
                     store, prm, search, work, status)
   if (status /= 0) return
@@ -212,7 +214,7 @@ end subroutine force_sweep
 !> force sweeps; step_scheme_symplectic = 2, two sweeps, which leaves acc untouched). Returns
 !> dt taken, status (0 ok, 1 a particle left the grid, 2 a non-finite rate, -1 bad
 !> arguments as force_sweep, or an unknown scheme) and the offending particle (1-based).
-subroutine time_step(scheme, cap, n, nst, nax, state, m, kind, face, surface, aux, rates, y0, acc, nrec, record, flags, &
+subroutine time_step(scheme, cap, n, nst, nax, state, m, kind, face, surface, ghost, aux, rates, y0, acc, nrec, record, flags, &
                      n_plates, ncols, plates, xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, &
                      ldp, npack, packed, ldt, ntb, turb, nwall, ldw, wall_xz, wcell1, wall_start, wxmin, wzmin, &
                      wcell_size, wncx, wncz, courant, dt_max, dt, status, bad)
@@ -235,6 +237,7 @@ subroutine time_step(scheme, cap, n, nst, nax, state, m, kind, face, surface, au
   real(c_double), intent(in), target :: m(cap)
   integer(c_int32_t), intent(in), target :: kind(cap), face(cap)
   integer(c_int32_t), intent(inout), target :: surface(cap), cell_of(cap), cell_start(ncell1), order(cap)
+  real(c_double), intent(in), target :: ghost(cap, 2)
   real(c_double), intent(in) :: record(nrec), plates(4, ncols), xmin, zmin, cell_size
   real(c_double), intent(in) :: courant, dt_max
   real(c_double), intent(out) :: dt
@@ -245,7 +248,8 @@ subroutine time_step(scheme, cap, n, nst, nax, state, m, kind, face, surface, au
   type(sweep_work) :: work
   dt = 0.0_c_double
   bad = 0
-  call prepare_call(cap, n, nst, nax, state, m, kind, face, surface, aux, rates, nrec, record, flags, n_plates, ncols, plates, &
+  call prepare_call(cap, n, nst, nax, state, m, kind, face, surface, ghost, aux, rates, nrec, record, flags, n_plates, &
+                    ncols, plates, &
                     ncell1, xmin, zmin, cell_size, ncx, ncz, cell_of, cell_start, order, ldp, npack, packed, ldt, ntb, turb, &
                     store, prm, search, work, status)
   if (status /= 0) return
@@ -267,7 +271,8 @@ end subroutine time_step
 !> surface (lam, nrm and the classes into surface: Marrone et al. 2010), the shifts dr of the water particles with
 !> scale = coefficient umax dt dx, each at most max_fraction dx, added to their positions.
 !> umax: the largest |u| of the water [m/s]. status as force_sweep.
-subroutine particle_shift(cap, n, nst, nax, state, m, kind, face, surface, aux, rates, nrec, record, flags, n_plates, ncols, &
+subroutine particle_shift(cap, n, nst, nax, state, m, kind, face, surface, ghost, aux, rates, nrec, record, flags, n_plates, &
+                          ncols, &
                           plates, xmin, zmin, cell_size, ncx, ncz, ncell1, cell_of, cell_start, order, ldp, npack, &
                           packed, ldt, ntb, turb, dt, coefficient, max_fraction, lam, nrm, dr, umax, status)
   use, intrinsic :: iso_c_binding, only: c_double, c_int32_t
@@ -284,6 +289,7 @@ subroutine particle_shift(cap, n, nst, nax, state, m, kind, face, surface, aux, 
   real(c_double), intent(in), target :: m(cap)
   integer(c_int32_t), intent(in), target :: kind(cap), face(cap)
   integer(c_int32_t), intent(inout), target :: surface(cap), cell_of(cap), cell_start(ncell1), order(cap)
+  real(c_double), intent(in), target :: ghost(cap, 2)
   real(c_double), intent(in) :: record(nrec), plates(4, ncols), xmin, zmin, cell_size, dt, coefficient, max_fraction
   real(c_double), intent(inout) :: lam(cap), nrm(2, cap), dr(2, cap)
   real(c_double), intent(out) :: umax
@@ -295,7 +301,8 @@ subroutine particle_shift(cap, n, nst, nax, state, m, kind, face, surface, aux, 
   real(c_double) :: dx
   integer(c_int32_t) :: i
   umax = 0.0_c_double
-  call prepare_call(cap, n, nst, nax, state, m, kind, face, surface, aux, rates, nrec, record, flags, n_plates, ncols, plates, &
+  call prepare_call(cap, n, nst, nax, state, m, kind, face, surface, ghost, aux, rates, nrec, record, flags, n_plates, &
+                    ncols, plates, &
                     ncell1, xmin, zmin, cell_size, ncx, ncz, cell_of, cell_start, order, ldp, npack, packed, ldt, ntb, turb, &
                     store, prm, search, work, status)
   if (status /= 0) return

@@ -22,10 +22,26 @@
 !>                  buffer particle with no source in reach keeps the state Python gave it
 !>                  (hydrostatic in the imposed depth) and the aux fields of the EOS
 !>
+!> With flag_wall_mdbc a wall dummy takes its pressure instead from the first-order consistent
+!> interpolation at its ghost point x_g, its mirror across the wall's face (store%ghost; the
+!> modified dynamic boundary condition of English et al. 2021, eqs. 8-11), extrapolated along
+!> the offset:
+!>
+!>   p_b = p_g + grad p_g . (x_b - x_g),  [p_g, grad p_g] = A^-1 sum_f p_f V_f [W_gf, grad_g W_gf]
+!>
+!> A = sum_f V_f [W_gf, grad_g W_gf] (1, x_f - x_g): the pair (p_g, grad p_g) reproduces any
+!> linear field exactly, so the wall holds the pressure gradient the water has near it (along
+!> a curved wall the centripetal one, which the hydrostatic term does not know). Where det A
+!> is below mdbc_det_min (the ghost's support too empty: a free surface, a corner) or the ghost
+!> lies off the grid, the hydrostatic extrapolation above serves. The no-slip velocity is then
+!> minus the Shepard mean at the ghost, the fluid's velocity mirrored through the face. With
+!> wall_suction a pressure below zero is kept down to the least of the ghost's sources', not
+!> below it.
+!>
 !> Outflow particles are frozen: nothing here.
 module weirsph_boundary_pressure
   use weirsph_kinds, only: dp, ik
-  use weirsph_parameters, only: physics, flag_on, flag_inflow_pressure, flag_laminar_viscosity, flag_wall_suction, &
+  use weirsph_parameters, only: physics, flag_on, flag_inflow_pressure, flag_laminar_viscosity, flag_wall_suction, flag_wall_mdbc, &
                                 par_dx, par_rho0, par_c0, par_gx, par_gz, &
                                 ix, iz, iu, iw, irho, ip, ivol
   use weirsph_particle_kinds, only: is_wall, kind_inflow
@@ -33,10 +49,17 @@ module weirsph_boundary_pressure
   use weirsph_eos, only: tait_density, set_aux
   use weirsph_store, only: particle_store
   use weirsph_neighbour_walk, only: neighbour_search, walk_cursor, neighbour_list, list_len, start_walk, next_neighbours, &
-                                    fluid_sources
+                                    fluid_sources, start_walk_from
   implicit none
   private
-  public :: boundary_pressure
+  public :: boundary_pressure, mdbc_det_min
+
+  !> the least det A (dimensionless: about 1 for a full support, 0.22 for the first layer's
+  !> ghost beside a flat face, about 0.05 in a corner or under a free surface) of a ghost whose
+  !> first-order interpolation is trusted; below it the hydrostatic extrapolation serves. With
+  !> 1e-3 the ogee at He/Hd = 1.33, Hd/dx = 20 blew up at t = 0.26 s where the
+  !> nappe first hit the floor (likely a gradient from a splash's few particles, carried 7 dx)
+  real(dp), parameter :: mdbc_det_min = 0.1_dp
 
 contains
 
@@ -47,8 +70,8 @@ contains
     type(physics), intent(in) :: prm
     type(neighbour_search), intent(in) :: search
     integer(ik) :: i
-    real(dp) :: pb, rhob, vol, ub, wb
-    logical :: found, inflow, buffer, no_slip, suction
+    real(dp) :: pb, rhob, vol, ub, wb, pmin
+    logical :: found, inflow, buffer, no_slip, suction, mdbc
 
     inflow = flag_on(prm, flag_inflow_pressure)
     no_slip = flag_on(prm, flag_laminar_viscosity)
@@ -56,11 +79,12 @@ contains
     ! leaves it) unless wall_suction keeps it: water attached to a convex crest above its
     ! design head is held by a pressure below the atmosphere's
     suction = flag_on(prm, flag_wall_suction)
+    mdbc = flag_on(prm, flag_wall_mdbc)
     ! each iteration writes only its own row and reads only source rows: no race; dynamic
     ! chunks, as the dummies sit together at the end of the store or between the fluid
     !$omp parallel do schedule(dynamic, 256) default(none) &
-    !$omp shared(store, prm, search, inflow, no_slip, suction) &
-    !$omp private(i, pb, rhob, vol, found, buffer, ub, wb)
+    !$omp shared(store, prm, search, inflow, no_slip, suction, mdbc) &
+    !$omp private(i, pb, rhob, vol, found, buffer, ub, wb, pmin)
     do i = 1, store%n
       if (is_wall(store%kind(i))) then
         buffer = .false.
@@ -69,7 +93,15 @@ contains
       else
         cycle
       end if
-      call hydrostatic_extrapolation(i, store, prm, search, buffer, no_slip .and. .not. buffer, pb, ub, wb, found)
+      found = .false.
+      if (mdbc .and. .not. buffer) then
+        call mirrored_extrapolation(i, store, prm, search, no_slip, pb, ub, wb, pmin, found)
+        ! a suction no deeper than the water's own around the ghost: the extrapolation, which
+        ! a cut support can carry far below it, pulls no water into the wall
+        if (found .and. suction) pb = max(pb, min(0.0_dp, pmin))
+      end if
+      if (.not. found) &
+        call hydrostatic_extrapolation(i, store, prm, search, buffer, no_slip .and. .not. buffer, pb, ub, wb, found)
       if (buffer .and. .not. found) cycle
       if (buffer .or. .not. suction) pb = max(0.0_dp, pb)
       rhob = tait_density(pb, prm%v(par_rho0), prm%v(par_c0))
@@ -144,4 +176,95 @@ contains
       w = sww/sw
     end if
   end subroutine hydrostatic_extrapolation
+
+  !> The modified dynamic boundary condition's pressure p of wall dummy b (module header) and,
+  !> if velocity, the Shepard mean (u, w) of the fluid's velocity at b's ghost point, with pmin
+  !> the least pressure among the sources; found =
+  !> .false. (p = u = w = 0) where the ghost is off the grid or det A < mdbc_det_min. The
+  !> sources are the fluid sources around the ghost that see it from b's side of a plate.
+  pure subroutine mirrored_extrapolation(b, store, prm, search, velocity, p, u, w, pmin, found)
+    integer(ik), intent(in) :: b
+    type(particle_store), intent(in) :: store
+    type(physics), intent(in) :: prm
+    type(neighbour_search), intent(in) :: search
+    logical, intent(in) :: velocity
+    real(dp), intent(out) :: p, u, w, pmin
+    logical, intent(out) :: found
+    integer(ik) :: j, m, fb
+    real(dp) :: xg, zg, dx, phi, inv_d2, r2max, e, wv, fx, fz, xf, zf, vj, pj, det
+    real(dp) :: a(3, 3), rhs(3), sol(3), su, sw
+    type(walk_cursor) :: walk
+    type(neighbour_list) :: list
+
+    p = 0.0_dp
+    u = 0.0_dp
+    w = 0.0_dp
+    pmin = huge(1.0_dp)
+    xg = store%ghost(b, 1)
+    zg = store%ghost(b, 2)
+    ! a thin plate's ghost column (even face code) stands beyond the plate; its ghost point is
+    ! on its face's side, which the sources see as the real column's (thin_plates.f90)
+    fb = store%face(b)
+    if (fb > 0 .and. mod(fb, 2_ik) == 0) fb = fb - 1
+    call start_walk_from(search, b, xg, zg, fb, walk, found)
+    if (.not. found) return
+    dx = prm%v(par_dx)
+    phi = kernel_norm(dx)
+    inv_d2 = 1.0_dp/(dx*dx)
+    r2max = support_radius2(dx)
+    a = 0.0_dp
+    rhs = 0.0_dp
+    su = 0.0_dp
+    sw = 0.0_dp
+    do
+      call next_neighbours(search, walk, fluid_sources, r2max, store%state(:, ix), store%state(:, iz), &
+                           store%kind, store%face, list)
+      do m = 1, list%n
+        j = list%j(m)
+        vj = store%aux(ivol, j)
+        pj = store%aux(ip, j)
+        e = gauss_exp(list%r2(m)*inv_d2)
+        wv = phi*(e - kernel_tail)*vj
+        ! grad_g W_gf = F x_gf with x_gf = x_g - x_f (the list's x_ij), F = -2 phi e / d^2
+        fx = -2.0_dp*phi*e*inv_d2*list%xij(m)*vj
+        fz = -2.0_dp*phi*e*inv_d2*list%zij(m)*vj
+        xf = -list%xij(m)
+        zf = -list%zij(m)
+        a(1, 1) = a(1, 1) + wv
+        a(1, 2) = a(1, 2) + xf*wv
+        a(1, 3) = a(1, 3) + zf*wv
+        a(2, 1) = a(2, 1) + fx
+        a(2, 2) = a(2, 2) + xf*fx
+        a(2, 3) = a(2, 3) + zf*fx
+        a(3, 1) = a(3, 1) + fz
+        a(3, 2) = a(3, 2) + xf*fz
+        a(3, 3) = a(3, 3) + zf*fz
+        rhs(1) = rhs(1) + pj*wv
+        rhs(2) = rhs(2) + pj*fx
+        rhs(3) = rhs(3) + pj*fz
+        pmin = min(pmin, pj)
+        if (velocity) then
+          su = su + store%state(j, iu)*wv
+          sw = sw + store%state(j, iw)*wv
+        end if
+      end do
+      if (list%n < list_len) exit  ! a list not full is the walk's last
+    end do
+    det = a(1, 1)*(a(2, 2)*a(3, 3) - a(2, 3)*a(3, 2)) - a(1, 2)*(a(2, 1)*a(3, 3) - a(2, 3)*a(3, 1)) &
+          + a(1, 3)*(a(2, 1)*a(3, 2) - a(2, 2)*a(3, 1))
+    found = det >= mdbc_det_min
+    if (.not. found) return
+    ! Cramer's rule: sol = (p_g, dp/dx, dp/dz)
+    sol(1) = (rhs(1)*(a(2, 2)*a(3, 3) - a(2, 3)*a(3, 2)) - a(1, 2)*(rhs(2)*a(3, 3) - a(2, 3)*rhs(3)) &
+              + a(1, 3)*(rhs(2)*a(3, 2) - a(2, 2)*rhs(3)))/det
+    sol(2) = (a(1, 1)*(rhs(2)*a(3, 3) - a(2, 3)*rhs(3)) - rhs(1)*(a(2, 1)*a(3, 3) - a(2, 3)*a(3, 1)) &
+              + a(1, 3)*(a(2, 1)*rhs(3) - rhs(2)*a(3, 1)))/det
+    sol(3) = (a(1, 1)*(a(2, 2)*rhs(3) - rhs(2)*a(3, 2)) - a(1, 2)*(a(2, 1)*rhs(3) - rhs(2)*a(3, 1)) &
+              + rhs(1)*(a(2, 1)*a(3, 2) - a(2, 2)*a(3, 1)))/det
+    p = sol(1) + sol(2)*(store%state(b, ix) - xg) + sol(3)*(store%state(b, iz) - zg)
+    if (velocity) then
+      u = su/a(1, 1)
+      w = sw/a(1, 1)
+    end if
+  end subroutine mirrored_extrapolation
 end module weirsph_boundary_pressure

@@ -39,7 +39,7 @@ module weirsph_neighbour_walk
   implicit none
   private
   public :: neighbour_search, walk_cursor, neighbour_list, start_walk, next_neighbours, neighbours_of
-  public :: list_len, other_particles, fluid_sources
+  public :: list_len, other_particles, fluid_sources, start_walk_from
 
   !> neighbours one list holds: about the support's share of a 5 x 5-cell walk (27 on the
   !> lattice), so that one list serves most particles
@@ -65,6 +65,8 @@ module weirsph_neighbour_walk
     integer(ik) :: kfirst(walk_rows) = 1, klast(walk_rows) = 0
     real(dp) :: xi = 0.0_dp, zi = 0.0_dp
     logical :: near = .false.
+    !> the face code the fluid sources see the walk's point with (-1: face(i))
+    integer(ik) :: facei = -1
   end type walk_cursor
 
   !> Up to list_len visible neighbours of a walk, in the walk's order: j, its row k of the
@@ -95,6 +97,33 @@ contains
     walk%r = 1
     walk%k = walk%kfirst(1)
   end subroutine start_walk
+
+  !> Begin a walk for particle i around another point (xp, zp), from the cell that holds it, its
+  !> fluid sources seeing the point as a dummy of face code facep: a wall dummy's ghost point
+  !> (boundary_pressure.f90). inside = .false. (and no walk) where the point lies off the grid.
+  pure subroutine start_walk_from(search, i, xp, zp, facep, walk, inside)
+    type(neighbour_search), intent(in) :: search
+    integer(ik), value :: i, facep
+    real(dp), value :: xp, zp
+    type(walk_cursor), intent(out) :: walk
+    logical, intent(out) :: inside
+    real(dp) :: sx, sz
+    integer(ik) :: cell
+    sx = (xp - search%grid%xmin)/search%grid%size
+    sz = (zp - search%grid%zmin)/search%grid%size
+    inside = sx >= 0.0_dp .and. sx < real(search%grid%ncx, dp) .and. sz >= 0.0_dp .and. sz < real(search%grid%ncz, dp)
+    if (.not. inside) return
+    cell = int(sz, ik)*search%grid%ncx + int(sx, ik) + 1
+    walk%i = i
+    walk%facei = facep
+    walk%xi = xp
+    walk%zi = zp
+    walk%near = search%plates%n_plates > 0
+    if (walk%near) walk%near = plate_near(search%plates, xp, zp)
+    call candidate_ranges(cell, search%grid, search%cell_start, walk%kfirst, walk%klast)
+    walk%r = 1
+    walk%k = walk%kfirst(1)
+  end subroutine start_walk_from
 
   !> The next visible neighbours of the walk (at most list_len; fewer, down to none, once
   !> the walk is over): the candidates j that are partners of i, closer than sqrt(r2max) and, near a
@@ -177,7 +206,10 @@ contains
     zi = walk%zi
     near = walk%near
     facei = 0
-    if (near) facei = face(walk%i)
+    if (near) then
+      facei = walk%facei
+      if (facei < 0) facei = face(walk%i)
+    end if
     n = 0
     r = walk%r
     k = walk%k

@@ -54,7 +54,10 @@ module weirsph_parameters
   !> a step that walks no closure: every sweep adds the held acceleration of the last step that
   !> walked (with flag_turbulence_held; Python sets it for the steps between walks)
   integer, parameter, public :: flag_turbulence_reuse = 8
-  integer, parameter, public :: n_flags = 9
+  !> the walls' dummies extrapolate their pressure linearly from a mirror point across the wall
+  !> (the modified dynamic boundary condition, English et al. 2021; boundary_pressure.f90)
+  integer, parameter, public :: flag_wall_mdbc = 9
+  integer, parameter, public :: n_flags = 10
   integer, parameter, public :: no_flag = -1  !< owner of a record entry that every sweep reads
 
   !> store columns (state, rates) and aux fields
@@ -138,6 +141,7 @@ contains
     names(flag_turbulence + 1) = "turbulence"
     names(flag_turbulence_held + 1) = "turbulence_held"
     names(flag_turbulence_reuse + 1) = "turbulence_reuse"
+    names(flag_wall_mdbc + 1) = "mdbc"
   end subroutine flag_layout
 
   !> Name of each state (and rates) column.

@@ -24,6 +24,10 @@ module weirsph_store
     !> the free-surface class of each particle (shifting.f90: 0 interior, 1 near, 2 surface), as
     !> the last free-surface pass left it; read by the tensile-instability control
     integer(ik), pointer, contiguous :: surface(:) => null()
+    !> the mirror point of each wall dummy across the wall's face (x, z), where the modified
+    !> dynamic boundary condition extrapolates its pressure from (boundary_pressure.f90: mdbc);
+    !> zero for every other particle, and read only with flag_wall_mdbc
+    real(dp), pointer, contiguous :: ghost(:, :) => null()
   end type particle_store
 
   !> The work arrays of a sweep and a step: packed (ldp rows, n_packed columns) of the

@@ -53,8 +53,8 @@ contains
   !> turbulence closure is on, or the cells are smaller than half the support (the walk reaches
   !> walk_reach cells, cell_list.f90); else status = 0. The records point into the call's arrays
   !> (TARGET here and in api.f90) and serve only during the call.
-  subroutine prepare_call(cap, n, nst, nax, state, m, kind, face, surface, aux, rates, nrec, record, flags, n_plates, ncols, &
-                          plate_geometry, ncell1, xmin, zmin, cell_size, ncx, ncz, cell_of, cell_start, order, &
+  subroutine prepare_call(cap, n, nst, nax, state, m, kind, face, surface, ghost, aux, rates, nrec, record, flags, n_plates, &
+                          ncols, plate_geometry, ncell1, xmin, zmin, cell_size, ncx, ncz, cell_of, cell_start, order, &
                           ldp, npack, packed, ldt, ntb, turb, store, prm, search, work, status)
     integer(ik), intent(in) :: cap, n, nst, nax, nrec, flags, n_plates, ncols, ncell1, ncx, ncz, ldp, npack, ldt, ntb
     real(dp), intent(inout), target :: state(cap, nst), aux(nax, cap), rates(cap, nst), packed(ldp, npack)
@@ -62,6 +62,7 @@ contains
     real(dp), intent(in), target :: m(cap)
     integer(ik), intent(in), target :: kind(cap), face(cap)
     integer(ik), intent(inout), target :: surface(cap), cell_of(cap), cell_start(ncell1), order(cap)
+    real(dp), intent(in), target :: ghost(cap, 2)
     real(dp), intent(in) :: record(nrec), plate_geometry(4, ncols), xmin, zmin, cell_size
     type(particle_store), intent(out) :: store
     type(physics), intent(out) :: prm
@@ -90,6 +91,7 @@ contains
     store%kind => kind
     store%face => face
     store%surface => surface
+    store%ghost => ghost
     work%ldp = ldp
     work%packed => packed
     work%ldt = ldt

@@ -62,6 +62,7 @@ class Physics:
     inflow: int = 0
     nu: float = 0.0  #: kinematic viscosity [m^2/s]; > 0 switches the laminar viscosity on
     suction: int = 0  #: wall_suction: the dummies' pressure not clipped at zero
+    mdbc: int = 0  #: the walls' modified dynamic boundary condition (the store's ``ghost`` says where from)
     tensile_control: int = 0  #: tensile_instability_control (the store's ``surface`` says where)
     #: the turbulence closure (fortran/turbulence.f90): on with ``turbulence``, nu_t = eddy_nu0 +
     #: min(eddy_length, eddy_kappa y)^2 |S|, the isotropic stress's C_I eddy_ci
@@ -91,6 +92,7 @@ class Physics:
             "inflow_pressure": bool(self.inflow),
             "laminar_viscosity": self.nu > 0,
             "wall_suction": bool(self.suction),
+            "mdbc": bool(self.mdbc),
             "tensile_instability_control": bool(self.tensile_control),
             "turbulence": bool(self.turbulence),
             "turbulence_held": bool(self.turbulence_held),
@@ -115,6 +117,7 @@ class Physics:
             inflow=bool(self.inflow),
             nu=self.nu,
             suction=bool(self.suction),
+            mdbc=bool(self.mdbc),
             plates=self.plates[:, : self.n_plates].T.copy(),
             turbulence=(dict(nu0=self.eddy_nu0, length=self.eddy_length, kappa=self.eddy_kappa, ci=self.eddy_ci,
                              ks=self.wall_roughness, wall_kappa=self.wall_kappa, far_walls=bool(self.wall_index))

@@ -163,6 +163,7 @@ def thin_plate_visible(x, z, face, i, j, plates):
 def force_sweep(
     x, z, u, w, rho, m, kind, *, dx, rho0, c0, gx, gz, repulsion_d, correction, wall_repulsion, inflow=False,
     face=None, plates=None, nu=0.0, suction=False, tensile_control=False, surface=None, turbulence=None,
+    mdbc=False, ghost=None,
 ):
     """Every rate of METHOD §1-4 for one particle set, by brute force.
 
@@ -178,7 +179,10 @@ def force_sweep(
     free-surface class, 0 interior) is the tensile-instability control of Sun et al. (2018):
     a fluid particle i of class 0 with p_i < 0 takes p_j - p_i for p_j + p_i in its pressure
     force, i.e. |p_i| in pt_ij.  ``turbulence`` (a dict of nu0, length, kappa, ci, or None) adds
-    the eddy-viscosity closure (:func:`eddy_viscosity`).
+    the eddy-viscosity closure (:func:`eddy_viscosity`).  ``mdbc`` (with ``ghost``, (N, 2), each
+    wall's mirror point) gives the walls the modified dynamic boundary condition's pressure
+    (:func:`mdbc_pressure`) where its ghost's system is regular, the extrapolation above
+    elsewhere; no thin plates with it.
 
     Returns a dict with
         rho, u, w  : the state after the sweep (dummy walls get rho from the extrapolated
@@ -235,6 +239,15 @@ def force_sweep(
     p_wall = np.zeros(n)
     has = is_wall & (sum_w > 0)
     p_wall[has] = (sum_pw[has] + sum_hw[has]) / sum_w[has]
+    mirrored = np.zeros(n, dtype=bool)
+    if mdbc:
+        if plates is not None and len(plates):
+            raise NotImplementedError("the reference's mdbc takes no thin plates")
+        p_m, u_m, w_m, mirrored, p_least = mdbc_pressure(x, z, u, w, p, m / rho, source, is_wall,
+                                                         np.asarray(ghost), d)
+        if suction:  # a suction no deeper than the least of the ghost's sources'
+            p_m = np.maximum(p_m, np.minimum(0.0, p_least))
+        p_wall[mirrored] = p_m[mirrored]
     if not suction:
         p_wall = np.maximum(0.0, p_wall)
     p[is_wall] = p_wall[is_wall]
@@ -253,6 +266,9 @@ def force_sweep(
         has = is_wall & (sum_w > 0)
         u[has] = -sum_u[has] / sum_w[has]
         w[has] = -sum_v[has] / sum_w[has]
+        if mdbc:
+            u[mirrored] = -u_m[mirrored]
+            w[mirrored] = -w_m[mirrored]
 
     # ---- inflow buffer (METHOD §5): hydrostatic extrapolation weighted by W V_a,
     #   p_b = sum_a (p_a + rho_a g (z_a - z_b)) W_ba V_a / sum_a W_ba V_a   (g = (0, -g)),
@@ -484,6 +500,51 @@ LAMBDA_SURFACE, LAMBDA_INTERIOR = 0.2, 0.75
 #: Sun et al. (2017): the tail term 1 + R (W_ij/W(dx))^n of the shift
 SHIFT_R, SHIFT_N = 0.2, 4
 SURFACE_INTERIOR, SURFACE_NEAR, SURFACE_FREE = 0, 1, 2
+
+
+#: the least det A of a ghost whose first-order interpolation the walls take (boundary_pressure.f90: mdbc_det_min)
+MDBC_DET_MIN = 0.1
+
+
+def mdbc_pressure(x, z, u, w, p, vol, source, is_wall, ghost, d: float):
+    """The modified dynamic boundary condition (English et al. 2021) of each wall particle b:
+
+        [p_g, dp/dx, dp/dz] = A^-1 sum_f p_f V_f [W_gf, grad_g W_gf],
+        A = sum_f V_f [W_gf, grad_g W_gf] (1, x_f - x_g, z_f - z_g),
+
+    over the sources f (``source``) within the support of b's ghost point g = ``ghost[b]``,
+    and p_b = p_g + grad p_g . (x_b - x_g), taken where det A >= MDBC_DET_MIN.  Returns
+    (p, u_g, w_g, taken, p_least): the pressure, the Shepard mean (weights V W) of the
+    sources' velocity at the ghost, where the first-order form was taken, and the least
+    pressure among the ghost's sources."""
+    n = len(x)
+    out_p, out_u, out_w = np.zeros(n), np.zeros(n), np.zeros(n)
+    taken = np.zeros(n, dtype=bool)
+    least = np.zeros(n)
+    src = np.flatnonzero(source)
+    for b in np.flatnonzero(is_wall):
+        xg, zg = ghost[b]
+        xf, zf = x[src] - xg, z[src] - zg          # x_f - x_g
+        r = np.hypot(xf, zf)
+        near = r * r < support_radius2(d)
+        f = src[near]
+        if f.size == 0:
+            continue
+        wv = kernel_w(r[near], d) * vol[f]
+        gx_, gz_ = kernel_grad(-xf[near], -zf[near], d)    # grad_g W_gf, x_gf = x_g - x_f
+        gx_, gz_ = gx_ * vol[f], gz_ * vol[f]
+        basis = np.vstack([wv, gx_, gz_])                  # (3, k)
+        design = np.vstack([np.ones(f.size), xf[near], zf[near]])
+        A = basis @ design.T
+        if np.linalg.det(A) < MDBC_DET_MIN:
+            continue
+        sol = np.linalg.solve(A, basis @ p[f])
+        out_p[b] = sol[0] + sol[1] * (x[b] - xg) + sol[2] * (z[b] - zg)
+        out_u[b] = np.sum(wv * u[f]) / np.sum(wv)
+        out_w[b] = np.sum(wv * w[f]) / np.sum(wv)
+        taken[b] = True
+        least[b] = p[f].min()
+    return out_p, out_u, out_w, taken, least
 
 
 def particle_shift(x, z, m, rho, kind, d: float, scale: float, max_shift: float):

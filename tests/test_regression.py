@@ -84,6 +84,10 @@ CASES = {
                                              "integrator": "symplectic"}, 200),
     "rough_channel_interval": ("rough_channel", {"resolution": 10, "turbulence_update": "step",
                                                  "turbulence_interval": 4, "integrator": "symplectic"}, 200),
+    # the modified dynamic boundary condition (effects.mdbc): a curved polygon wall with the
+    # suction it bounds, and thin plates whose face dummies mirror to their own side
+    "ogee_mdbc": ("ogee_spillway", {"resolution": 10, "mdbc": True, "wall_suction": True}, 100),
+    "weir_gate_mdbc": ("weir_gate", {"resolution": 20, "mdbc": True}, 100),
 }
 
 #: sha256 (first 16 hex digits) of each case's state, recorded with commit 82190be's code;
@@ -145,7 +149,9 @@ CASES = {
 #: 49 mm reaches past the support): every other digest unchanged (rough_channel's reach at
 #: h/dx = 10 ends within the support, so it builds no index); rough_channel_interval with the
 #: closure held over 4 steps (turbulence_interval, flag turbulence_reuse; the work array's held
-#: nu_t column): every other digest unchanged
+#: nu_t column): every other digest unchanged; ogee_mdbc and weir_gate_mdbc added with the
+#: modified dynamic boundary condition (fortran/boundary_pressure.f90, the store's ghost
+#: column): every other digest unchanged
 DIGESTS = {
     "bevelled_weir": "2c939f904cc7c905",
     "broad_crested_weir": "bdcdd71de1f58154",
@@ -174,6 +180,8 @@ DIGESTS = {
     "rough_channel": "9fdeba45d6aefc5b",
     "rough_channel_held": "b5c4192090be8279",
     "rough_channel_interval": "5bebe59d0887f6d4",
+    "ogee_mdbc": "260a5cb688c7ec75",
+    "weir_gate_mdbc": "4ccc3447a836ccc5",
 }
 
 #: the committed moments of each case's state (python tests/test_regression.py --moments)

@@ -475,6 +475,65 @@ def boundary_dummies(scene: Scene, t: float = 0.0):
     )
 
 
+def wall_ghosts(scene: Scene, t: float, x, z, face, plates) -> np.ndarray:
+    """The ghost point of each wall dummy at (x, z): its mirror across the nearest wetted face
+    of the solids present at time t, shape (n, 2) [m] (the modified dynamic boundary condition
+    of English et al. 2021, ``fortran/boundary_pressure.f90``).
+
+    The faces are the boundary of the solids (:func:`solid_region`) and of the thin plates
+    (their lattice columns' outer faces, from the face dummies) inside the domain; a boundary
+    on the domain's edge or beyond it holds no water and mirrors nothing.  A dummy of a thin
+    plate's face (``face`` > 0; ``fortran/thin_plates.f90``) mirrors across the faces on its
+    own side of the plate's mid-plane only, its ghost columns beyond the plate included, so that
+    its ghost lies in the water it takes its pressure from.  A dummy (k + 1/2) dx inside a flat
+    face has its ghost (k + 1/2) dx outside it; at a corner the mirror is through the corner.
+    ``plates`` is :func:`wall_dummies`'s thin-plate tuple (count, geometry (4, max))."""
+    x = np.asarray(x, dtype=float)
+    z = np.asarray(z, dtype=float)
+    face = np.asarray(face)
+    out = np.zeros((x.size, 2))
+    if x.size == 0:
+        return out
+    dx = scene.dx
+    region = solid_region(scene, t)
+    n_plates, geometry = plates
+    sides = []                                   # (mask of the dummies, half-plane) per plate side
+    boxes = []
+    for p in range(int(n_plates)):
+        xm, z_bot, z_top = (float(v) for v in geometry[:3, p])
+        code = face - 4 * p
+        mine = (face > 0) & (code >= 1) & (code <= 4)
+        left, right = mine & (code <= 2), mine & (code >= 3)
+        xl = x[mine & (code == 1)].min() - 0.5 * dx if (mine & (code == 1)).any() else xm
+        xr = x[mine & (code == 3)].max() + 0.5 * dx if (mine & (code == 3)).any() else xm
+        boxes.append(shapely.box(xl, z_bot, xr, z_top))
+        sides.append((left, (-np.inf, xm)))
+        sides.append((right, (xm, np.inf)))
+    if boxes:
+        region = shapely.union_all([region, *boxes], grid_size=1e-9)
+    (x0, x1), (z0, z1) = scene["domain"]["x"], scene["domain"]["z"]
+    inner = shapely.box(x0, z0, x1, z1).buffer(-1e-9 * max(x1 - x0, z1 - z0), join_style="mitre")
+    wet = region.boundary.intersection(inner)
+    if wet.is_empty:
+        return np.column_stack([x, z])
+
+    def mirror(rows, faces):
+        pts = shapely.points(x[rows], z[rows])
+        near = shapely.get_coordinates(shapely.shortest_line(pts, faces)).reshape(-1, 2, 2)[:, 1]
+        out[rows, 0] = 2.0 * near[:, 0] - x[rows]
+        out[rows, 1] = 2.0 * near[:, 1] - z[rows]
+
+    plain = np.ones(x.size, dtype=bool)
+    for rows, (lo, hi) in sides:
+        plain &= ~rows
+        if rows.any():
+            half = wet.intersection(shapely.box(max(lo, x0 - 1.0), z0 - 1.0, min(hi, x1 + 1.0), z1 + 1.0))
+            mirror(np.flatnonzero(rows), half if not half.is_empty else wet)
+    if plain.any():
+        mirror(np.flatnonzero(plain), wet)
+    return out
+
+
 def wall_row(scene: Scene, t: float = 0.0) -> np.ndarray:
     """The first row of water along the solids of a scene with polygon walls: points about dx
     apart on the curve dx/2 outside the solids (a mitred offset of their union,

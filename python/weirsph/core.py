@@ -210,7 +210,7 @@ def force_sweep(store, phys: Physics, grid, cell_start: np.ndarray, plates=None,
     s = store
     count, geometry = _plates(plates)
     return int(_core.force_sweep(
-        s.n, s.state, s.m, s.kind, s.face, s.surface, s.aux.T, s.rates, phys.record, phys.flags, count, geometry,
+        s.n, s.state, s.m, s.kind, s.face, s.surface, s.ghost, s.aux.T, s.rates, phys.record, phys.flags, count, geometry,
         *grid.args(), s.cell_of, cell_start, s.order, s.packed, s.turbulence, *(walls or NO_WALL_INDEX).args(),
     ))
 
@@ -223,7 +223,7 @@ def step(routine: str, store, phys: Physics, grid, cell_start: np.ndarray, coura
     s = store
     count, geometry = _plates(plates)
     dt, status, bad = _core.time_step(
-        SCHEMES.index(routine) + 1, s.n, s.state, s.m, s.kind, s.face, s.surface, s.aux.T, s.rates, s.y0, s.acc,
+        SCHEMES.index(routine) + 1, s.n, s.state, s.m, s.kind, s.face, s.surface, s.ghost, s.aux.T, s.rates, s.y0, s.acc,
         phys.record, phys.flags, count, geometry, *grid.args(), s.cell_of, cell_start, s.order, s.packed, s.turbulence,
         *(walls or NO_WALL_INDEX).args(), courant, dt_max,
     )
@@ -241,7 +241,7 @@ def particle_shift(store, phys: Physics, grid, cell_start: np.ndarray, dt: float
     s = store
     count, geometry = _plates(plates)
     umax, status = _core.particle_shift(
-        s.n, s.state, s.m, s.kind, s.face, s.surface, s.aux.T, s.rates, phys.record, phys.flags, count, geometry,
+        s.n, s.state, s.m, s.kind, s.face, s.surface, s.ghost, s.aux.T, s.rates, phys.record, phys.flags, count, geometry,
         *grid.args(), s.cell_of, cell_start, s.order, s.packed, s.turbulence, float(dt), float(coefficient), float(max_fraction),
         lam, nrm, dr,
     )

@@ -48,6 +48,8 @@ class ParticleStore:
     kind : (capacity,) int32. Particle kind (FLUID, WALL, ...).
     face : (capacity,) int32. Thin-plate face code of a dummy particle, 0 for all others
         (``fortran/thin_plates.f90``).
+    ghost : (capacity, 2) float64, Fortran order. A wall dummy's mirror point across the wall's
+        face [m] (the modified dynamic boundary condition's, :func:`weirsph.compile.wall_ghosts`).
     cell_of, order : (capacity,) int32. Cell-list work arrays of the neighbour search.
     packed : (capacity + LANES, N_PACKED) float64, Fortran order. The sweeps' work array: the
         neighbours' fields in cell order (``fortran/neighbour_blocks.f90``). Rewritten by
@@ -76,6 +78,10 @@ class ParticleStore:
         # the free-surface class the last free-surface pass found (0 interior, 1 near the surface,
         # 2 surface: fortran/shifting.f90), which the tensile-instability control reads
         "surface": (None, np.int32),
+        # each wall dummy's mirror point (x, z) across the wall's face, from which the modified
+        # dynamic boundary condition extrapolates its pressure (fortran/boundary_pressure.f90;
+        # compile.py: wall_ghosts); zero for every other particle and where that effect is off
+        "ghost": (2, np.float64),
         "cell_of": (None, np.int32),
         "order": (None, np.int32),
     }
@@ -85,7 +91,7 @@ class ParticleStore:
     ROW_MAJOR = frozenset({"aux"})
     #: arrays that the solver derives again after a step: a checkpoint written before they
     #: existed is read with them zero
-    DERIVED = frozenset({"surface"})
+    DERIVED = frozenset({"surface", "ghost"})
 
     #: the columns of ``turbulence`` that the core writes in the store's order (a closure's
     #: acceleration held over steps, x and z, and its nu_t: fortran/parameters.f90,

@@ -21,6 +21,25 @@ class WallPressure(Term):
         return store.count(WALL) + store.count(WALL_FIRST) > 0
 
 
+class MirroredWallPressure(Term):
+    """The modified dynamic boundary condition (English et al. 2021): each wall dummy's
+    pressure extrapolated linearly from the first-order consistent interpolation at its ghost
+    point across the wall's face (``fortran/boundary_pressure.f90``), so that the wall carries
+    the water's own pressure gradient (along a curved wall the centripetal one) where the
+    hydrostatic extrapolation knows gravity alone; on where the scene asks for it and has wall
+    dummies."""
+
+    name = "mdbc"
+    order = 12
+    scene_keys = ("effects.mdbc",)
+    terms = frozenset({"mdbc"})
+    example = ("hydrostatic_tank", {"effects.mdbc": True})
+
+    @classmethod
+    def enabled(cls, scene, store, plates) -> bool:
+        return bool(scene.effects["mdbc"]) and store.count(WALL) + store.count(WALL_FIRST) > 0
+
+
 class ThinPlates(Term):
     """Plates thinner than ``wall_layers``: one set of dummy columns per face, each seen
     only from its own side (``fortran/thin_plates.f90``); on wherever such a plate is

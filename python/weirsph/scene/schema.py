@@ -356,6 +356,16 @@ EFFECTS = {
                           "(renormalised) velocity gradient, the stress by the Morris et al. (1997) sum with mu = rho "
                           "nu_t, the walls free-slip for it, and dt <= 0.125 dx^2/max nu_t; \"none\": no closure",
                       effect="turbulence closure (effects/turbulence.py, Turbulence), when not \"none\""),
+    "mdbc": Key((bool,), False,
+                doc="the walls' dummies take their pressure by the modified dynamic boundary condition (English "
+                    "et al. 2021; fortran/boundary_pressure.f90): the water's pressure and its gradient at each "
+                    "dummy's mirror point across the wall's face, by a first-order consistent interpolation, "
+                    "extrapolated to the dummy, so that a wall carries the pressure gradient of the water beside "
+                    "it (along a curved wall the centripetal one) where the default extrapolation carries "
+                    "gravity's alone; where the mirror point's support is too empty (a free surface, a corner) the "
+                    "default serves",
+                effect="modified dynamic boundary condition (effects/terms.py, MirroredWallPressure), when true "
+                       "and the scene has walls"),
     "wall_suction": Key((bool,), False,
                         doc="keep the dummies' extrapolated pressures below zero instead of clamping them at zero "
                             "(METHOD §4, fortran/boundary_pressure.f90), so that a wall holds water that a convex "

@@ -22,7 +22,7 @@ import time
 import numpy as np
 
 from .. import core, portable
-from ..compile import Compiled, wall_dummies
+from ..compile import Compiled, wall_dummies, wall_ghosts
 from ..effects import build_effects
 from ..particles import FLUID, INFLOW, OUTFLOW, WALL, WALL_FIRST
 from ..scene import INTEGRATORS, RESERVED_SERIES
@@ -317,7 +317,9 @@ class Simulation:
         where l_max/kappa reaches past it), or set none.
 
         The walls do not move: the index is built when the store's walls are (at the start,
-        when a gate removes one, on a restore), not per step.
+        when a gate removes one, on a restore), not per step.  With the modified dynamic
+        boundary condition (``effects.mdbc``) the walls' ghost points are set with it
+        (:func:`weirsph.compile.wall_ghosts`).
         """
         reach = core.wall_reach(self.physics)
         if reach > 0.0:
@@ -326,6 +328,12 @@ class Simulation:
             self.wall_index = core.wall_index(s.x[walls], s.z[walls], reach, self.c.grid)
         else:
             self.wall_index = core.NO_WALL_INDEX
+        if "mdbc" in self.terms:
+            # the modified dynamic boundary condition's ghost points, from the walls present now
+            s = self.store
+            walls = np.flatnonzero((s.kinds == WALL) | (s.kinds == WALL_FIRST))
+            s.ghost[: s.n] = 0.0
+            s.ghost[walls] = wall_ghosts(self.c.scene, self.t, s.x[walls], s.z[walls], s.face[walls], self.plates)
 
     def refresh_walls(self) -> None:
         """Recompute the wall cores of the walls present now, for the containment check.

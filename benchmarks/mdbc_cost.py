@@ -1,0 +1,54 @@
+"""The cost of the modified dynamic boundary condition (``effects.mdbc``) per step, paired.
+
+    OMP_NUM_THREADS=1 python benchmarks/mdbc_cost.py --scene sharp_crested_weir --resolution 40 --steps 40 --rounds 5
+
+Builds the scene twice (the default wall pressure, and ``mdbc``), steps each by the same number
+of steps in turn, round after round (so that the machine's drift falls on both alike), and prints
+the median time of a step of each and its ratio to the default's. The states drift apart (the
+walls' pressures change the flow), so the step and particle counts are the same but not the
+particles' paths.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+
+import weirsph
+import weirsph.core
+from paired import machine, paired_step_times
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scene", default="sharp_crested_weir")
+    ap.add_argument("--resolution", type=float, default=40)
+    ap.add_argument("--steps", type=int, default=40, help="steps of each variant per round")
+    ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--warmup", type=int, default=10, help="steps of each variant before timing")
+    a = ap.parse_args()
+    variants = {"default": {}, "mdbc": {"mdbc": True}}
+    sims = {}
+    for name, over in variants.items():
+        scene = weirsph.load_scene(a.scene, resolution=a.resolution, t_end=100.0, output_interval=100.0,
+                                   effects=over)
+        sim = weirsph.Simulation(weirsph.compile_scene(scene))
+        for e in sim.effects:
+            e.start(sim)
+        for _ in range(a.warmup):
+            sim.step(1.0)
+        sims[name] = sim
+    times = paired_step_times(sims, a.steps, a.rounds)
+    base = statistics.median(times["default"])
+    s = sims["default"].store
+    print(f"{a.scene} at resolution {a.resolution:g}: {s.n} particles ({s.n - s.count(0)} not water), "
+          f"{a.rounds} rounds of {a.steps} steps each, {weirsph.core.threads(0)} thread(s), {machine()}")
+    print("| wall pressure | median step [ms] | against the default |")
+    print("|---|---|---|")
+    for name in variants:
+        med = statistics.median(times[name])
+        print(f"| {name} | {1e3 * med:.3f} | {med / base:.3f} |")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,234 @@
+"""The modified dynamic boundary condition (``effects.mdbc``; English et al. 2021): the walls'
+ghost points (``compile.wall_ghosts``), the dummies' pressure against the NumPy reference, and
+the property that makes it worth having, a linear pressure field of any gradient carried into
+the wall exactly, where the default extrapolation carries gravity's gradient alone."""
+
+import math
+
+import numpy as np
+import pytest
+
+import reference as ref
+from helpers import Physics, random_scene, sweep
+import weirsph
+from weirsph import core
+from weirsph.compile import wall_ghosts
+from weirsph.particles import FLUID, OUTFLOW, WALL, WALL_FIRST, ParticleStore
+
+TOL = 1e-10
+
+
+def corner_ghosts(store, dx):
+    """random_scene's walls (first layers on x = 0 and z = 0, the water from dx on): each
+    dummy mirrored across the face half-way between, x = dx/2 or z = dx/2, the corner's
+    through the corner point (dx/2, dx/2)."""
+    n = store.n
+    x, z = store.x, store.z
+    walls = np.isin(store.kinds, (WALL, WALL_FIRST))
+    g = np.zeros((n, 2))
+    bed = walls & (z <= 1e-12) & (x > 1e-12)
+    left = walls & (x <= 1e-12) & (z > 1e-12)
+    corner = walls & ~bed & ~left
+    g[bed] = np.column_stack([x[bed], dx - z[bed]])
+    g[left] = np.column_stack([dx - x[left], z[left]])
+    g[corner] = np.column_stack([dx - x[corner], dx - z[corner]])
+    return g
+
+
+@pytest.mark.parametrize("seed", [3, 4, 5])
+@pytest.mark.parametrize("gravity", [(0.0, -9.81), (1.7, -9.6)], ids=["g_down", "g_tilted"])
+@pytest.mark.parametrize("nu", [0.0, 1e-3], ids=["slip", "no_slip"])
+@pytest.mark.parametrize("suction", [0, 1], ids=["clip", "suction"])
+def test_wall_pressure_matches_reference(seed, gravity, nu, suction):
+    phys = Physics(gx=gravity[0], gz=gravity[1], nu=nu, suction=suction, mdbc=1)
+    rng = np.random.default_rng(seed)
+    store = random_scene(rng, phys)
+    n = store.n
+    store.ghost[:n] = corner_ghosts(store, phys.dx)
+    args = [store.state[:n, k].copy() for k in range(5)]
+    expected = ref.force_sweep(*args, store.m[:n].copy(), store.kind[:n].copy(), **phys.ref_kwargs(),
+                               ghost=store.ghost[:n].copy())
+    status, _ = sweep(store, phys)
+    assert status == 0
+    walls = np.isin(store.kinds, (WALL, WALL_FIRST))
+    scale = np.sqrt(np.mean(expected["p"][walls] ** 2))
+    assert scale > 0
+    assert np.max(np.abs(store.p[walls] - expected["p"][walls])) <= TOL * scale
+    if nu > 0:
+        for k, name in ((2, "u"), (3, "w")):
+            e = expected[name][walls]
+            assert np.max(np.abs(store.state[:n, k][walls] - e)) <= TOL * max(np.sqrt(np.mean(e**2)), 1e-30)
+    # the fluid's rates follow from the walls' pressures: the same as the reference's
+    fluid = store.kinds == FLUID
+    ex = expected["rates"][fluid]
+    for k in range(5):
+        sc = np.sqrt(np.mean(ex[:, k] ** 2))
+        assert np.max(np.abs(store.rates[:n][fluid][:, k] - ex[:, k])) <= TOL * max(sc, 1e-30)
+    # the first-order form was taken for most walls, and it differs from the default there
+    _, _, _, taken, _ = ref.mdbc_pressure(*(store.state[:n, k] for k in range(4)), store.p,
+                                       store.m[:n] / store.rho, np.isin(store.kinds, (FLUID, OUTFLOW)), walls,
+                                       store.ghost[:n], phys.dx)
+    assert taken.sum() > 0.5 * walls.sum()
+
+
+def linear_field_store(phys, grad, tilt=0.0):
+    """A block of water on the lattice over a bed of four dummy layers (first layer at z = 0,
+    the face at z = dx/2), with the pressure p = p0 + grad . (x - x_c) set through its density;
+    the bed's ghosts mirrored across the face.  ``tilt``: the block's lattice jittered by
+    that fraction of dx."""
+    dx, rho0, c0 = phys.dx, phys.rho0, phys.c0
+    rng = np.random.default_rng(11)
+    ii, kk = np.meshgrid(np.arange(-8, 9), np.arange(1, 12), indexing="ij")
+    x = ii.ravel() * dx + tilt * rng.uniform(-1, 1, ii.size) * dx
+    z = kk.ravel() * dx + tilt * rng.uniform(-1, 1, ii.size) * dx
+    p = 5000.0 + grad[0] * x + grad[1] * (z - 6 * dx)
+    rho = np.empty_like(p)
+    core.eos_density(p, rho0, c0, rho)
+    store = ParticleStore(64)
+    store.add(x, z, 0.0, 0.0, rho, rho * dx * dx, FLUID)
+    cols = np.arange(-12, 13)
+    for layer in range(4):
+        store.add(cols * dx, np.full(cols.size, -layer * dx), 0.0, 0.0, rho0, rho0 * dx * dx,
+                  WALL_FIRST if layer == 0 else WALL)
+    walls = np.isin(store.kinds, (WALL, WALL_FIRST))
+    store.ghost[: store.n][walls, 0] = store.x[walls]
+    store.ghost[: store.n][walls, 1] = dx - store.z[walls]
+    return store, walls, (lambda xb, zb: 5000.0 + grad[0] * xb + grad[1] * (zb - 6 * dx))
+
+
+@pytest.mark.parametrize("grad", [(0.0, -9810.0), (3000.0, -9810.0), (0.0, 25000.0), (-8000.0, 4000.0)],
+                         ids=["hydrostatic", "sloped", "centripetal", "oblique"])
+@pytest.mark.parametrize("tilt", [0.0, 0.2], ids=["lattice", "jittered"])
+def test_linear_pressure_carried_into_the_wall(grad, tilt):
+    """Under the water's middle (the ghost's support full) the dummies hold the linear field's
+    own value to round-off, whatever its gradient; the default extrapolation holds it only
+    where the normal gradient is gravity's (rho g), and misses a centripetal one by about its
+    size times the offset."""
+    phys = Physics(mdbc=1, suction=1, wall_repulsion=0)
+    store, walls, field_at = linear_field_store(phys, grad, tilt)
+    sweep(store, phys)
+    under = walls & (np.abs(store.x) <= 4 * phys.dx)
+    exact = field_at(store.x[under], store.z[under])
+    assert np.max(np.abs(store.p[under] - exact)) <= 1e-8 * 5000.0
+
+    # the default: the two layers that water reaches within the support (deeper ones have no
+    # source and stay at zero, where the ghosts, 7 dx above, reach it)
+    plain = Physics(mdbc=0, suction=1, wall_repulsion=0)
+    store, walls, _ = linear_field_store(plain, grad, tilt)
+    sweep(store, plain)
+    seen = under & (store.z >= -1.5 * phys.dx)
+    miss = np.max(np.abs(store.p[seen] - field_at(store.x[seen], store.z[seen])))
+    # what it misses is the normal gradient's departure from gravity's (a tangential gradient
+    # cancels in its Shepard mean over a flat bed)
+    dev = abs(grad[1] + phys.rho0 * 9.81)
+    if dev == 0.0:
+        # rho g with rho within 0.6 % of rho0, and the Shepard mean's offset: small, not round-off
+        assert miss <= 0.2 * phys.rho0 * 9.81 * phys.dx
+    else:
+        assert miss >= 0.5 * dev * phys.dx
+
+
+def test_ghost_without_water_falls_back_to_the_default():
+    """A dummy whose ghost has no water in reach, or too little for a regular system, takes the
+    hydrostatic extrapolation: bitwise the default's value."""
+    phys = Physics(mdbc=1)
+    rng = np.random.default_rng(3)
+    store = random_scene(rng, phys)
+    n = store.n
+    walls = np.isin(store.kinds, (WALL, WALL_FIRST))
+    store.ghost[:n] = 0.0
+    store.ghost[:n][walls] = (-50.0, -50.0)     # far from all water, inside the grid's reach or not
+    a = store.copy()
+    sweep(a, phys)
+    b = store.copy()
+    sweep(b, Physics(mdbc=0))
+    np.testing.assert_array_equal(a.state[:n], b.state[:n])
+    np.testing.assert_array_equal(a.rates[:n], b.rates[:n])
+
+
+def dummies_of(name, resolution, **values):
+    sc = weirsph.load_scene(name, resolution=resolution, effects={"mdbc": True}, **values)
+    sim = weirsph.Simulation(weirsph.compile_scene(sc))
+    s = sim.store
+    walls = np.flatnonzero((s.kinds == WALL) | (s.kinds == WALL_FIRST))
+    return sim, s, walls
+
+
+def test_tank_ghosts_mirror_across_the_faces():
+    """The tank's walls: every dummy (k + 1/2) dx inside a flat face has its ghost (k + 1/2) dx
+    outside it, on the normal; the corners' through the corner; all in the water's region."""
+    sim, s, walls = dummies_of("hydrostatic_tank", 10)
+    dx = sim.c.dx
+    g = s.ghost[walls]
+    off = np.hypot(g[:, 0] - s.x[walls], g[:, 1] - s.z[walls]) / dx
+    # flat faces: offsets 1, 3, 5, 7 dx (layers k = 0..3); corners: sqrt(2) times those and mixes
+    flat = np.isclose(off, np.round(off)) & (np.round(off) % 2 == 1)
+    assert flat.mean() > 0.8
+    assert set(np.round(off[flat]).astype(int)) == {1, 3, 5, 7}
+    # every ghost lies outside the solids (in the open domain), and the mid-point on a face
+    region = weirsph.compile.solid_region(sim.c.scene)
+    import shapely
+    assert not shapely.contains_xy(region, g[:, 0], g[:, 1]).any()
+    mid = 0.5 * (g + np.column_stack([s.x[walls], s.z[walls]]))
+    assert np.all(shapely.distance(shapely.points(mid), region.boundary) < 1e-9)
+
+
+def test_thin_plate_ghosts_stay_on_their_side():
+    """The weir's thin plate: each face dummy (real or a ghost column beyond the plate) mirrors
+    across its own face into its own side's water, at z unchanged between the bed and the crest."""
+    sim, s, walls = dummies_of("sharp_crested_weir", 20)
+    face = s.face[walls]
+    xm = sim.plates[1][0, 0]
+    g = s.ghost[walls]
+    code = (face - 1) % 4 + 1
+    left = (face > 0) & (code <= 2)
+    right = (face > 0) & (code >= 3)
+    assert left.any() and right.any()
+    # (a crest dummy on the mid-plane mirrors upwards, onto it)
+    assert np.all(g[left, 0] <= xm) and np.all(g[right, 0] >= xm)
+    z_top = sim.plates[1][2, 0]
+    bed = s.z[s.kinds == FLUID].min() - 0.5 * sim.c.dx
+    # between the bed and the crest (the dummies under the bed mirror across the bed's top)
+    below = left & (s.z[walls] < z_top - 4 * sim.c.dx) & (s.z[walls] > bed + 4 * sim.c.dx)
+    assert below.any()
+    xl = s.x[walls][left & (code == 1)].min() - 0.5 * sim.c.dx
+    np.testing.assert_allclose(g[below, 1], s.z[walls][below], atol=1e-12)
+    np.testing.assert_allclose(0.5 * (g[below, 0] + s.x[walls][below]), xl, atol=1e-12)
+
+
+def test_ogee_ghosts_at_the_dummies_distance():
+    """Along the ogee's curved crest each dummy's ghost is as far outside the wall as the dummy
+    is inside it, and the segment between them is the wall's normal there."""
+    sim, s, walls = dummies_of("ogee_spillway", 10)
+    import shapely
+    region = weirsph.compile.solid_region(sim.c.scene)
+    pts = shapely.points(s.x[walls], s.z[walls])
+    gp = shapely.points(s.ghost[walls])
+    crest = (s.x[walls] > 0.55) & (s.x[walls] < 0.95) & (s.z[walls] > 0.15)
+    d_in = shapely.distance(pts, region.boundary)[crest]
+    d_out = shapely.distance(gp, region.boundary)[crest]
+    np.testing.assert_allclose(d_out, d_in, atol=1e-9)
+    assert not shapely.contains_xy(region, s.ghost[walls][crest, 0], s.ghost[walls][crest, 1]).any()
+
+
+def test_still_tank_with_mdbc_holds_hydrostatic_wall_pressure():
+    """The compiled tank at rest: the dummies' pressure after one sweep is hydrostatic in the
+    water's depth to within 0.07 rho0 g dx at every depth below 4 dx (the water's own EOS
+    departure), where the default leaves the dummies' Shepard offsets."""
+    sim, s, walls = dummies_of("hydrostatic_tank", 20)
+    sim.step(1e-5)
+    fl = s.kinds == FLUID
+    dx = sim.c.dx
+    top = s.z[fl].max() + 0.5 * dx
+    deep = walls[s.z[walls] < top - 4 * dx]
+    err = (s.p[deep] - sim.c.rho0 * 9.81 * (top - s.z[deep])) / (sim.c.rho0 * 9.81 * dx)
+    assert np.max(np.abs(err)) < 0.07
+
+
+def test_effect_on_only_when_asked():
+    sc = weirsph.load_scene("hydrostatic_tank", resolution=10)
+    assert "mdbc" not in weirsph.compile_scene(sc).effects
+    sim = weirsph.Simulation(weirsph.compile_scene(sc))
+    assert not sim.store.ghost[: sim.store.n].any()
+    on = weirsph.compile_scene(weirsph.load_scene("hydrostatic_tank", resolution=10, effects={"mdbc": True}))
+    assert "mdbc" in on.effects
