@@ -193,7 +193,7 @@ subroutine force_sweep(cap, n, nst, nax, state, m, kind, face, surface, ghost, a
   real(c_double), intent(in), target :: m(cap)
   integer(c_int32_t), intent(in), target :: kind(cap), face(cap)
   integer(c_int32_t), intent(inout), target :: surface(cap), cell_of(cap), cell_start(ncell1), order(cap)
-  real(c_double), intent(in), target :: ghost(cap, 2)
+  real(c_double), intent(in), target :: ghost(cap, 3)
   real(c_double), intent(in) :: record(nrec), plates(4, ncols), xmin, zmin, cell_size
   integer(c_int32_t), intent(out) :: status
   type(particle_store) :: store
@@ -237,7 +237,7 @@ subroutine time_step(scheme, cap, n, nst, nax, state, m, kind, face, surface, gh
   real(c_double), intent(in), target :: m(cap)
   integer(c_int32_t), intent(in), target :: kind(cap), face(cap)
   integer(c_int32_t), intent(inout), target :: surface(cap), cell_of(cap), cell_start(ncell1), order(cap)
-  real(c_double), intent(in), target :: ghost(cap, 2)
+  real(c_double), intent(in), target :: ghost(cap, 3)
   real(c_double), intent(in) :: record(nrec), plates(4, ncols), xmin, zmin, cell_size
   real(c_double), intent(in) :: courant, dt_max
   real(c_double), intent(out) :: dt
@@ -289,7 +289,7 @@ subroutine particle_shift(cap, n, nst, nax, state, m, kind, face, surface, ghost
   real(c_double), intent(in), target :: m(cap)
   integer(c_int32_t), intent(in), target :: kind(cap), face(cap)
   integer(c_int32_t), intent(inout), target :: surface(cap), cell_of(cap), cell_start(ncell1), order(cap)
-  real(c_double), intent(in), target :: ghost(cap, 2)
+  real(c_double), intent(in), target :: ghost(cap, 3)
   real(c_double), intent(in) :: record(nrec), plates(4, ncols), xmin, zmin, cell_size, dt, coefficient, max_fraction
   real(c_double), intent(inout) :: lam(cap), nrm(2, cap), dr(2, cap)
   real(c_double), intent(out) :: umax

@@ -38,10 +38,19 @@
 !> wall_suction a pressure below zero is kept down to the least of the ghost's sources', not
 !> below it.
 !>
+!> With flag_wall_curvature the dummy walls' extrapolation carries, besides gravity, the
+!> centripetal acceleration of water turning along a curved wall: at a wall at rest the water's
+!> normal velocity vanishes, so its acceleration normal to the wall is kappa u_t^2 towards the
+!> centre of curvature, and Euler's equation gives grad p . n = rho g . n + rho kappa u_t^2
+!> (kappa > 0 where the wall is convex): each source's term adds rho_f kappa u_t^2 n . (x_b - x_f),
+!> kappa and n (into the water) the wall's at b's mirror point (store%ghost), u_t the
+!> source's velocity along the wall. On a flat wall (kappa = 0) nothing changes.
+!>
 !> Outflow particles are frozen: nothing here.
 module weirsph_boundary_pressure
   use weirsph_kinds, only: dp, ik
-  use weirsph_parameters, only: physics, flag_on, flag_inflow_pressure, flag_laminar_viscosity, flag_wall_suction, flag_wall_mdbc, &
+  use weirsph_parameters, only: physics, flag_on, flag_inflow_pressure, flag_laminar_viscosity, flag_wall_suction, &
+                                flag_wall_mdbc, flag_wall_curvature, &
                                 par_dx, par_rho0, par_c0, par_gx, par_gz, &
                                 ix, iz, iu, iw, irho, ip, ivol
   use weirsph_particle_kinds, only: is_wall, kind_inflow
@@ -71,7 +80,7 @@ contains
     type(neighbour_search), intent(in) :: search
     integer(ik) :: i
     real(dp) :: pb, rhob, vol, ub, wb, pmin
-    logical :: found, inflow, buffer, no_slip, suction, mdbc
+    logical :: found, inflow, buffer, no_slip, suction, mdbc, curved
 
     inflow = flag_on(prm, flag_inflow_pressure)
     no_slip = flag_on(prm, flag_laminar_viscosity)
@@ -80,10 +89,11 @@ contains
     ! design head is held by a pressure below the atmosphere's
     suction = flag_on(prm, flag_wall_suction)
     mdbc = flag_on(prm, flag_wall_mdbc)
+    curved = flag_on(prm, flag_wall_curvature)
     ! each iteration writes only its own row and reads only source rows: no race; dynamic
     ! chunks, as the dummies sit together at the end of the store or between the fluid
     !$omp parallel do schedule(dynamic, 256) default(none) &
-    !$omp shared(store, prm, search, inflow, no_slip, suction, mdbc) &
+    !$omp shared(store, prm, search, inflow, no_slip, suction, mdbc, curved) &
     !$omp private(i, pb, rhob, vol, found, buffer, ub, wb, pmin)
     do i = 1, store%n
       if (is_wall(store%kind(i))) then
@@ -101,7 +111,8 @@ contains
         if (found .and. suction) pb = max(pb, min(0.0_dp, pmin))
       end if
       if (.not. found) &
-        call hydrostatic_extrapolation(i, store, prm, search, buffer, no_slip .and. .not. buffer, pb, ub, wb, found)
+        call hydrostatic_extrapolation(i, store, prm, search, buffer, no_slip .and. .not. buffer, &
+                                       curved .and. .not. buffer, pb, ub, wb, found)
       if (buffer .and. .not. found) cycle
       if (buffer .or. .not. suction) pb = max(0.0_dp, pb)
       rhob = tait_density(pb, prm%v(par_rho0), prm%v(par_c0))
@@ -126,16 +137,21 @@ contains
   !> velocity, the Shepard mean (u, w) of the sources' velocities (else zero); found =
   !> .false. (p = u = w = 0) if no source is in reach. The sources are the fluid sources of
   !> b's neighbour walk (neighbour_walk.f90), each seeing b from its own side of a plate.
-  pure subroutine hydrostatic_extrapolation(b, store, prm, search, by_volume, velocity, p, u, w, found)
+  !> With curved (a wall dummy, flag_wall_curvature) each source's term adds the pressure
+  !> change of its centripetal acceleration along the wall, rho_f kappa u_t^2 n . (x_b - x_f)
+  !> (module header), kappa the wall's curvature and n its normal into the water at b's mirror
+  !> point (store%ghost), u_t the source's speed along the wall.
+  pure subroutine hydrostatic_extrapolation(b, store, prm, search, by_volume, velocity, curved, p, u, w, found)
     integer(ik), intent(in) :: b
     type(particle_store), intent(in) :: store
     type(physics), intent(in) :: prm
     type(neighbour_search), intent(in) :: search
-    logical, intent(in) :: by_volume, velocity
+    logical, intent(in) :: by_volume, velocity, curved
     real(dp), intent(out) :: p, u, w
     logical, intent(out) :: found
     integer(ik) :: j, m
-    real(dp) :: wbj, sw, swp, swu, sww, phi, inv_d2, r2max, dx, gx, gz
+    real(dp) :: wbj, sw, swp, swu, sww, phi, inv_d2, r2max, dx, gx, gz, kap, nx, nz, nn, un, ut2
+    logical :: turning
     type(walk_cursor) :: walk
     type(neighbour_list) :: list
 
@@ -149,6 +165,18 @@ contains
     swp = 0.0_dp
     swu = 0.0_dp
     sww = 0.0_dp
+    turning = .false.
+    if (curved) then
+      kap = store%ghost(b, 3)
+      nx = store%ghost(b, 1) - store%state(b, ix)
+      nz = store%ghost(b, 2) - store%state(b, iz)
+      nn = sqrt(nx*nx + nz*nz)
+      turning = kap /= 0.0_dp .and. nn > 0.0_dp
+      if (turning) then
+        nx = nx/nn
+        nz = nz/nn
+      end if
+    end if
     call start_walk(search, b, store%state(b, ix), store%state(b, iz), walk)
     do
       call next_neighbours(search, walk, fluid_sources, r2max, store%state(:, ix), store%state(:, iz), &
@@ -159,6 +187,12 @@ contains
         if (by_volume) wbj = wbj*store%aux(ivol, j)
         sw = sw + wbj
         swp = swp + (store%aux(ip, j) + store%state(j, irho)*(gx*list%xij(m) + gz*list%zij(m)))*wbj
+        if (turning) then
+          ! grad p = rho (g - a) with a = -kappa u_t^2 n, the water's turn along the wall
+          un = store%state(j, iu)*nx + store%state(j, iw)*nz
+          ut2 = store%state(j, iu)*store%state(j, iu) + store%state(j, iw)*store%state(j, iw) - un*un
+          swp = swp + store%state(j, irho)*kap*ut2*(nx*list%xij(m) + nz*list%zij(m))*wbj
+        end if
         if (velocity) then
           swu = swu + store%state(j, iu)*wbj
           sww = sww + store%state(j, iw)*wbj

@@ -57,7 +57,10 @@ module weirsph_parameters
   !> the walls' dummies extrapolate their pressure linearly from a mirror point across the wall
   !> (the modified dynamic boundary condition, English et al. 2021; boundary_pressure.f90)
   integer, parameter, public :: flag_wall_mdbc = 9
-  integer, parameter, public :: n_flags = 10
+  !> the walls' extrapolated pressure carries the centripetal acceleration of water turning
+  !> along a curved wall besides gravity (boundary_pressure.f90)
+  integer, parameter, public :: flag_wall_curvature = 10
+  integer, parameter, public :: n_flags = 11
   integer, parameter, public :: no_flag = -1  !< owner of a record entry that every sweep reads
 
   !> store columns (state, rates) and aux fields
@@ -142,6 +145,7 @@ contains
     names(flag_turbulence_held + 1) = "turbulence_held"
     names(flag_turbulence_reuse + 1) = "turbulence_reuse"
     names(flag_wall_mdbc + 1) = "mdbc"
+    names(flag_wall_curvature + 1) = "wall_curvature"
   end subroutine flag_layout
 
   !> Name of each state (and rates) column.

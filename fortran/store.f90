@@ -25,8 +25,10 @@ module weirsph_store
     !> the last free-surface pass left it; read by the tensile-instability control
     integer(ik), pointer, contiguous :: surface(:) => null()
     !> the mirror point of each wall dummy across the wall's face (x, z), where the modified
-    !> dynamic boundary condition extrapolates its pressure from (boundary_pressure.f90: mdbc);
-    !> zero for every other particle, and read only with flag_wall_mdbc
+    !> dynamic boundary condition extrapolates its pressure from, and the wall's curvature
+    !> there [1/m] (> 0 where the wall is convex, the water turning round it), which the
+    !> centripetal wall pressure reads (boundary_pressure.f90); zero for every other particle,
+    !> and read only with flag_wall_mdbc or flag_wall_curvature
     real(dp), pointer, contiguous :: ghost(:, :) => null()
   end type particle_store
 

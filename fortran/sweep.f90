@@ -62,7 +62,7 @@ contains
     real(dp), intent(in), target :: m(cap)
     integer(ik), intent(in), target :: kind(cap), face(cap)
     integer(ik), intent(inout), target :: surface(cap), cell_of(cap), cell_start(ncell1), order(cap)
-    real(dp), intent(in), target :: ghost(cap, 2)
+    real(dp), intent(in), target :: ghost(cap, 3)
     real(dp), intent(in) :: record(nrec), plate_geometry(4, ncols), xmin, zmin, cell_size
     type(particle_store), intent(out) :: store
     type(physics), intent(out) :: prm

@@ -63,6 +63,7 @@ class Physics:
     nu: float = 0.0  #: kinematic viscosity [m^2/s]; > 0 switches the laminar viscosity on
     suction: int = 0  #: wall_suction: the dummies' pressure not clipped at zero
     mdbc: int = 0  #: the walls' modified dynamic boundary condition (the store's ``ghost`` says where from)
+    wall_curvature: int = 0  #: the centripetal wall pressure (the store's ``ghost`` holds the curvature)
     tensile_control: int = 0  #: tensile_instability_control (the store's ``surface`` says where)
     #: the turbulence closure (fortran/turbulence.f90): on with ``turbulence``, nu_t = eddy_nu0 +
     #: min(eddy_length, eddy_kappa y)^2 |S|, the isotropic stress's C_I eddy_ci
@@ -93,6 +94,7 @@ class Physics:
             "laminar_viscosity": self.nu > 0,
             "wall_suction": bool(self.suction),
             "mdbc": bool(self.mdbc),
+            "wall_curvature": bool(self.wall_curvature),
             "tensile_instability_control": bool(self.tensile_control),
             "turbulence": bool(self.turbulence),
             "turbulence_held": bool(self.turbulence_held),
@@ -118,6 +120,7 @@ class Physics:
             nu=self.nu,
             suction=bool(self.suction),
             mdbc=bool(self.mdbc),
+            wall_curvature=bool(self.wall_curvature),
             plates=self.plates[:, : self.n_plates].T.copy(),
             turbulence=(dict(nu0=self.eddy_nu0, length=self.eddy_length, kappa=self.eddy_kappa, ci=self.eddy_ci,
                              ks=self.wall_roughness, wall_kappa=self.wall_kappa, far_walls=bool(self.wall_index))

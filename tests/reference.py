@@ -163,7 +163,7 @@ def thin_plate_visible(x, z, face, i, j, plates):
 def force_sweep(
     x, z, u, w, rho, m, kind, *, dx, rho0, c0, gx, gz, repulsion_d, correction, wall_repulsion, inflow=False,
     face=None, plates=None, nu=0.0, suction=False, tensile_control=False, surface=None, turbulence=None,
-    mdbc=False, ghost=None,
+    mdbc=False, ghost=None, wall_curvature=False,
 ):
     """Every rate of METHOD §1-4 for one particle set, by brute force.
 
@@ -182,7 +182,10 @@ def force_sweep(
     the eddy-viscosity closure (:func:`eddy_viscosity`).  ``mdbc`` (with ``ghost``, (N, 2), each
     wall's mirror point) gives the walls the modified dynamic boundary condition's pressure
     (:func:`mdbc_pressure`) where its ghost's system is regular, the extrapolation above
-    elsewhere; no thin plates with it.
+    elsewhere; no thin plates with it.  ``wall_curvature`` (with ``ghost``'s third column, the
+    wall's curvature kappa at the mirror point) adds to each source's term of the walls'
+    extrapolation rho_f kappa u_t^2 n . (x_w - x_f), n the unit vector from the wall particle to
+    its ghost, u_t the source's velocity along the wall.
 
     Returns a dict with
         rho, u, w  : the state after the sweep (dummy walls get rho from the extrapolated
@@ -235,6 +238,16 @@ def force_sweep(
     sum_w = np.bincount(wi, weights=wwf, minlength=n)
     sum_pw = np.bincount(wi, weights=p[fj] * wwf, minlength=n)
     head = rho[fj] * (gx * (x[wi] - x[fj]) + gz * (z[wi] - z[fj]))
+    if wall_curvature:
+        g3 = np.asarray(ghost)
+        nx, nz = g3[:, 0] - x, g3[:, 1] - z
+        nn = np.hypot(nx, nz)
+        turning = is_wall & (g3[:, 2] != 0) & (nn > 0)
+        nx = np.where(turning, nx / np.where(nn > 0, nn, 1.0), 0.0)
+        nz = np.where(turning, nz / np.where(nn > 0, nn, 1.0), 0.0)
+        un = u[fj] * nx[wi] + w[fj] * nz[wi]
+        ut2 = u[fj] ** 2 + w[fj] ** 2 - un**2
+        head = head + np.where(turning[wi], rho[fj] * g3[wi, 2] * ut2 * (nx[wi] * (x[wi] - x[fj]) + nz[wi] * (z[wi] - z[fj])), 0.0)
     sum_hw = np.bincount(wi, weights=head * wwf, minlength=n)
     p_wall = np.zeros(n)
     has = is_wall & (sum_w > 0)
@@ -523,7 +536,7 @@ def mdbc_pressure(x, z, u, w, p, vol, source, is_wall, ghost, d: float):
     least = np.zeros(n)
     src = np.flatnonzero(source)
     for b in np.flatnonzero(is_wall):
-        xg, zg = ghost[b]
+        xg, zg = ghost[b][:2]
         xf, zf = x[src] - xg, z[src] - zg          # x_f - x_g
         r = np.hypot(xf, zf)
         near = r * r < support_radius2(d)

@@ -44,7 +44,7 @@ def test_wall_pressure_matches_reference(seed, gravity, nu, suction):
     rng = np.random.default_rng(seed)
     store = random_scene(rng, phys)
     n = store.n
-    store.ghost[:n] = corner_ghosts(store, phys.dx)
+    store.ghost[:n, :2] = corner_ghosts(store, phys.dx)
     args = [store.state[:n, k].copy() for k in range(5)]
     expected = ref.force_sweep(*args, store.m[:n].copy(), store.kind[:n].copy(), **phys.ref_kwargs(),
                                ghost=store.ghost[:n].copy())
@@ -137,7 +137,7 @@ def test_ghost_without_water_falls_back_to_the_default():
     n = store.n
     walls = np.isin(store.kinds, (WALL, WALL_FIRST))
     store.ghost[:n] = 0.0
-    store.ghost[:n][walls] = (-50.0, -50.0)     # far from all water, inside the grid's reach or not
+    store.ghost[:n][walls] = (-50.0, -50.0, 0.0)     # far from all water, inside the grid's reach or not
     a = store.copy()
     sweep(a, phys)
     b = store.copy()
@@ -146,8 +146,8 @@ def test_ghost_without_water_falls_back_to_the_default():
     np.testing.assert_array_equal(a.rates[:n], b.rates[:n])
 
 
-def dummies_of(name, resolution, **values):
-    sc = weirsph.load_scene(name, resolution=resolution, effects={"mdbc": True}, **values)
+def dummies_of(name, resolution, effects=None, **values):
+    sc = weirsph.load_scene(name, resolution=resolution, effects=effects or {"mdbc": True}, **values)
     sim = weirsph.Simulation(weirsph.compile_scene(sc))
     s = sim.store
     walls = np.flatnonzero((s.kinds == WALL) | (s.kinds == WALL_FIRST))
@@ -169,7 +169,7 @@ def test_tank_ghosts_mirror_across_the_faces():
     region = weirsph.compile.solid_region(sim.c.scene)
     import shapely
     assert not shapely.contains_xy(region, g[:, 0], g[:, 1]).any()
-    mid = 0.5 * (g + np.column_stack([s.x[walls], s.z[walls]]))
+    mid = 0.5 * (g[:, :2] + np.column_stack([s.x[walls], s.z[walls]]))
     assert np.all(shapely.distance(shapely.points(mid), region.boundary) < 1e-9)
 
 
@@ -203,7 +203,7 @@ def test_ogee_ghosts_at_the_dummies_distance():
     import shapely
     region = weirsph.compile.solid_region(sim.c.scene)
     pts = shapely.points(s.x[walls], s.z[walls])
-    gp = shapely.points(s.ghost[walls])
+    gp = shapely.points(s.ghost[walls][:, :2])
     crest = (s.x[walls] > 0.55) & (s.x[walls] < 0.95) & (s.z[walls] > 0.15)
     d_in = shapely.distance(pts, region.boundary)[crest]
     d_out = shapely.distance(gp, region.boundary)[crest]
@@ -232,3 +232,135 @@ def test_effect_on_only_when_asked():
     assert not sim.store.ghost[: sim.store.n].any()
     on = weirsph.compile_scene(weirsph.load_scene("hydrostatic_tank", resolution=10, effects={"mdbc": True}))
     assert "mdbc" in on.effects
+
+
+# ---- the centripetal wall pressure (effects.wall_curvature)
+
+@pytest.mark.parametrize("seed", [3, 4])
+@pytest.mark.parametrize("gravity", [(0.0, -9.81), (1.7, -9.6)], ids=["g_down", "g_tilted"])
+def test_curvature_term_matches_reference(seed, gravity):
+    """Random curvatures on random_scene's walls: the walls' pressures and every rate as the
+    reference's to 1e-10, and a change from the flat-wall extrapolation that is not round-off."""
+    phys = Physics(gx=gravity[0], gz=gravity[1], wall_curvature=1)
+    rng = np.random.default_rng(seed)
+    store = random_scene(rng, phys)
+    n = store.n
+    walls = np.isin(store.kinds, (WALL, WALL_FIRST))
+    store.ghost[:n, :2] = corner_ghosts(store, phys.dx)
+    store.ghost[:n, 2][walls] = rng.uniform(-1, 1, walls.sum()) / (5 * phys.dx)
+    args = [store.state[:n, k].copy() for k in range(5)]
+    expected = ref.force_sweep(*args, store.m[:n].copy(), store.kind[:n].copy(), **phys.ref_kwargs(),
+                               ghost=store.ghost[:n].copy())
+    flat = store.copy()
+    sweep(store, phys)
+    sweep(flat, Physics(gx=gravity[0], gz=gravity[1]))
+    scale = np.sqrt(np.mean(expected["p"][walls] ** 2))
+    assert np.max(np.abs(store.p[walls] - expected["p"][walls])) <= TOL * scale
+    fluid = store.kinds == FLUID
+    for k in range(5):
+        ex = expected["rates"][fluid][:, k]
+        assert np.max(np.abs(store.rates[:n][fluid][:, k] - ex)) <= TOL * max(np.sqrt(np.mean(ex**2)), 1e-30)
+    assert np.max(np.abs(store.p[walls] - flat.p[walls])) > 1e-3 * scale
+
+
+def vortex_around_disc(phys, radius, circulation):
+    """Water on rings r = R + (k + 1/2) dx around a disc of radius R, in the potential vortex
+    u_t = G / (2 pi r) with its exact pressure p(r) = p_inf - rho0 G^2 / (8 pi^2 r^2) (no
+    gravity; density through the EOS); four dummy rings r = R - (k + 1/2) dx inside the disc, each
+    mirrored across the disc's face, curvature 1/R.  Returns the store, the walls' mask and p(r)."""
+    dx, rho0, c0 = phys.dx, phys.rho0, phys.c0
+    p_inf = 2.0e4
+
+    def exact(r):
+        return p_inf - rho0 * circulation**2 / (8 * math.pi**2 * r**2)
+
+    def ring(r):
+        m = max(8, int(round(2 * math.pi * r / dx)))
+        a = 2 * math.pi * (np.arange(m) + 0.5) / m
+        return r * np.cos(a), r * np.sin(a), a
+
+    store = ParticleStore(256)
+    for k in range(10):
+        r = radius + (k + 0.5) * dx
+        x, z, a = ring(r)
+        ut = circulation / (2 * math.pi * r)
+        rho = np.empty_like(x)
+        core.eos_density(np.full(x.size, exact(r)), rho0, c0, rho)
+        store.add(x, z, -ut * np.sin(a), ut * np.cos(a), rho, rho * dx * dx, FLUID)
+    for k in range(4):
+        r = radius - (k + 0.5) * dx
+        x, z, a = ring(r)
+        rows = store.add(x, z, 0.0, 0.0, rho0, rho0 * dx * dx, WALL_FIRST if k == 0 else WALL)
+        rg = radius + (k + 0.5) * dx
+        store.ghost[rows, 0] = rg * np.cos(a)
+        store.ghost[rows, 1] = rg * np.sin(a)
+        store.ghost[rows, 2] = 1.0 / radius
+    walls = np.isin(store.kinds, (WALL, WALL_FIRST))
+    return store, walls, exact
+
+
+def test_centripetal_wall_pressure_around_a_disc():
+    """Water circling a disc (a convex wall) in a potential vortex: the dummies seen by the water
+    (the two outer rings) hold the vortex's own pressure at their radius at least four times
+    closer with the centripetal term than the flat-wall extrapolation does, which misses the
+    whole of the vortex's pressure change across the rings (151 Pa here; 33 Pa with the term)."""
+    phys = Physics(gx=0.0, gz=0.0, wall_repulsion=0, suction=1)
+    R, G = 0.2, 1.0      # u_t = 0.8 m/s at the wall: u_t^2/R = 3.2 m/s^2
+    errors = {}
+    for name, kw in (("flat", {}), ("curvature", {"wall_curvature": 1}), ("mdbc", {"mdbc": 1})):
+        p = Physics(gx=0.0, gz=0.0, wall_repulsion=0, suction=1, **kw)
+        store, walls, exact = vortex_around_disc(p, R, G)
+        sweep(store, p)
+        r = np.hypot(store.x, store.z)
+        seen = walls & (r > R - 2 * phys.dx)
+        errors[name] = np.max(np.abs(store.p[seen] - exact(r[seen])))
+    drop = exact(R + 0.5 * phys.dx) - exact(R - 1.5 * phys.dx)   # the vortex's pressure change over 2 dx
+    assert errors["flat"] > 0.5 * abs(drop)
+    assert errors["curvature"] < 0.25 * errors["flat"]
+    # the mirrored condition carries the water's gradient at its ghost, linear where the
+    # vortex's pressure is not (1/r^2): about halfway
+    assert errors["mdbc"] < 0.6 * errors["flat"]
+
+
+def test_face_curvature_of_a_circle_a_line_and_a_corner():
+    """face_curvature on shapely faces: 1/R on a circle seen from outside, -1/R from inside, zero
+    on a straight face and at a square's corner."""
+    import shapely
+    from weirsph.compile import face_curvature, nearest_on
+    dx = 0.01
+    R = 0.2
+    a = np.linspace(0, 2 * math.pi, 721)[:-1]
+    circle = shapely.LinearRing(np.column_stack([R * np.cos(a), R * np.sin(a)]))
+    t = np.linspace(0.1, 6.0, 25)
+    outside = np.column_stack([(R + 0.015) * np.cos(t), (R + 0.015) * np.sin(t)])
+    inside = np.column_stack([(R - 0.015) * np.cos(t), (R - 0.015) * np.sin(t)])
+    # the dummy is on the solid's side: outside the circle for a basin, inside for a disc
+    for pts, sign in ((inside, 1.0), (outside, -1.0)):
+        foot = nearest_on(pts, circle)
+        k = face_curvature(foot, foot - pts, circle, dx)
+        # the circle is a 720-gon: its curvature sits at its vertices, which the stencil of
+        # +-dx (about 6 edges) averages to within half a per cent
+        np.testing.assert_allclose(k, sign / R, rtol=1e-2)
+    square = shapely.box(0.0, 0.0, 1.0, 1.0).exterior
+    dummies = np.array([[0.5, -0.015], [-0.015, 0.3], [-0.01, -0.01], [1.005, 1.005]])
+    foot = nearest_on(dummies, square)
+    np.testing.assert_array_equal(face_curvature(foot, foot - dummies, square, dx), 0.0)
+
+
+def test_ogee_crest_curvature_is_the_wes_profile_s():
+    """The ogee's dummies mirrored onto the WES crest's downstream curve z = -x^1.85/(2 Hd^0.85):
+    their curvature within 4 % of the curve's own, z''/(1 + z'^2)^1.5, from x = 0.2 to 0.8 Hd (the
+    drawn curve's chords are a few mm; the stencil of +- 2 dx averages their vertices)."""
+    sim, s, walls = dummies_of("ogee_spillway", 20, effects={"wall_curvature": True})
+    wall = next(w for w in sim.c.scene["wall"] if w.get("shape") == "ogee")
+    hd, (xc, zc) = float(wall["design_head"]), wall["crest"]
+    g = s.ghost[walls]
+    foot = 0.5 * (g[:, :2] + np.column_stack([s.x[walls], s.z[walls]]))
+    xr = (foot[:, 0] - xc) / hd
+    on = (xr > 0.2) & (xr < 0.8) & (foot[:, 1] > zc - 0.5 * hd)
+    assert on.sum() >= 10
+    X = foot[on, 0] - xc
+    d1 = -1.85 * X**0.85 / (2 * hd**0.85)
+    d2 = -1.85 * 0.85 * X**-0.15 / (2 * hd**0.85)
+    kappa = np.abs(d2) / (1 + d1**2) ** 1.5
+    np.testing.assert_allclose(g[on, 2], kappa, rtol=0.04)

@@ -88,6 +88,8 @@ CASES = {
     # suction it bounds, and thin plates whose face dummies mirror to their own side
     "ogee_mdbc": ("ogee_spillway", {"resolution": 10, "mdbc": True, "wall_suction": True}, 100),
     "weir_gate_mdbc": ("weir_gate", {"resolution": 20, "mdbc": True}, 100),
+    # the centripetal wall pressure (effects.wall_curvature) on the ogee's curved crest and toe
+    "ogee_curvature": ("ogee_spillway", {"resolution": 10, "wall_curvature": True}, 100),
 }
 
 #: sha256 (first 16 hex digits) of each case's state, recorded with commit 82190be's code;
@@ -151,7 +153,8 @@ CASES = {
 #: closure held over 4 steps (turbulence_interval, flag turbulence_reuse; the work array's held
 #: nu_t column): every other digest unchanged; ogee_mdbc and weir_gate_mdbc added with the
 #: modified dynamic boundary condition (fortran/boundary_pressure.f90, the store's ghost
-#: column): every other digest unchanged
+#: column): every other digest unchanged; ogee_curvature added with the centripetal wall
+#: pressure (the ghost's third column, the wall's curvature): every other digest unchanged
 DIGESTS = {
     "bevelled_weir": "2c939f904cc7c905",
     "broad_crested_weir": "bdcdd71de1f58154",
@@ -182,6 +185,7 @@ DIGESTS = {
     "rough_channel_interval": "5bebe59d0887f6d4",
     "ogee_mdbc": "260a5cb688c7ec75",
     "weir_gate_mdbc": "4ccc3447a836ccc5",
+    "ogee_curvature": "9c7147f3beb4ed49",
 }
 
 #: the committed moments of each case's state (python tests/test_regression.py --moments)

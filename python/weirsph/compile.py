@@ -23,7 +23,7 @@ from .core import KAPPA, MAX_THIN_PLATES
 from .portable import power
 from .particles import FLUID, WALL, WALL_FIRST, ParticleStore
 from .scene import INTEGRATORS, Scene, SceneError, nappe_h0, reference_depth, required_c0
-from .scene.geometry import (FluidReach, FluidShape, Rect, backing, boundary_layers, dilate,
+from .scene.geometry import (CORNER_ANGLE, FluidReach, FluidShape, Rect, backing, boundary_layers, dilate,
                              built_line, lattice_axes, ring_points, solid_union)
 
 
@@ -477,8 +477,9 @@ def boundary_dummies(scene: Scene, t: float = 0.0):
 
 def wall_ghosts(scene: Scene, t: float, x, z, face, plates) -> np.ndarray:
     """The ghost point of each wall dummy at (x, z): its mirror across the nearest wetted face
-    of the solids present at time t, shape (n, 2) [m] (the modified dynamic boundary condition
-    of English et al. 2021, ``fortran/boundary_pressure.f90``).
+    of the solids present at time t [m] (the modified dynamic boundary condition of English et
+    al. 2021, ``fortran/boundary_pressure.f90``), and the face's curvature at the mirror's foot
+    [1/m] (:func:`face_curvature`), shape (n, 3).
 
     The faces are the boundary of the solids (:func:`solid_region`) and of the thin plates
     (their lattice columns' outer faces, from the face dummies) inside the domain; a boundary
@@ -491,7 +492,7 @@ def wall_ghosts(scene: Scene, t: float, x, z, face, plates) -> np.ndarray:
     x = np.asarray(x, dtype=float)
     z = np.asarray(z, dtype=float)
     face = np.asarray(face)
-    out = np.zeros((x.size, 2))
+    out = np.zeros((x.size, 3))
     if x.size == 0:
         return out
     dx = scene.dx
@@ -515,13 +516,15 @@ def wall_ghosts(scene: Scene, t: float, x, z, face, plates) -> np.ndarray:
     inner = shapely.box(x0, z0, x1, z1).buffer(-1e-9 * max(x1 - x0, z1 - z0), join_style="mitre")
     wet = region.boundary.intersection(inner)
     if wet.is_empty:
-        return np.column_stack([x, z])
+        return np.column_stack([x, z, np.zeros(x.size)])
 
     def mirror(rows, faces):
-        pts = shapely.points(x[rows], z[rows])
-        near = shapely.get_coordinates(shapely.shortest_line(pts, faces)).reshape(-1, 2, 2)[:, 1]
-        out[rows, 0] = 2.0 * near[:, 0] - x[rows]
-        out[rows, 1] = 2.0 * near[:, 1] - z[rows]
+        xy = np.column_stack([x[rows], z[rows]])
+        near = nearest_on(xy, faces)
+        out[rows, :2] = 2.0 * near - xy
+        # over +- 2 dx: a drawn curve's chords are a few mm (ARC_SAGITTA), its curvature at the
+        # vertices; +- dx left up to 10 % on the ogee's crest at Hd/dx = 20, +- 2 dx 4 %
+        out[rows, 2] = face_curvature(near, near - xy, faces, 2.0 * dx)
 
     plain = np.ones(x.size, dtype=bool)
     for rows, (lo, hi) in sides:
@@ -532,6 +535,40 @@ def wall_ghosts(scene: Scene, t: float, x, z, face, plates) -> np.ndarray:
     if plain.any():
         mirror(np.flatnonzero(plain), wet)
     return out
+
+
+def nearest_on(xy: np.ndarray, faces) -> np.ndarray:
+    """The nearest point of the geometry ``faces`` to each point of ``xy`` (n, 2) [m]."""
+    lines = shapely.shortest_line(shapely.points(xy), faces)
+    return shapely.get_coordinates(lines).reshape(-1, 2, 2)[:, 1]
+
+
+def face_curvature(foot: np.ndarray, normal: np.ndarray, faces, reach: float) -> np.ndarray:
+    """The curvature [1/m] of the faces at each foot point (n, 2), from the circle through it and
+    the faces' nearest points to foot +- reach along the tangent (the normal (n, 2), into the
+    water, need not be of unit length); positive where the face is convex (it turns away from
+    the water, which then turns round it), zero on a flat face, at a corner (the two chords
+    turning by more than :data:`CORNER_ANGLE`, where the walls' dummies turn a corner too) and
+    where a face ends within reach/2.  A drawn curve is a polyline whose curvature sits at its
+    vertices; a reach of a few of its chords averages them."""
+    dx = reach
+    nrm = np.hypot(normal[:, 0], normal[:, 1])
+    safe = np.where(nrm > 0, nrm, 1.0)
+    n = normal / safe[:, None]
+    tangent = np.column_stack([-n[:, 1], n[:, 0]])
+    ahead = nearest_on(foot + dx * tangent, faces)
+    behind = nearest_on(foot - dx * tangent, faces)
+    a, b = ahead - foot, foot - behind
+    la, lb = np.hypot(a[:, 0], a[:, 1]), np.hypot(b[:, 0], b[:, 1])
+    chord = np.hypot(*(ahead - behind).T)
+    ok = (nrm > 0) & (la > 0.5 * dx) & (lb > 0.5 * dx) & (chord > 0)
+    den = np.where(ok, la * lb, 1.0)
+    cos_turn = np.sum(a * b, axis=1) / den
+    sin_turn = np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]) / den
+    ok &= cos_turn >= math.cos(math.radians(CORNER_ANGLE))
+    # convex: the chords turn away from the water, (a - b) . n < 0
+    sign = -np.sign(np.sum((a - b) * n, axis=1))
+    return np.where(ok, sign * 2.0 * sin_turn / np.where(ok, chord, 1.0), 0.0)
 
 
 def wall_row(scene: Scene, t: float = 0.0) -> np.ndarray:

@@ -48,8 +48,10 @@ class ParticleStore:
     kind : (capacity,) int32. Particle kind (FLUID, WALL, ...).
     face : (capacity,) int32. Thin-plate face code of a dummy particle, 0 for all others
         (``fortran/thin_plates.f90``).
-    ghost : (capacity, 2) float64, Fortran order. A wall dummy's mirror point across the wall's
-        face [m] (the modified dynamic boundary condition's, :func:`weirsph.compile.wall_ghosts`).
+    ghost : (capacity, 3) float64, Fortran order. A wall dummy's mirror point across the wall's
+        face [m] and the wall's curvature there [1/m], > 0 where it is convex
+        (:func:`weirsph.compile.wall_ghosts`; the modified dynamic boundary condition's and the
+        centripetal wall pressure's).
     cell_of, order : (capacity,) int32. Cell-list work arrays of the neighbour search.
     packed : (capacity + LANES, N_PACKED) float64, Fortran order. The sweeps' work array: the
         neighbours' fields in cell order (``fortran/neighbour_blocks.f90``). Rewritten by
@@ -79,9 +81,10 @@ class ParticleStore:
         # 2 surface: fortran/shifting.f90), which the tensile-instability control reads
         "surface": (None, np.int32),
         # each wall dummy's mirror point (x, z) across the wall's face, from which the modified
-        # dynamic boundary condition extrapolates its pressure (fortran/boundary_pressure.f90;
-        # compile.py: wall_ghosts); zero for every other particle and where that effect is off
-        "ghost": (2, np.float64),
+        # dynamic boundary condition extrapolates its pressure, and the wall's curvature there
+        # (fortran/boundary_pressure.f90; compile.py: wall_ghosts); zero for every other
+        # particle and where neither effect that reads it is on
+        "ghost": (3, np.float64),
         "cell_of": (None, np.int32),
         "order": (None, np.int32),
     }

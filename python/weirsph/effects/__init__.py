@@ -30,7 +30,7 @@ from .probes import Probes
 from .sinks import Sinks
 from .steady_stop import SteadyStop
 from .tailwater import TailwaterOutflow
-from .terms import HydrostaticCorrection, MirroredWallPressure, ThinPlates, WallPressure, WallRepulsion, WallSuction
+from .terms import CentripetalWallPressure, HydrostaticCorrection, MirroredWallPressure, ThinPlates, WallPressure, WallRepulsion, WallSuction
 from .viscosity import LaminarViscosity
 
 # every module of the package, so that each effect class is defined, hence registered
@@ -52,6 +52,6 @@ def build_effects(compiled) -> list[Effect]:
 
 
 __all__ = [
-    "REGISTRY", "TERMS", "Effect", "Gates", "HydrostaticCorrection", "InflowBuffer", "LaminarViscosity", "MirroredWallPressure", "OutflowBuffer", "Probes",
+    "REGISTRY", "TERMS", "CentripetalWallPressure", "Effect", "Gates", "HydrostaticCorrection", "InflowBuffer", "LaminarViscosity", "MirroredWallPressure", "OutflowBuffer", "Probes",
     "Sinks", "SteadyStop", "TailwaterOutflow", "Term", "ThinPlates", "WallPressure", "WallRepulsion", "WallSuction", "build_effects", "plain_number",
 ]

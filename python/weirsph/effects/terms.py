@@ -40,6 +40,23 @@ class MirroredWallPressure(Term):
         return bool(scene.effects["mdbc"]) and store.count(WALL) + store.count(WALL_FIRST) > 0
 
 
+class CentripetalWallPressure(Term):
+    """The walls' extrapolated pressure with the centripetal acceleration of water turning along
+    a curved wall, besides gravity (``fortran/boundary_pressure.f90``): each source adds
+    rho kappa u_t^2 n . (x_b - x_f), kappa the wall's curvature at the dummy's mirror point (zero
+    on flat faces and at corners); on where the scene asks for it and has wall dummies."""
+
+    name = "wall_curvature"
+    order = 13
+    scene_keys = ("effects.wall_curvature",)
+    terms = frozenset({"wall_curvature"})
+    example = ("ogee_spillway", {"effects.wall_curvature": True})
+
+    @classmethod
+    def enabled(cls, scene, store, plates) -> bool:
+        return bool(scene.effects["wall_curvature"]) and store.count(WALL) + store.count(WALL_FIRST) > 0
+
+
 class ThinPlates(Term):
     """Plates thinner than ``wall_layers``: one set of dummy columns per face, each seen
     only from its own side (``fortran/thin_plates.f90``); on wherever such a plate is

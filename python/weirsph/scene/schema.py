@@ -366,6 +366,15 @@ EFFECTS = {
                     "default serves",
                 effect="modified dynamic boundary condition (effects/terms.py, MirroredWallPressure), when true "
                        "and the scene has walls"),
+    "wall_curvature": Key((bool,), False,
+                          doc="the walls' extrapolated pressure (METHOD §4) carries, besides gravity, the "
+                              "centripetal acceleration of water turning along a curved wall: grad p . n = rho g . n "
+                              "+ rho kappa u_t^2 at a wall at rest (fortran/boundary_pressure.f90), kappa the wall's "
+                              "curvature where the dummy is mirrored onto it (compile.wall_ghosts; zero on flat "
+                              "faces and at corners), u_t each source's speed along the wall, so that a convex "
+                              "crest presses less on the water that turns over it",
+                          effect="centripetal wall pressure (effects/terms.py, CentripetalWallPressure), when true "
+                                 "and the scene has walls"),
     "wall_suction": Key((bool,), False,
                         doc="keep the dummies' extrapolated pressures below zero instead of clamping them at zero "
                             "(METHOD §4, fortran/boundary_pressure.f90), so that a wall holds water that a convex "

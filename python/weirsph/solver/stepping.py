@@ -318,7 +318,8 @@ class Simulation:
 
         The walls do not move: the index is built when the store's walls are (at the start,
         when a gate removes one, on a restore), not per step.  With the modified dynamic
-        boundary condition (``effects.mdbc``) the walls' ghost points are set with it
+        boundary condition (``effects.mdbc``) or the centripetal wall pressure
+        (``effects.wall_curvature``) the walls' ghost points and curvature are set with it
         (:func:`weirsph.compile.wall_ghosts`).
         """
         reach = core.wall_reach(self.physics)
@@ -328,8 +329,9 @@ class Simulation:
             self.wall_index = core.wall_index(s.x[walls], s.z[walls], reach, self.c.grid)
         else:
             self.wall_index = core.NO_WALL_INDEX
-        if "mdbc" in self.terms:
-            # the modified dynamic boundary condition's ghost points, from the walls present now
+        if self.terms & {"mdbc", "wall_curvature"}:
+            # the walls' ghost points and curvature (the modified dynamic boundary condition's,
+            # the centripetal wall pressure's), from the walls present now
             s = self.store
             walls = np.flatnonzero((s.kinds == WALL) | (s.kinds == WALL_FIRST))
             s.ghost[: s.n] = 0.0
