@@ -364,3 +364,21 @@ def test_ogee_crest_curvature_is_the_wes_profile_s():
     d2 = -1.85 * 0.85 * X**-0.15 / (2 * hd**0.85)
     kappa = np.abs(d2) / (1 + d1**2) ** 1.5
     np.testing.assert_allclose(g[on, 2], kappa, rtol=0.04)
+
+
+@pytest.mark.parametrize("name", ["hydrostatic_tank", "sloped_tank"])
+def test_curvature_term_leaves_flat_walls_bitwise(name):
+    """Tanks whose faces are flat (the slope's ends are corners): every dummy's curvature is
+    zero and twenty steps with the centripetal term are bit for bit the default's."""
+    runs = []
+    for on in (False, True):
+        sc = weirsph.load_scene(name, resolution=10, effects={"wall_curvature": on})
+        sim = weirsph.Simulation(weirsph.compile_scene(sc))
+        for _ in range(20):
+            sim.step(1.0)
+        runs.append(sim)
+    a, b = runs
+    assert "wall_curvature" in b.c.effects
+    walls = np.isin(b.store.kinds, (WALL, WALL_FIRST))
+    assert not b.store.ghost[: b.store.n, 2][walls].any()
+    np.testing.assert_array_equal(a.store.state[: a.store.n], b.store.state[: b.store.n])

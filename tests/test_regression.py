@@ -185,7 +185,7 @@ DIGESTS = {
     "rough_channel_interval": "5bebe59d0887f6d4",
     "ogee_mdbc": "260a5cb688c7ec75",
     "weir_gate_mdbc": "4ccc3447a836ccc5",
-    "ogee_curvature": "9c7147f3beb4ed49",
+    "ogee_curvature": "7bb61b3341a7742d",
 }
 
 #: the committed moments of each case's state (python tests/test_regression.py --moments)

@@ -543,29 +543,51 @@ def nearest_on(xy: np.ndarray, faces) -> np.ndarray:
     return shapely.get_coordinates(lines).reshape(-1, 2, 2)[:, 1]
 
 
+def face_corners(faces) -> np.ndarray:
+    """The corners of the faces (a shapely line geometry), shape (k, 2) [m]: the vertices where
+    the faces turn by more than :data:`CORNER_ANGLE` (the walls' dummies turn a corner there too),
+    after merging the pieces that meet end to end."""
+    merged = shapely.line_merge(shapely.union_all(
+        [g for g in shapely.get_parts(faces) if g.geom_type in ("LineString", "LinearRing")]))
+    out = []
+    for line in shapely.get_parts(merged):
+        xy = np.asarray(line.coords, dtype=float)
+        closed = len(xy) > 3 and np.allclose(xy[0], xy[-1])
+        if closed:
+            xy = np.vstack([xy[-2], xy])            # the ring's first vertex turns too
+        if len(xy) < 3:
+            continue
+        a, b = xy[1:-1] - xy[:-2], xy[2:] - xy[1:-1]
+        cos_turn = np.sum(a * b, axis=1) / (np.hypot(*a.T) * np.hypot(*b.T))
+        out.append(xy[1:-1][cos_turn < math.cos(math.radians(CORNER_ANGLE))])
+    return np.vstack(out) if out else np.zeros((0, 2))
+
+
 def face_curvature(foot: np.ndarray, normal: np.ndarray, faces, reach: float) -> np.ndarray:
     """The curvature [1/m] of the faces at each foot point (n, 2), from the circle through it and
     the faces' nearest points to foot +- reach along the tangent (the normal (n, 2), into the
     water, need not be of unit length); positive where the face is convex (it turns away from
-    the water, which then turns round it), zero on a flat face, at a corner (the two chords
-    turning by more than :data:`CORNER_ANGLE`, where the walls' dummies turn a corner too) and
+    the water, which then turns round it).  Zero on a flat face (a turn below 1e-9 rad, the
+    round-off of a straight line's points), within reach of a corner (:func:`face_corners`), and
     where a face ends within reach/2.  A drawn curve is a polyline whose curvature sits at its
     vertices; a reach of a few of its chords averages them."""
-    dx = reach
     nrm = np.hypot(normal[:, 0], normal[:, 1])
     safe = np.where(nrm > 0, nrm, 1.0)
     n = normal / safe[:, None]
     tangent = np.column_stack([-n[:, 1], n[:, 0]])
-    ahead = nearest_on(foot + dx * tangent, faces)
-    behind = nearest_on(foot - dx * tangent, faces)
+    ahead = nearest_on(foot + reach * tangent, faces)
+    behind = nearest_on(foot - reach * tangent, faces)
     a, b = ahead - foot, foot - behind
     la, lb = np.hypot(a[:, 0], a[:, 1]), np.hypot(b[:, 0], b[:, 1])
     chord = np.hypot(*(ahead - behind).T)
-    ok = (nrm > 0) & (la > 0.5 * dx) & (lb > 0.5 * dx) & (chord > 0)
+    ok = (nrm > 0) & (la > 0.5 * reach) & (lb > 0.5 * reach) & (chord > 0)
     den = np.where(ok, la * lb, 1.0)
-    cos_turn = np.sum(a * b, axis=1) / den
     sin_turn = np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]) / den
-    ok &= cos_turn >= math.cos(math.radians(CORNER_ANGLE))
+    ok &= sin_turn > 1e-9
+    corners = face_corners(faces)
+    if len(corners):
+        d = shapely.distance(shapely.points(foot), shapely.multipoints(corners))
+        ok &= d >= reach
     # convex: the chords turn away from the water, (a - b) . n < 0
     sign = -np.sign(np.sum((a - b) * n, axis=1))
     return np.where(ok, sign * 2.0 * sin_turn / np.where(ok, chord, 1.0), 0.0)
