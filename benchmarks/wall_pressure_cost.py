@@ -1,12 +1,13 @@
-"""The cost of the modified dynamic boundary condition (``effects.mdbc``) per step, paired.
+"""The cost of the walls' pressure treatments per step, paired: the modified dynamic boundary
+condition (``effects.mdbc``) and the centripetal wall pressure (``effects.wall_curvature``).
 
-    OMP_NUM_THREADS=1 python benchmarks/mdbc_cost.py --scene sharp_crested_weir --resolution 40 --steps 40 --rounds 5
+    OMP_NUM_THREADS=1 python benchmarks/wall_pressure_cost.py --scene ogee_spillway --resolution 20 --steps 40 --rounds 7
 
-Builds the scene twice (the default wall pressure, and ``mdbc``), steps each by the same number
-of steps in turn, round after round (so that the machine's drift falls on both alike), and prints
-the median time of a step of each and its ratio to the default's. The states drift apart (the
-walls' pressures change the flow), so the step and particle counts are the same but not the
-particles' paths.
+Builds the scene three times (the default wall pressure, ``mdbc``, ``wall_curvature``), steps
+each by the same number of steps in turn, round after round (so that the machine's drift falls
+on all alike), and prints the median time of a step of each and its ratio to the default's. The
+states drift apart (the walls' pressures change the flow), so the step and particle counts are
+the same but not the particles' paths.
 """
 
 from __future__ import annotations
@@ -21,13 +22,13 @@ from paired import machine, paired_step_times
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scene", default="sharp_crested_weir")
-    ap.add_argument("--resolution", type=float, default=40)
+    ap.add_argument("--scene", default="ogee_spillway")
+    ap.add_argument("--resolution", type=float, default=20)
     ap.add_argument("--steps", type=int, default=40, help="steps of each variant per round")
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--warmup", type=int, default=10, help="steps of each variant before timing")
     a = ap.parse_args()
-    variants = {"default": {}, "mdbc": {"mdbc": True}}
+    variants = {"default": {}, "mdbc": {"mdbc": True}, "wall_curvature": {"wall_curvature": True}}
     sims = {}
     for name, over in variants.items():
         scene = weirsph.load_scene(a.scene, resolution=a.resolution, t_end=100.0, output_interval=100.0,
