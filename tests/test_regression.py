@@ -154,7 +154,8 @@ CASES = {
 #: nu_t column): every other digest unchanged; ogee_mdbc and weir_gate_mdbc added with the
 #: modified dynamic boundary condition (fortran/boundary_pressure.f90, the store's ghost
 #: column): every other digest unchanged; ogee_curvature added with the centripetal wall
-#: pressure (the ghost's third column, the wall's curvature): every other digest unchanged
+#: pressure (the ghost's third column, the wall's curvature, its lengths and angles by
+#: weirsph.portable so that no libm reaches it): every other digest unchanged
 DIGESTS = {
     "bevelled_weir": "2c939f904cc7c905",
     "broad_crested_weir": "bdcdd71de1f58154",
@@ -185,7 +186,7 @@ DIGESTS = {
     "rough_channel_interval": "5bebe59d0887f6d4",
     "ogee_mdbc": "260a5cb688c7ec75",
     "weir_gate_mdbc": "4ccc3447a836ccc5",
-    "ogee_curvature": "7bb61b3341a7742d",
+    "ogee_curvature": "5a2b4edd6d0f0791",
 }
 
 #: the committed moments of each case's state (python tests/test_regression.py --moments)

@@ -20,6 +20,7 @@ import numpy as np
 import shapely
 
 from .core import KAPPA, MAX_THIN_PLATES
+from . import portable as pm
 from .portable import power
 from .particles import FLUID, WALL, WALL_FIRST, ParticleStore
 from .scene import INTEGRATORS, Scene, SceneError, nappe_h0, reference_depth, required_c0
@@ -558,28 +559,29 @@ def face_corners(faces) -> np.ndarray:
         if len(xy) < 3:
             continue
         a, b = xy[1:-1] - xy[:-2], xy[2:] - xy[1:-1]
-        cos_turn = np.sum(a * b, axis=1) / (np.hypot(*a.T) * np.hypot(*b.T))
-        out.append(xy[1:-1][cos_turn < math.cos(math.radians(CORNER_ANGLE))])
+        cos_turn = (a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1]) / (pm.hypot(a[:, 0], a[:, 1]) * pm.hypot(b[:, 0], b[:, 1]))
+        out.append(xy[1:-1][cos_turn < pm.cos(math.radians(CORNER_ANGLE))])
     return np.vstack(out) if out else np.zeros((0, 2))
 
 
 def face_curvature(foot: np.ndarray, normal: np.ndarray, faces, reach: float) -> np.ndarray:
     """The curvature [1/m] of the faces at each foot point (n, 2), from the circle through it and
     the faces' nearest points to foot +- reach along the tangent (the normal (n, 2), into the
-    water, need not be of unit length); positive where the face is convex (it turns away from
+    water, need not be of unit length; lengths and angles by :mod:`weirsph.portable`, as the value
+    reaches the particle state); positive where the face is convex (it turns away from
     the water, which then turns round it).  Zero on a flat face (a turn below 1e-9 rad, the
     round-off of a straight line's points), within reach of a corner (:func:`face_corners`), and
     where a face ends within reach/2.  A drawn curve is a polyline whose curvature sits at its
     vertices; a reach of a few of its chords averages them."""
-    nrm = np.hypot(normal[:, 0], normal[:, 1])
+    nrm = pm.hypot(normal[:, 0], normal[:, 1])
     safe = np.where(nrm > 0, nrm, 1.0)
     n = normal / safe[:, None]
     tangent = np.column_stack([-n[:, 1], n[:, 0]])
     ahead = nearest_on(foot + reach * tangent, faces)
     behind = nearest_on(foot - reach * tangent, faces)
     a, b = ahead - foot, foot - behind
-    la, lb = np.hypot(a[:, 0], a[:, 1]), np.hypot(b[:, 0], b[:, 1])
-    chord = np.hypot(*(ahead - behind).T)
+    la, lb = pm.hypot(a[:, 0], a[:, 1]), pm.hypot(b[:, 0], b[:, 1])
+    chord = pm.hypot(ahead[:, 0] - behind[:, 0], ahead[:, 1] - behind[:, 1])
     ok = (nrm > 0) & (la > 0.5 * reach) & (lb > 0.5 * reach) & (chord > 0)
     den = np.where(ok, la * lb, 1.0)
     sin_turn = np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]) / den
@@ -589,7 +591,7 @@ def face_curvature(foot: np.ndarray, normal: np.ndarray, faces, reach: float) ->
         d = shapely.distance(shapely.points(foot), shapely.multipoints(corners))
         ok &= d >= reach
     # convex: the chords turn away from the water, (a - b) . n < 0
-    sign = -np.sign(np.sum((a - b) * n, axis=1))
+    sign = -np.sign((a[:, 0] - b[:, 0]) * n[:, 0] + (a[:, 1] - b[:, 1]) * n[:, 1])
     return np.where(ok, sign * 2.0 * sin_turn / np.where(ok, chord, 1.0), 0.0)
 
 
