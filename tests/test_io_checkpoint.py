@@ -484,6 +484,31 @@ def test_a_closure_held_over_steps_resumes_bitwise(tmp_path, at):
         assert _bits(getattr(a.store, name)[: a.store.n]) == _bits(getattr(b.store, name)[: b.store.n]), name
 
 
+@pytest.mark.parametrize("effect", ["mdbc", "wall_curvature"])
+def test_a_wall_treatment_resumes_bitwise(tmp_path, effect):
+    """The ogee with the modified dynamic boundary condition or the centripetal wall pressure,
+    checkpointed after 15 steps: the restored run sets the walls' ghosts and curvature again
+    (a checkpoint from before the ghost column, read with it zero, too) and goes on to the same
+    bits over 15 more steps; its ghost column is the uninterrupted run's."""
+    scene = weirsph.load_scene("ogee_spillway", resolution=10, effects={effect: True})
+    a = Simulation(compile_scene(scene))
+    _advance(a, 15)
+    ckpt = checkpoint.capture(a, run_id="r", n_frames=1, n_series=15, next_series=0.0, last_frame_time=0.0,
+                              wall_seconds=0.0, checkpoint_every=None)
+    checkpoint.save(tmp_path, ckpt)
+    b = Simulation(compile_scene(checkpoint.load(tmp_path).scene()))
+    checkpoint.restore(checkpoint.load(tmp_path), b)
+    assert b.store.ghost[: b.store.n].any()
+    with h5py.File(tmp_path / "checkpoint.h5", "r+") as f:   # as written before the column existed
+        del f["store/ghost"]
+    c = Simulation(compile_scene(checkpoint.load(tmp_path).scene()))
+    checkpoint.restore(checkpoint.load(tmp_path), c)
+    assert _bits(c.store.ghost[: c.store.n]) == _bits(b.store.ghost[: b.store.n])
+    assert _advance(a, 15) == _advance(b, 15)
+    for name in ParticleStore.ARRAYS:
+        assert _bits(getattr(a.store, name)[: a.store.n]) == _bits(getattr(b.store, name)[: b.store.n]), name
+
+
 # ---------------------------------------------------------------------------- instability
 def test_an_unstable_run_keeps_its_frames_and_its_last_good_state(tmp_path):
     scene = tmp_path / "fountain.toml"
