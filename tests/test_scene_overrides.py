@@ -54,7 +54,8 @@ def test_overrides_by_keyword_and_set():
                                "fluid[0].velocity=[0.1, 0.0]", "effects.wall_repulsion=false"])
     assert s["resolution"] == 30 and s["t_end"] == 0.05
     assert s.effects == {"hydrostatic_correction": False, "wall_repulsion": False, "particle_shifting": False,
-                         "tensile_instability_control": False, "wall_suction": False, "turbulence": "none"}
+                         "tensile_instability_control": False, "wall_suction": False, "turbulence": "none",
+                         "mdbc": False, "wall_curvature": False}
     assert s["fluid"][0]["velocity"] == [0.1, 0.0]
     assert base["resolution"] == 20 and base.effects["hydrostatic_correction"] is True  # original untouched
     assert s.with_values(resolution=40)["resolution"] == 40

@@ -56,8 +56,8 @@ class StoreView:
     """The store's arrays as core.force_sweep reads them, any of them replaceable."""
 
     def __init__(self, store, **replace):
-        for name in ("state", "m", "kind", "face", "surface", "aux", "rates", "y0", "acc", "cell_of", "order", "packed",
-                     "turbulence"):
+        for name in ("state", "m", "kind", "face", "surface", "ghost", "aux", "rates", "y0", "acc", "cell_of", "order",
+                     "packed", "turbulence"):
             setattr(self, name, getattr(store, name))
         self.n = store.n
         for name, arr in replace.items():
@@ -116,13 +116,14 @@ def test_simulation_path_not_copied(capfd):
 @pytest.mark.parametrize(
     "bad",
     ["state_c_order", "state_float32", "rates_c_order", "aux_c_order", "aux_float32", "kind_int64", "face_int64", "m_float32",
-     "cell_start_int64", "packed_c_order", "packed_float32", "turbulence_c_order", "turbulence_float32"],
+     "cell_start_int64", "packed_c_order", "packed_float32", "turbulence_c_order", "turbulence_float32",
+     "ghost_float32"],
 )
 def test_wrong_arrays_are_copied_or_refused(capfd, scene, bad):
     """A C-ordered or wrong-dtype array either raises (intent(inout): a copy would lose the
     results) or is reported as copied (intent(in)) - never silently accepted."""
     store, phys, grid, cell_start = scene
-    name = next(n for n in ("cell_start", "state", "rates", "aux", "kind", "face", "m", "packed", "turbulence")
+    name = next(n for n in ("cell_start", "state", "rates", "aux", "kind", "face", "m", "packed", "turbulence", "ghost")
                 if bad.startswith(n + "_"))
     how = bad[len(name) + 1 :]
     arr = cell_start if name == "cell_start" else getattr(store, name)
@@ -279,7 +280,8 @@ def test_unknown_scheme_refused(scene):
     count, geometry = phys.plate_args()
     s = store
     dt, status, bad = _core.time_step(
-        len(core.SCHEMES) + 1, s.n, s.state, s.m, s.kind, s.face, s.surface, s.aux.T, s.rates, s.y0, s.acc, rec.record, rec.flags,
+        len(core.SCHEMES) + 1, s.n, s.state, s.m, s.kind, s.face, s.surface, s.ghost, s.aux.T, s.rates, s.y0, s.acc, rec.record,
+        rec.flags,
         count, geometry, *grid.args(), s.cell_of, cell_start, s.order, s.packed, s.turbulence, *core.NO_WALL_INDEX.args(),
             0.4, 1.0)
     assert status == -1 and dt == 0.0
