@@ -1,11 +1,15 @@
-"""What the paired per-step benchmarks share (``turbulence_cost.py``, ``shifting_cost.py``):
-the variants stepped in turn, round after round, so that the machine's drift falls on all
-alike, and the machine and build their figures are named with."""
+"""What the paired per-step benchmarks share (``turbulence_cost.py``, ``shifting_cost.py``,
+``wall_pressure_cost.py``): the variants stepped in turn, round after round, so that the
+machine's drift falls on all alike, and the machine and build their figures are named with."""
 
 from __future__ import annotations
 
+import statistics
 import time
 from pathlib import Path
+
+import weirsph
+import weirsph.core
 
 from weirsph.build_target import cpu_model
 
@@ -42,3 +46,30 @@ def paired_step_times(sims: dict, steps: int, rounds: int) -> dict[str, list[flo
                 sim.step(1.0)
             times[name].append((time.perf_counter() - t0) / steps)
     return times
+
+
+def effect_variants_table(scene: str, resolution: float, variants: dict, steps: int, rounds: int, warmup: int,
+                          label: str) -> str:
+    """A Markdown table of the median step of each variant of ``scene`` (name -> its
+    ``[effects]`` overrides; the first is the baseline) and its ratio to the first, stepped in
+    turn (:func:`paired_step_times`) after ``warmup`` steps each, with a header line naming the
+    problem, the threads and the machine.  Each variant is a fresh Simulation (which has put its
+    effects' initial particles, an inflow buffer's, in place)."""
+    sims = {}
+    for name, over in variants.items():
+        sc = weirsph.load_scene(scene, resolution=resolution, t_end=100.0, output_interval=100.0, effects=over)
+        sim = weirsph.Simulation(weirsph.compile_scene(sc))
+        for _ in range(warmup):
+            sim.step(1.0)
+        sims[name] = sim
+    times = paired_step_times(sims, steps, rounds)
+    first = next(iter(variants))
+    base = statistics.median(times[first])
+    s = sims[first].store
+    lines = [f"{scene} at resolution {resolution:g}: {s.n} particles ({s.n - s.count(0)} not water), {rounds} rounds "
+             f"of {steps} steps each, {weirsph.core.threads(0)} thread(s), {machine()}",
+             f"| {label} | median step [ms] | against {first} |", "|---|---|---|"]
+    for name in variants:
+        med = statistics.median(times[name])
+        lines.append(f"| {name} | {1e3 * med:.3f} | {med / base:.3f} |")
+    return "\n".join(lines)

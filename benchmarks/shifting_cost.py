@@ -12,11 +12,8 @@ flow), so the step counts and particle counts are the same but not the particles
 from __future__ import annotations
 
 import argparse
-import statistics
 
-import weirsph
-import weirsph.core
-from paired import machine, paired_step_times
+from paired import effect_variants_table
 
 
 def main() -> None:
@@ -32,25 +29,7 @@ def main() -> None:
         "shifting": {"particle_shifting": True},
         "shifting + tensile control": {"particle_shifting": True, "tensile_instability_control": True},
     }
-    sims = {}
-    for name, over in variants.items():
-        scene = weirsph.load_scene(a.scene, resolution=a.resolution, t_end=100.0, output_interval=100.0, **over)
-        sim = weirsph.Simulation(weirsph.compile_scene(scene))
-        for e in sim.effects:
-            e.start(sim)
-        for _ in range(a.warmup):
-            sim.step(1.0)
-        sims[name] = sim
-    times = paired_step_times(sims, a.steps, a.rounds)
-    base = statistics.median(times["plain"])
-    n = sims["plain"].store.n
-    print(f"{a.scene} at resolution {a.resolution:g}: {n} particles, {a.rounds} rounds of {a.steps} steps each, "
-          f"{weirsph.core.threads(0)} thread(s), {machine()}")
-    print("| variant | median step [ms] | against plain |")
-    print("|---|---|---|")
-    for name in variants:
-        med = statistics.median(times[name])
-        print(f"| {name} | {1e3 * med:.3f} | {med / base:.3f} |")
+    print(effect_variants_table(a.scene, a.resolution, variants, a.steps, a.rounds, a.warmup, "variant"))
 
 
 if __name__ == "__main__":

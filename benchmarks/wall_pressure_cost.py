@@ -13,11 +13,8 @@ the same but not the particles' paths.
 from __future__ import annotations
 
 import argparse
-import statistics
 
-import weirsph
-import weirsph.core
-from paired import machine, paired_step_times
+from paired import effect_variants_table
 
 
 def main() -> None:
@@ -29,26 +26,7 @@ def main() -> None:
     ap.add_argument("--warmup", type=int, default=10, help="steps of each variant before timing")
     a = ap.parse_args()
     variants = {"default": {}, "mdbc": {"mdbc": True}, "wall_curvature": {"wall_curvature": True}}
-    sims = {}
-    for name, over in variants.items():
-        scene = weirsph.load_scene(a.scene, resolution=a.resolution, t_end=100.0, output_interval=100.0,
-                                   effects=over)
-        sim = weirsph.Simulation(weirsph.compile_scene(scene))
-        for e in sim.effects:
-            e.start(sim)
-        for _ in range(a.warmup):
-            sim.step(1.0)
-        sims[name] = sim
-    times = paired_step_times(sims, a.steps, a.rounds)
-    base = statistics.median(times["default"])
-    s = sims["default"].store
-    print(f"{a.scene} at resolution {a.resolution:g}: {s.n} particles ({s.n - s.count(0)} not water), "
-          f"{a.rounds} rounds of {a.steps} steps each, {weirsph.core.threads(0)} thread(s), {machine()}")
-    print("| wall pressure | median step [ms] | against the default |")
-    print("|---|---|---|")
-    for name in variants:
-        med = statistics.median(times[name])
-        print(f"| {name} | {1e3 * med:.3f} | {med / base:.3f} |")
+    print(effect_variants_table(a.scene, a.resolution, variants, a.steps, a.rounds, a.warmup, "wall pressure"))
 
 
 if __name__ == "__main__":

@@ -61,7 +61,7 @@ module weirsph_boundary_pressure
                                     fluid_sources, start_walk_from
   implicit none
   private
-  public :: boundary_pressure, mdbc_det_min
+  public :: boundary_pressure
 
   !> the least det A (dimensionless: about 1 for a full support, 0.22 for the first layer's
   !> ghost beside a flat face, about 0.05 in a corner or under a free surface) of a ghost whose

@@ -88,14 +88,7 @@ contains
     integer(ik), value :: i
     real(dp), value :: xi, zi
     type(walk_cursor), intent(out) :: walk
-    walk%i = i
-    walk%xi = xi
-    walk%zi = zi
-    walk%near = search%plates%n_plates > 0
-    if (walk%near) walk%near = plate_near(search%plates, xi, zi)
-    call candidate_ranges(search%cell_of(i), search%grid, search%cell_start, walk%kfirst, walk%klast)
-    walk%r = 1
-    walk%k = walk%kfirst(1)
+    call begin_walk(search, i, xi, zi, search%cell_of(i), -1_ik, walk)
   end subroutine start_walk
 
   !> Begin a walk for particle i around another point (xp, zp), from the cell that holds it, its
@@ -108,12 +101,21 @@ contains
     type(walk_cursor), intent(out) :: walk
     logical, intent(out) :: inside
     real(dp) :: sx, sz
-    integer(ik) :: cell
     sx = (xp - search%grid%xmin)/search%grid%size
     sz = (zp - search%grid%zmin)/search%grid%size
     inside = sx >= 0.0_dp .and. sx < real(search%grid%ncx, dp) .and. sz >= 0.0_dp .and. sz < real(search%grid%ncz, dp)
     if (.not. inside) return
-    cell = int(sz, ik)*search%grid%ncx + int(sx, ik) + 1
+    call begin_walk(search, i, xp, zp, int(sz, ik)*search%grid%ncx + int(sx, ik) + 1, facep, walk)
+  end subroutine start_walk_from
+
+  !> What both starts share: the walk of particle i about (xp, zp) over the candidates of cell
+  !> `cell`, its sources seeing the point with face code facep (-1: face(i)), and whether it
+  !> lies within reach of a thin plate (only then are its pairs tested for visibility).
+  pure subroutine begin_walk(search, i, xp, zp, cell, facep, walk)
+    type(neighbour_search), intent(in) :: search
+    integer(ik), intent(in) :: i, cell, facep
+    real(dp), intent(in) :: xp, zp
+    type(walk_cursor), intent(out) :: walk
     walk%i = i
     walk%facei = facep
     walk%xi = xp
@@ -123,7 +125,7 @@ contains
     call candidate_ranges(cell, search%grid, search%cell_start, walk%kfirst, walk%klast)
     walk%r = 1
     walk%k = walk%kfirst(1)
-  end subroutine start_walk_from
+  end subroutine begin_walk
 
   !> The next visible neighbours of the walk (at most list_len; fewer, down to none, once
   !> the walk is over): the candidates j that are partners of i, closer than sqrt(r2max) and, near a
