@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import math
 import re
 import shutil
@@ -42,8 +43,11 @@ def _csv(path):
 # ---------------------------------------------------------------------------- the tiny study
 def test_tiny_study_writes_one_row_per_run_with_its_settings_and_error(tiny):
     assert sorted(p.name for p in tiny.files) == ["study.csv", "study.md", "study.png"]
-    rows = _csv(tiny.out / "study.csv")
-    assert len(rows) == 8  # one metric for the tank
+    every = _csv(tiny.out / "study.csv")
+    assert len(every) == 16  # two metrics for the tank: the E_pot drift and the largest speed
+    rows = [r for r in every if r["metric"] == "epot_drift"]
+    speeds = [r for r in every if r["metric"] == "largest_speed"]
+    assert [r["run"] for r in speeds] == [r["run"] for r in rows]
     got = [(float(r["resolution"]), r["correction"] == "true", r["integrator"]) for r in rows]
     assert got == SETTINGS
     for r, (res, corr, integ) in zip(rows, SETTINGS):
@@ -65,14 +69,24 @@ def test_tiny_study_writes_one_row_per_run_with_its_settings_and_error(tiny):
         drift = float(run.energy_drift()[-1])
         assert float(r["value"]) == drift and float(r["error"]) == abs(drift)
         assert int(r["fluid_particles"]) == {10.0: 200, 12.0: 288}[res]
+    # the largest speed: the water's in the last frame (at t*), over sqrt(g H), recomputed here
+    for r in speeds:
+        run = weirsph.Result(tiny.out / r["run"])
+        frame = run.frame(-1)
+        water = frame.kind == 0
+        want = np.sqrt(frame.u[water] ** 2 + frame.w[water] ** 2).max() / math.sqrt(9.81 * 0.5)
+        assert float(r["value"]) == pytest.approx(want, rel=1e-12) and r["unit"] == "sqrt(gH)"
+        assert float(r["largest_speed_time"]) == pytest.approx(run.frame_times[-1]) == pytest.approx(float(r["time_s"]))
+        assert 0 < float(r["value"]) < 0.2  # water at rest, stirred only by its start
     # without the correction the tank swells: a larger, positive drift at each resolution
     by = {k: float(r["value"]) for k, r in zip(SETTINGS, rows)}
     for res in (10.0, 12.0):
         for integ in ("rk4", "symplectic"):
             assert by[(res, False, integ)] > 0 and abs(by[(res, False, integ)]) > 3 * abs(by[(res, True, integ)])
-    # the Pareto flags are those of the rows' own cost and error
-    front = S.pareto_front([float(r["cpu_s"]) for r in rows], [float(r["error"]) for r in rows])
-    assert [r["pareto"] == "true" for r in rows] == list(front) and front.any()
+    # the Pareto flags are those of the rows' own cost and error, metric by metric
+    for metric_rows in (rows, speeds):
+        front = S.pareto_front([float(r["cpu_s"]) for r in metric_rows], [float(r["error"]) for r in metric_rows])
+        assert [r["pareto"] == "true" for r in metric_rows] == list(front) and front.any()
 
 
 def test_tiny_study_markdown_marks_the_front_and_states_t_star(tiny):
@@ -84,7 +98,8 @@ def test_tiny_study_markdown_marks_the_front_and_states_t_star(tiny):
     heads = [c.strip() for c in next(line for line in md.splitlines() if line.startswith("| H/dx")).strip("|").split("|")]
     drift, cpu = heads.index("E_pot drift [%]"), heads.index("CPU [s]")
     assert "process CPU [s]" in heads
-    rows = {(r["resolution"], r["correction"], r["integrator"]): r for r in tiny.rows}
+    assert "largest speed [sqrt(gH)]" in heads and "effects" not in heads  # no effects axis asked for
+    rows = {(r["resolution"], r["correction"], r["integrator"]): r for r in tiny.rows if r["metric"] == "epot_drift"}
     cpus = []
     for line in table:
         cells = [c.strip() for c in line.strip("|").split("|")]
@@ -96,18 +111,18 @@ def test_tiny_study_markdown_marks_the_front_and_states_t_star(tiny):
     assert cpus == sorted(cpus)  # by CPU time
     # the front's reading lists exactly the front, cheapest first
     reading = next(line for line in md.splitlines() if line.startswith("Pareto front of"))
-    assert reading.count("H/dx") == sum(r["pareto"] for r in tiny.rows)
+    assert reading.count("H/dx") == sum(r["pareto"] for r in tiny.rows if r["metric"] == "epot_drift")
 
 
 def test_tiny_study_figure(tiny):
-    """study.png is a PNG of the figure's size (one panel: 4.6 x 4.0 in at 90 dpi) that
+    """study.png is a PNG of the figure's size (two panels, the drift and the speed: 9.2 x 4.0 in at 90 dpi) that
     decodes to that many pixels, with the filled markers of the runs with the correction on
     (rk4 tab:blue, symplectic tab:orange) drawn in their colours."""
     png = tiny.out / "study.png"
     data = png.read_bytes()
     assert data[:8] == PNG_MAGIC and data[12:16] == b"IHDR"
     width, height = struct.unpack(">II", data[16:24])
-    assert abs(width - 4.6 * 90) <= 1 and abs(height - 4.0 * 90) <= 1, (width, height)
+    assert abs(width - 9.2 * 90) <= 1 and abs(height - 4.0 * 90) <= 1, (width, height)
     from matplotlib import colors, image
 
     pixels = image.imread(png)
@@ -150,6 +165,8 @@ def test_pareto_front_against_brute_force():
 
 
 def _run_row(case, res, corr, integ, wall, **metrics):
+    if case == "tank":
+        metrics.setdefault("largest_speed", 0.01)
     return {"run": f"{case}/{S.run_dir_name(res, corr, integ)}", "case": case, "resolution": res,
             "correction": corr, "integrator": integ, "status": "complete", "wall_s": wall, "particles": 100,
             "steps": 10, "sweeps": 40, "time_s": 1.0, "error": "", **metrics}
@@ -165,7 +182,7 @@ def test_study_rows_fronts_are_per_case_and_metric_and_skip_failed_runs():
         _run_row("drain", 20, False, "rk4", 90.0, t_head_error=math.nan, head_rms_m=0.02),  # head never fell
     ]
     rows = S.study_rows(runs, t_star=13.0)
-    flags = {(r["run"], r["metric"]): r["pareto"] for r in rows}
+    flags = {(r["run"], r["metric"]): r["pareto"] for r in rows if r["metric"] != "largest_speed"}
     assert flags == {
         ("tank/res20_correction-on_rk4", "epot_drift"): True,
         ("tank/res20_correction-off_rk4", "epot_drift"): False,
@@ -177,7 +194,7 @@ def test_study_rows_fronts_are_per_case_and_metric_and_skip_failed_runs():
         ("drain/res20_correction-on_rk4", "head_rms_m"): True,
         ("drain/res20_correction-off_rk4", "head_rms_m"): True,  # cheaper, though worse
     }
-    tank = [r for r in rows if r["case"] == "tank"]
+    tank = [r for r in rows if r["case"] == "tank" and r["metric"] == "epot_drift"]
     assert [r["value"] for r in tank][:3] == [-1e-4, 2e-3, 5e-5] and tank[0]["error"] == 1e-4
     assert all(r["t_star"] == 13.0 for r in tank)
     assert all(math.isnan(r["t_star"]) for r in rows if r["case"] == "drain")
@@ -213,6 +230,71 @@ def test_restarted_study_skips_finished_runs(tiny, tmp_path):
                       resolutions={"tank": [10]}, integrators=["symplectic"], corrections=[True], t_star=0.4)
     assert [r["resumed"] for r in res.runs] == [False]
     assert res.rows[0]["t_star"] == 0.4 and abs(res.rows[0]["t_star_reached"] - 0.4) < 1e-9
+
+
+# ---------------------------------------------------------------------------- the effects axis
+def test_effects_variants_name_their_scene_keys():
+    assert S.effect_keys("default") == {}
+    assert S.effect_keys("shifting") == {"effects.particle_shifting": True}
+    assert S.effect_keys(" tensile + shifting ") == {"effects.tensile_instability_control": True,
+                                                     "effects.particle_shifting": True}
+    assert S.effect_keys("sps+no_repulsion") == {"effects.turbulence": "sps", "effects.wall_repulsion": False}
+    # one name for one variant, whatever order it was written in
+    assert S.effects_name("tensile+shifting") == S.effects_name("shifting + tensile") == "shifting+tensile"
+    assert S.effects_name(" default ") == "default"
+    assert S.run_dir_name(20, True, "rk4") == S.run_dir_name(20, True, "rk4", "default") == "res20_correction-on_rk4"
+    assert S.run_dir_name(20.5, False, "symplectic", "tensile+shifting") == \
+        "res20p5_correction-off_symplectic_effects-shifting+tensile"
+    # every name sets keys the scene schema has, and a value it takes
+    from weirsph.scene import validate
+    from weirsph.runs import scene_table
+    base, source, origin = scene_table("hydrostatic_tank")
+    for name in S.EFFECT_CHOICES:
+        data = {**base, "effects": dict(base.get("effects", {}))}
+        for k, v in S.effect_keys(name).items():
+            data["effects"][k.split(".", 1)[1]] = v
+        validate(data, source=source, origin=origin)
+    for bad, fragment in [("bubbles", "unknown effect 'bubbles'"), ("shifting+shifting", "given twice"),
+                          ("sps+sps", "given twice"),
+                          ("", "give 'default'"), ("default+shifting", "unknown effect 'default'")]:
+        with pytest.raises(weirsph.SceneError, match=re.escape(fragment)):
+            S.effect_keys(bad)
+
+
+def test_study_with_an_effects_axis_runs_each_variant_and_tables_it(tmp_path):
+    """Shifting off and on as an axis: each variant in its own run directory with its keys set,
+    the CSV's and the table's effects column, the figure's markers, and the study's settings."""
+    with matplotlib.rc_context({"savefig.bbox": "standard"}):
+        res = S.run_study(tmp_path, cases=["tank"], resolutions={"tank": [10]}, corrections=[True],
+                          integrators=["rk4"], t_star=0.5, effects=["default", "shifting", "tensile+shifting"],
+                          serial=True, progress=False, stream=io.StringIO())
+    assert not res.failed
+    names = ["tank/res10_correction-on_rk4", "tank/res10_correction-on_rk4_effects-shifting",
+             "tank/res10_correction-on_rk4_effects-shifting+tensile"]
+    assert [r["run"] for r in res.runs] == names
+    drifts = []
+    for name, shifting, tensile in zip(names, (False, True, True), (False, False, True)):
+        effects = weirsph.Result(tmp_path / name).scene["effects"]
+        assert effects["particle_shifting"] is shifting and effects["tensile_instability_control"] is tensile
+        drifts.append(next(r["value"] for r in res.rows if r["run"] == name and r["metric"] == "epot_drift"))
+    assert drifts[0] != drifts[1]  # the shift moved the particles: another state, another drift
+    rows = _csv(tmp_path / "study.csv")
+    assert [r["effects"] for r in rows if r["metric"] == "epot_drift"] == ["default", "shifting", "shifting+tensile"]
+    md = res.markdown
+    heads = [c.strip() for c in next(line for line in md.splitlines() if line.startswith("| H/dx")).strip("|").split("|")]
+    assert heads[:4] == ["H/dx", "correction", "integrator", "effects"]
+    cells = [[c.strip() for c in line.strip("|").split("|")] for line in md.splitlines()
+             if line.startswith("| 10 ")]
+    assert sorted(c[3] for c in cells) == ["default", "shifting", "shifting+tensile"]
+    settings = json.loads((tmp_path / "study.json").read_text(encoding="utf-8"))["accuracy_cost"]
+    assert settings["effects"] == {"default": {}, "shifting": {"effects.particle_shifting": True},
+                                   "shifting+tensile": {"effects.particle_shifting": True,
+                                                        "effects.tensile_instability_control": True}}
+    assert (tmp_path / "study.png").read_bytes()[:8] == PNG_MAGIC
+    # the default variant is the run without the axis: a study without it finds it finished
+    again = S.run_study(tmp_path, cases=["tank"], resolutions={"tank": [10]}, corrections=[True],
+                        integrators=["rk4"], t_star=0.5, serial=True, progress=False, stream=io.StringIO())
+    assert [r["resumed"] for r in again.runs] == [True]
 
 
 # ---------------------------------------------------------------------------- the measurements
@@ -283,8 +365,17 @@ def test_command_line_study(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert "t* = 0.3" in proc.stdout and str(out / "study.png") in proc.stdout
     rows = _csv(out / "study.csv")
-    assert [(r["resolution"], r["correction"], r["integrator"]) for r in rows] == \
-        [("10.0", "true", "symplectic"), ("10.0", "true", "rk4")]
+    assert [(r["resolution"], r["correction"], r["integrator"], r["effects"]) for r in rows
+            if r["metric"] == "epot_drift"] == [("10.0", "true", "symplectic", "default"), ("10.0", "true", "rk4", "default")]
+    # the effects axis from the command line
+    out = tmp_path / "cli_effects"
+    proc = run_cli("study", "accuracy-cost", "--cases", "tank", "--resolutions", "10", "--t-star", "0.3",
+                   "--corrections", "on", "--integrators", "rk4", "--effects", "default", "shifting", "--serial",
+                   "--no-progress", "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    rows = _csv(out / "study.csv")
+    assert [r["effects"] for r in rows if r["metric"] == "largest_speed"] == ["default", "shifting"]
+    assert (out / "tank" / "res10_correction-on_rk4_effects-shifting" / "run.h5").is_file()
 
 
 @pytest.mark.parametrize("argv, fragment", [
@@ -297,6 +388,10 @@ def test_command_line_study(tmp_path):
     (["--cases", "drain", "--t-star", "5"], "only the tank case has a t*"),
     (["--integrators", "euler"], "unknown integrator 'euler'"),
     (["--corrections", "maybe"], "invalid choice: 'maybe'"),
+    (["--effects", "bubbles"], "unknown effect 'bubbles'"),
+    (["--effects", "default", "sps+turbulence"], "unknown effect 'turbulence'"),
+    (["--scene", "hydrostatic_tank", "--resolutions", "10", "12", "14", "--effects", "shifting"],
+     "--effects goes with the built-in cases"),
     (["--serial", "--workers", "2"], "not allowed with argument"),
     (["--cases", "tank", "--resolutions", "2"], "thickness 0.2 m is smaller than the particle spacing"),
 ])

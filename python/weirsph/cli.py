@@ -285,6 +285,11 @@ def build_parser() -> argparse.ArgumentParser:
                     help="hydrostatic correction values (default: on off)")
     ac.add_argument("--integrators", metavar="NAME", nargs="+", default=None,
                     help="time integrators (default: rk4 symplectic)")
+    ac.add_argument("--effects", metavar="VARIANT", nargs="+", default=None,
+                    help="effects variants, an axis of the study like the correction: 'default' (the scenes' own "
+                         "effects) and/or effect names joined by '+', from shifting, tensile, mdbc, wall_curvature, "
+                         "wall_suction, sps, no_repulsion (e.g. --effects default shifting "
+                         "shifting+tensile; default: default)")
     where = ac.add_mutually_exclusive_group()
     where.add_argument("--scheduler", metavar="ADDRESS", default=None,
                        help="submit to a running Dask scheduler (e.g. tcp://host:8786); its workers need weirsph "
@@ -676,6 +681,9 @@ def _cmd_study(args) -> int:
     if args.study == "ogee":
         return _cmd_ogee(args)
     if args.scene is not None:
+        if args.effects:
+            raise SceneError("--effects goes with the built-in cases; with --scene switch effects by --set "
+                             "(e.g. --set effects.particle_shifting=true)")
         return _cmd_scene_ladder(args)
     if args.assignments or args.measure != "cd":
         raise SceneError("--set and --measure go with --scene (the user's scene); the built-in cases take neither")
@@ -692,7 +700,8 @@ def _cmd_study(args) -> int:
             raise SceneError(f"--integrators: unknown integrator {i!r}; integrators: {', '.join(INTEGRATORS)}")
     result = run_study(args.out, cases=cases, resolutions=_study_resolutions(args.resolutions, cases),
                        corrections=[{"on": True, "off": False}[v] for v in dict.fromkeys(args.corrections)],
-                       integrators=integrators, t_star=args.t_star or DEFAULT_T_STAR, scheduler=args.scheduler,
+                       integrators=integrators, t_star=args.t_star or DEFAULT_T_STAR,
+                       effects=args.effects or ["default"], scheduler=args.scheduler,
                        workers=args.workers, serial=args.serial, progress=args.progress)
     return _report_study(result)
 

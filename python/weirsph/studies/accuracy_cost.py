@@ -1,8 +1,9 @@
-"""Accuracy against cost: each benchmark case over resolutions, correction and integrator.
+"""Accuracy against cost: each benchmark case over resolutions, correction, integrator and effects.
 
 ``weirsph study accuracy-cost --out DIR`` (:func:`run_study`) runs the benchmark cases of
 METHOD §7 (the still tank, the draining tank, the sharp-crested weir) over their resolutions,
-the hydrostatic correction on and off and both integrators, each run single-threaded into
+the hydrostatic correction on and off, both integrators and, if asked, optional effects
+(``--effects default shifting``), each run single-threaded into
 ``DIR/<case>/<run>/``, measures each run's error and cost, and writes ``DIR/study.csv``,
 ``DIR/study.md``, ``DIR/study.png`` and ``DIR/study.json`` (the settings); the command prints
 the Markdown and the files.  (With ``--scene`` the same command runs the user's own scene
@@ -17,6 +18,12 @@ The study runs every combination of
 * the hydrostatic correction Pi_ij of METHOD §3 on and off;
 * the time integrator, ``rk4`` (four force sweeps a step) or ``symplectic`` (two), each at
   its default Courant number (:data:`weirsph.scene.INTEGRATORS`);
+* the optional effects switched on (:data:`EFFECT_CHOICES`): ``default`` (the scene's own
+  effects) and any of ``shifting``, ``tensile``, ``mdbc``, ``wall_curvature``,
+  ``wall_suction``, ``sps`` (the closure with no length to choose: the mixing length
+  needs one, which the cases do not have) and ``no_repulsion``, alone or joined by
+  ``+`` (``shifting+tensile``), so that a term's accuracy is read against its cost beside
+  the resolution's;
 
 and measures each run's error and cost.  The errors (:data:`CASES`, ``Case.metrics``):
 
@@ -44,14 +51,14 @@ writes ``OUT/<case>/<run>/run.h5``; a run already complete for the same scene is
 again, so a stopped study restarts where it stopped.  The study writes
 
 ``OUT/study.csv``
-    one row per run and error metric: the case, H/dx, correction, integrator, status,
+    one row per run and error metric: the case, H/dx, correction, integrator, effects, status,
     particles, steps, force sweeps, CPU and wall seconds, the metric's name, signed value,
     error (its magnitude), unit and whether the run is on the Pareto front of that metric;
 ``OUT/study.md``
     a table per case, Pareto-optimal rows marked, and each front read both ways;
 ``OUT/study.png``
     per case and metric: error against CPU time, log-log, one marker per correction and
-    integrator, the front as a step line, points labelled H/dx.
+    integrator (and effects variant), the front as a step line, points labelled H/dx.
 
 A point is on the Pareto front (:func:`pareto_front`) when no other run is at least as cheap
 and at least as accurate and strictly better in one of the two.  For an error goal the
@@ -76,7 +83,7 @@ from ..hydraulics import G, draining_tank_head, draining_tank_time, nappe_rms, s
 from ..runs import Task, columns, execute, markdown_lines, scene_table, write_csv
 from ..scene import INTEGRATORS, SceneError, set_key, validate
 
-__all__ = ["CASES", "Case", "Metric", "DEFAULT_T_STAR", "study_tasks", "run_study", "StudyResult", "pareto_front",
+__all__ = ["CASES", "Case", "Metric", "DEFAULT_T_STAR", "EFFECT_CHOICES", "effect_keys", "effects_name", "study_tasks", "run_study", "StudyResult", "pareto_front",
            "study_rows", "write_study_csv", "study_markdown", "plot_study", "measure_tank", "measure_drain",
            "measure_weir", "drain_figures", "weir_figures"]
 
@@ -90,6 +97,19 @@ DRAIN_HEAD_FRACTION = 0.2
 WEIR_WINDOW = 1.0
 #: correction axis values and their names in file names and tables
 CORRECTION_NAMES = {True: "on", False: "off"}
+#: the effects axis: each name the study takes and the scene keys it sets (a variant is
+#: ``default``, setting none, or names joined by '+', which set all of theirs)
+EFFECT_CHOICES = {
+    "shifting": {"effects.particle_shifting": True},
+    "tensile": {"effects.tensile_instability_control": True},
+    "mdbc": {"effects.mdbc": True},
+    "wall_curvature": {"effects.wall_curvature": True},
+    "wall_suction": {"effects.wall_suction": True},
+    "sps": {"effects.turbulence": "sps"},
+    "no_repulsion": {"effects.wall_repulsion": False},
+}
+#: the effects variant that sets nothing: the scene's own effects
+DEFAULT_EFFECTS = "default"
 
 
 @dataclass(frozen=True)
@@ -196,7 +216,9 @@ CASES: dict[str, Case] = {
     "tank": Case(
         "tank", "hydrostatic_tank", "Hydrostatic tank (METHOD §7.1)", (20, 30, 40, 60),
         (Metric("epot_drift", "E_pot drift", "fraction", 100.0, "%", "{:.3g}",
-                "[E_pot(t*) - E_pot(0)]/E_pot(0) at the end of the run"),),
+                "[E_pot(t*) - E_pot(0)]/E_pot(0) at the end of the run"),
+         Metric("largest_speed", "largest speed", "sqrt(gH)", 1.0, "sqrt(gH)", "{:.3g}",
+                "the largest speed of the water at the end of the run, in units of sqrt(g H)", False)),
         "tank"),
     "drain": Case(
         "drain", "draining_tank", "Draining tank against the Gamma solution (METHOD §7.2)", (20, 30, 40),
@@ -344,13 +366,20 @@ def measure_tank(result) -> dict:
     Returns
     -------
     dict
-        ``epot_drift`` (:meth:`weirsph.Result.energy_drift` at the last sample) and
-        ``max_abs_epot_drift`` [-], with the run's settings and counts: ``sweeps``,
-        ``process_cpu_s`` [s], ``fluid_particles``, ``t_star_reached``,
+        ``epot_drift`` (:meth:`weirsph.Result.energy_drift` at the last sample),
+        ``max_abs_epot_drift`` [-], ``largest_speed`` (the water's largest speed in the last
+        frame over sqrt(g H), H the scene's depth; still water has none) and
+        ``largest_speed_time`` [s], that frame's time, with the run's settings and counts:
+        ``sweeps``, ``process_cpu_s`` [s], ``fluid_particles``, ``t_star_reached``,
         ``integrator_run`` and ``courant``.
     """
     e = result.energy_drift()
-    return {**_run_numbers(result), "epot_drift": float(e[-1]), "max_abs_epot_drift": float(np.nanmax(np.abs(e)))}
+    frame = result.frame(-1)
+    water = frame.kind == 0
+    g = math.hypot(*result.scene["gravity"])
+    speed = float(np.sqrt(frame.u[water] ** 2 + frame.w[water] ** 2).max()) if water.any() else math.nan
+    return {**_run_numbers(result), "epot_drift": float(e[-1]), "max_abs_epot_drift": float(np.nanmax(np.abs(e))),
+            "largest_speed": speed / math.sqrt(g * result.reference_depth), "largest_speed_time": float(frame.time)}
 
 
 def measure_drain(result) -> dict:
@@ -412,12 +441,82 @@ def tank_t_end(t_star: float, depth: float = 0.5, g: float = G) -> float:
     return float(t_star) / math.sqrt(g / depth)
 
 
+def effect_keys(variant: str) -> dict:
+    """Give the scene keys an effects variant sets.
+
+    Parameters
+    ----------
+    variant : str
+        ``default`` or names of :data:`EFFECT_CHOICES` joined by '+' (``shifting+tensile``).
+
+    Returns
+    -------
+    dict
+        Dotted scene key -> value; empty for ``default``.
+
+    Raises
+    ------
+    SceneError
+        If a name is not one of :data:`EFFECT_CHOICES`, is given twice, or two names set the
+        same key (``sps+mixing_length``).
+    """
+    if not isinstance(variant, str) or not variant.strip():
+        raise SceneError(f"study: effects {variant!r}: give 'default' or names joined by '+' "
+                         f"({', '.join(EFFECT_CHOICES)})")
+    if variant.strip() == DEFAULT_EFFECTS:
+        return {}
+    keys: dict = {}
+    seen = []
+    for name in (n.strip() for n in variant.split("+")):
+        if name not in EFFECT_CHOICES:
+            raise SceneError(f"study: unknown effect {name!r} in effects {variant!r}; effects: "
+                             f"{DEFAULT_EFFECTS}, {', '.join(EFFECT_CHOICES)} (joined by '+')")
+        if name in seen:
+            raise SceneError(f"study: effect {name!r} given twice in effects {variant!r}")
+        for k, v in EFFECT_CHOICES[name].items():
+            if k in keys:
+                other = next(n for n in seen if k in EFFECT_CHOICES[n])
+                raise SceneError(f"study: effects {variant!r}: {other!r} and {name!r} both set {k}")
+            keys[k] = v
+        seen.append(name)
+    return keys
+
+
+def effects_name(variant: str) -> str:
+    """Give an effects variant's canonical name: its names in :data:`EFFECT_CHOICES`' order.
+
+    Parameters
+    ----------
+    variant : str
+        ``default`` or names joined by '+', in any order and with spaces.
+
+    Returns
+    -------
+    str
+        ``default`` or the names joined by '+' in the table's order (``tensile+shifting``
+        gives ``shifting+tensile``).
+
+    Raises
+    ------
+    SceneError
+        As :func:`effect_keys`.
+    """
+    effect_keys(variant)
+    if variant.strip() == DEFAULT_EFFECTS:
+        return DEFAULT_EFFECTS
+    names = {n.strip() for n in variant.split("+")}
+    return "+".join(n for n in EFFECT_CHOICES if n in names)
+
+
 def _resolution_name(r: float) -> str:
     return f"{r:g}".replace(".", "p")
 
 
-def run_dir_name(resolution: float, correction: bool, integrator: str) -> str:
+def run_dir_name(resolution: float, correction: bool, integrator: str, effects: str = DEFAULT_EFFECTS) -> str:
     """Name the directory of one run inside its case's directory: ``res20_correction-on_rk4``.
+
+    A run with effects other than the default has them at the end:
+    ``res20_correction-on_rk4_effects-shifting+tensile``.
 
     Parameters
     ----------
@@ -427,16 +526,21 @@ def run_dir_name(resolution: float, correction: bool, integrator: str) -> str:
         The hydrostatic correction on or off.
     integrator : str
         The integrator.
+    effects : str, default 'default'
+        The effects variant (:func:`effects_name`).
 
     Returns
     -------
     str
         The name.
     """
-    return f"res{_resolution_name(resolution)}_correction-{CORRECTION_NAMES[correction]}_{integrator}"
+    name = f"res{_resolution_name(resolution)}_correction-{CORRECTION_NAMES[correction]}_{integrator}"
+    effects = effects_name(effects)
+    return name if effects == DEFAULT_EFFECTS else f"{name}_effects-{effects}"
 
 
-def _check_choices(cases, resolutions, corrections, integrators, t_star) -> tuple[list, dict, list, list]:
+def _check_choices(cases, resolutions, corrections, integrators, t_star,
+                   effects=(DEFAULT_EFFECTS,)) -> tuple[list, dict, list, list, list]:
     """Normalise and check the study's axes; SceneError names the bad argument."""
     cases = list(dict.fromkeys(cases))
     if not cases:
@@ -468,11 +572,18 @@ def _check_choices(cases, resolutions, corrections, integrators, t_star) -> tupl
             raise SceneError(f"study: integrator {i!r}: must be one of {', '.join(INTEGRATORS)}")
     if not (isinstance(t_star, (int, float)) and math.isfinite(t_star) and t_star > 0):
         raise SceneError(f"study: t* = {t_star!r}: must be a number > 0")
-    return cases, res, corrections, integrators
+    if isinstance(effects, str):
+        effects = [effects]
+    effects = list(dict.fromkeys(effects_name(v) for v in effects))
+    if not effects:
+        raise SceneError(f"study: no effects variant given; give {DEFAULT_EFFECTS!r} and/or names of "
+                         f"{', '.join(EFFECT_CHOICES)}")
+    return cases, res, corrections, integrators, effects
 
 
 def study_tasks(out, cases=tuple(CASES), resolutions: dict | None = None, corrections=(True, False),
-                integrators=tuple(INTEGRATORS), t_star: float = DEFAULT_T_STAR) -> list[Task]:
+                integrators=tuple(INTEGRATORS), t_star: float = DEFAULT_T_STAR,
+                effects=(DEFAULT_EFFECTS,)) -> list[Task]:
     """Make the tasks (:class:`weirsph.runs.Task`) of every run of the study, each single-threaded.
 
     Every scene is validated here: the first that cannot run raises SceneError naming the
@@ -495,19 +606,23 @@ def study_tasks(out, cases=tuple(CASES), resolutions: dict | None = None, correc
         The integrators (``rk4``, ``symplectic``).
     t_star : float, default 13
         t* = t sqrt(g/H) [-] the tank's runs go to (:data:`DEFAULT_T_STAR`).
+    effects : sequence of str, default ('default',)
+        The effects variants (:func:`effect_keys`): ``default`` and/or names of
+        :data:`EFFECT_CHOICES` joined by '+'.
 
     Returns
     -------
     list of Task
-        Case by case, then resolution, correction and integrator.
+        Case by case, then resolution, correction, integrator and effects.
 
     Raises
     ------
     SceneError
-        If a case, resolution, correction, integrator or t* is not one the study takes
-        (naming it), or a run's scene does not validate.
+        If a case, resolution, correction, integrator, effects variant or t* is not one the
+        study takes (naming it), or a run's scene does not validate.
     """
-    cases, res, corrections, integrators = _check_choices(cases, resolutions, corrections, integrators, t_star)
+    cases, res, corrections, integrators, effects = _check_choices(cases, resolutions, corrections, integrators,
+                                                                   t_star, effects)
     tasks = []
     for c in cases:
         case = CASES[c]
@@ -521,19 +636,23 @@ def study_tasks(out, cases=tuple(CASES), resolutions: dict | None = None, correc
         for r in res[c]:
             for corr in corrections:
                 for integ in integrators:
-                    data = copy.deepcopy(base)
-                    values = {**fixed, "resolution": r, "hydrostatic_correction": corr, "integrator": integ}
-                    for k, v in values.items():
-                        set_key(data, k, v)
-                    label = {"case": c, "resolution": r, "correction": corr, "integrator": integ}
-                    try:
-                        validate(copy.deepcopy(data), source=source, origin=origin)
-                    except SceneError as e:
-                        raise SceneError(f"study run ({c}, H/dx = {r:g}, correction {CORRECTION_NAMES[corr]}, "
-                                         f"{integ}): {e}") from None
-                    name = f"{c}/{run_dir_name(r, corr, integ)}"
-                    tasks.append(Task(name, label, data, source, origin, str(Path(out) / name), 1,
-                                      measure=MEASURES[case.measure]))
+                    for eff in effects:
+                        data = copy.deepcopy(base)
+                        values = {**fixed, "resolution": r, "hydrostatic_correction": corr, "integrator": integ,
+                                  **effect_keys(eff)}
+                        for k, v in values.items():
+                            set_key(data, k, v)
+                        label = {"case": c, "resolution": r, "correction": corr, "integrator": integ,
+                                 "effects": eff}
+                        try:
+                            validate(copy.deepcopy(data), source=source, origin=origin)
+                        except SceneError as e:
+                            with_effects = "" if eff == DEFAULT_EFFECTS else f", effects {eff}"
+                            raise SceneError(f"study run ({c}, H/dx = {r:g}, correction {CORRECTION_NAMES[corr]}, "
+                                             f"{integ}{with_effects}): {e}") from None
+                        name = f"{c}/{run_dir_name(r, corr, integ, eff)}"
+                        tasks.append(Task(name, label, data, source, origin, str(Path(out) / name), 1,
+                                          measure=MEASURES[case.measure]))
     return tasks
 
 
@@ -579,7 +698,7 @@ def pareto_front(costs, errors) -> np.ndarray:
 
 # ---------------------------------------------------------------------------- rows, tables, figure
 #: columns of study.csv, in order (case-specific measurements follow)
-CSV_FIRST = ("case", "resolution", "correction", "integrator", "status", "particles", "fluid_particles", "steps",
+CSV_FIRST = ("case", "resolution", "correction", "integrator", "effects", "status", "particles", "fluid_particles", "steps",
              "sweeps", "cpu_s", "wall_s", "process_cpu_s", "threads", "time_s", "t_star", "metric", "value", "error",
              "unit", "pareto", "run", "message")
 #: run-row keys not copied into study.csv (the sweep machinery's bookkeeping)
@@ -647,8 +766,13 @@ def write_study_csv(rows: list[dict], path) -> Path:
     return write_csv(rows, path, columns(rows, CSV_FIRST))
 
 
+def _effects_of(r: dict) -> str:
+    return r.get("effects") or DEFAULT_EFFECTS
+
+
 def _setting(r: dict) -> str:
-    return f"H/dx {r['resolution']:g}, correction {CORRECTION_NAMES[bool(r['correction'])]}, {r['integrator']}"
+    text = f"H/dx {r['resolution']:g}, correction {CORRECTION_NAMES[bool(r['correction'])]}, {r['integrator']}"
+    return text if _effects_of(r) == DEFAULT_EFFECTS else f"{text}, {_effects_of(r)}"
 
 
 def _seconds(v) -> str:
@@ -731,15 +855,18 @@ def study_markdown(rows: list[dict], t_star: float | None = DEFAULT_T_STAR) -> s
         title = case.title + (f", t* = {t_star:g}" if c == "tank" else "")
         lines += [f"## {title}", "", case_note(c, crows, t_star), ""]
         with_process = any(math.isfinite(r.get("process_cpu_s", math.nan)) for r in crows)
-        heads = ["H/dx", "correction", "integrator", "particles", "steps", "force sweeps", "CPU [s]"]
+        with_effects = any(_effects_of(r) != DEFAULT_EFFECTS for r in rows)
+        heads = ["H/dx", "correction", "integrator"] + (["effects"] if with_effects else [])
+        heads += ["particles", "steps", "force sweeps", "CPU [s]"]
         heads += ["process CPU [s]"] if with_process else []
         heads += [f"{m.name} [{m.shown_unit}]" if m.shown_unit else m.name for m in case.metrics]
         heads += ["status"]
         table = []
         for run in order:
             b = run["base"]
-            cells = [f"{b['resolution']:g}", CORRECTION_NAMES[bool(b["correction"])], b["integrator"],
-                     _count(b.get("particles")), _count(b.get("steps")), _count(b.get("sweeps")), _seconds(b["cpu_s"])]
+            cells = [f"{b['resolution']:g}", CORRECTION_NAMES[bool(b["correction"])], b["integrator"]]
+            cells += [_effects_of(b)] if with_effects else []
+            cells += [_count(b.get("particles")), _count(b.get("steps")), _count(b.get("sweeps")), _seconds(b["cpu_s"])]
             cells += [_seconds(b.get("process_cpu_s", math.nan))] if with_process else []
             for m in case.metrics:
                 r = run["metrics"].get(m.key, {})
@@ -779,6 +906,9 @@ def _minor_tick(v, _pos=None) -> str:
 
 #: marker of each (correction, integrator): shape by integrator, filled with the correction on
 _SHAPES = {"rk4": "o", "symplectic": "^"}
+#: with several effects variants, the shape is the variant's (in order of appearance) and the
+#: colour tells the integrator and the correction
+_EFFECT_SHAPES = ("o", "s", "D", "v", "P", "X", "<", ">", "h", "*")
 _COLOURS = {("rk4", True): "tab:blue", ("symplectic", True): "tab:orange",
             ("rk4", False): "tab:green", ("symplectic", False): "tab:red"}
 
@@ -786,8 +916,9 @@ _COLOURS = {("rk4", True): "tab:blue", ("symplectic", True): "tab:orange",
 def plot_study(rows: list[dict], path, t_star: float | None = DEFAULT_T_STAR) -> Path | None:
     """Plot ``study.png``: per case and metric, ``|error|`` against CPU time (log-log).
 
-    One marker per correction and integrator, the Pareto front as a step line, each point
-    labelled with H/dx.  Points with an error of zero or none (a failed run) are left out.
+    One marker per correction and integrator (and effects variant, where there are several:
+    then the shape is the variant's), the Pareto front as a step line, each point labelled
+    with H/dx.  Points with an error of zero or none (a failed run) are left out.
 
     Parameters
     ----------
@@ -818,23 +949,36 @@ def plot_study(rows: list[dict], path, t_star: float | None = DEFAULT_T_STAR) ->
         return None
     ncol = min(3, len(panels))
     nrow = math.ceil(len(panels) / ncol)
-    fig = Figure(figsize=(4.6 * ncol, 3.6 * nrow + 0.4), layout="constrained")
+    variants = list(dict.fromkeys(_effects_of(r) for r in rows))
+    several = len(variants) > 1
+
+    def label_of(integ, corr, eff):
+        text = f"{integ}, correction {CORRECTION_NAMES[corr]}"
+        return f"{text}, {eff}" if several else text
+
+    # the legend: one entry a marker and the front; with several variants as many columns as panels
+    entries = len({(r["integrator"], bool(r["correction"]), _effects_of(r)) for r in rows}) + 1
+    legend_cols = ncol if several else entries
+    legend_rows = math.ceil(entries / legend_cols)
+    fig = Figure(figsize=(4.6 * ncol, 3.6 * nrow + 0.2 + 0.2 * legend_rows), layout="constrained")
     legend: dict = {}
     for k, (c, case, m, pts) in enumerate(panels):
         ax = fig.add_subplot(nrow, ncol, k + 1)
         for integ in INTEGRATORS:
             for corr in (True, False):
-                sel = [r for r in pts if r["integrator"] == integ and bool(r["correction"]) == corr]
-                if not sel:
-                    continue
-                colour = _COLOURS.get((integ, corr), "k")
-                ax.plot([r["cpu_s"] for r in sel], [r["error"] * m.scale for r in sel], linestyle="none",
-                        marker=_SHAPES.get(integ, "s"), markersize=6.5, color=colour,
-                        markerfacecolor=colour if corr else "none",
-                        label=f"{integ}, correction {CORRECTION_NAMES[corr]}")
-                for r in sel:
-                    ax.annotate(f"{r['resolution']:g}", (r["cpu_s"], r["error"] * m.scale), fontsize=7,
-                                xytext=(4, 3), textcoords="offset points")
+                for k_eff, eff in enumerate(variants):
+                    sel = [r for r in pts if r["integrator"] == integ and bool(r["correction"]) == corr
+                           and _effects_of(r) == eff]
+                    if not sel:
+                        continue
+                    colour = _COLOURS.get((integ, corr), "k")
+                    shape = _EFFECT_SHAPES[k_eff % len(_EFFECT_SHAPES)] if several else _SHAPES.get(integ, "s")
+                    ax.plot([r["cpu_s"] for r in sel], [r["error"] * m.scale for r in sel], linestyle="none",
+                            marker=shape, markersize=6.5, color=colour, markerfacecolor=colour if corr else "none",
+                            label=label_of(integ, corr, eff))
+                    for r in sel:
+                        ax.annotate(f"{r['resolution']:g}", (r["cpu_s"], r["error"] * m.scale), fontsize=7,
+                                    xytext=(4, 3), textcoords="offset points")
         front = sorted((r for r in pts if r["pareto"]), key=lambda r: r["cpu_s"])
         if front:
             xs = [r["cpu_s"] for r in front] + [max(r["cpu_s"] for r in pts) * 1.3]
@@ -855,10 +999,10 @@ def plot_study(rows: list[dict], path, t_star: float | None = DEFAULT_T_STAR) ->
         ax.grid(True, which="both", alpha=0.25)
         for h, label in zip(*ax.get_legend_handles_labels()):
             legend.setdefault(label, h)
-    order = [f"{i}, correction {CORRECTION_NAMES[c]}" for i in INTEGRATORS for c in (True, False)] + ["Pareto front"]
+    order = [label_of(i, c, e) for e in variants for i in INTEGRATORS for c in (True, False)] + ["Pareto front"]
     labels = [k for k in order if k in legend]
-    fig.legend([legend[k] for k in labels], labels, loc="outside lower center", ncol=len(labels), fontsize=8,
-               frameon=False)
+    fig.legend([legend[k] for k in labels], labels, loc="outside lower center",
+               ncol=max(1, min(len(labels), legend_cols)), fontsize=8, frameon=False)
     FigureCanvasAgg(fig)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -904,7 +1048,8 @@ class StudyResult:
 
 
 def run_study(out, cases=tuple(CASES), resolutions: dict | None = None, corrections=(True, False),
-              integrators=tuple(INTEGRATORS), t_star: float = DEFAULT_T_STAR, scheduler: str | None = None,
+              integrators=tuple(INTEGRATORS), t_star: float = DEFAULT_T_STAR, effects=(DEFAULT_EFFECTS,),
+              scheduler: str | None = None,
               workers: int | None = None, serial: bool = False, client=None, progress: bool | None = None,
               stream=None) -> StudyResult:
     """Run the accuracy-cost study into ``out`` and write its table and figure there.
@@ -929,6 +1074,10 @@ def run_study(out, cases=tuple(CASES), resolutions: dict | None = None, correcti
         The integrators (``rk4``, ``symplectic``).
     t_star : float, default 13
         t* = t sqrt(g/H) [-] the tank's runs go to and its drift is read at.
+    effects : sequence of str, default ('default',)
+        The effects variants (:func:`effect_keys`): ``default`` (the scene's own effects)
+        and/or names of :data:`EFFECT_CHOICES` joined by '+', e.g. ``("default",
+        "shifting")`` for particle shifting off and on.
     scheduler : str, optional
         Address of a running Dask scheduler to run on.
     workers : int, optional
@@ -951,8 +1100,8 @@ def run_study(out, cases=tuple(CASES), resolutions: dict | None = None, correcti
     Raises
     ------
     SceneError
-        If a case, resolution, correction, integrator or t* is not one the study takes, a
-        run's scene does not validate, or Dask is asked for and not installed.
+        If a case, resolution, correction, integrator, effects variant or t* is not one the
+        study takes, a run's scene does not validate, or Dask is asked for and not installed.
 
     Examples
     --------
@@ -961,7 +1110,7 @@ def run_study(out, cases=tuple(CASES), resolutions: dict | None = None, correcti
     ...                   serial=True)
     >>> print(study.markdown)
     """
-    tasks = study_tasks(out, cases, resolutions, corrections, integrators, t_star)
+    tasks = study_tasks(out, cases, resolutions, corrections, integrators, t_star, effects)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     cases_run = list(dict.fromkeys(t.values["case"] for t in tasks))
@@ -970,6 +1119,7 @@ def run_study(out, cases=tuple(CASES), resolutions: dict | None = None, correcti
                                                         if t.values["case"] == c}) for c in cases_run},
         "corrections": list(dict.fromkeys(t.values["correction"] for t in tasks)),
         "integrators": list(dict.fromkeys(t.values["integrator"] for t in tasks)),
+        "effects": {e: effect_keys(e) for e in dict.fromkeys(t.values["effects"] for t in tasks)},
         "t_star": t_star if "tank" in cases_run else None, "threads": 1}}, indent=2) + "\n", encoding="utf-8")
     run_rows = execute(tasks, scheduler=scheduler, workers=workers, serial=serial, client=client, progress=progress,
                        stream=stream)
