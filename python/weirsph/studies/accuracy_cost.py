@@ -993,7 +993,7 @@ def plot_study(rows: list[dict], path, t_star: float | None = DEFAULT_T_STAR) ->
             axis.set_minor_formatter(FuncFormatter(_tick if every else _minor_tick))
         ax.set_xlabel("CPU time [s] (wall, one thread)")
         ax.set_ylabel(f"|{m.name}| [{m.shown_unit}]" if m.shown_unit else f"|{m.name}|")
-        title = {"tank": f"Still tank: |E_pot drift| at t* = {t_star:g}" if t_star else "Still tank",
+        title = {"tank": f"Still tank: |{m.name}| at t* = {t_star:g}" if t_star else f"Still tank: |{m.name}|",
                  "drain": "Draining tank", "weir": "Sharp-crested weir"}[c]
         ax.set_title(title if c == "tank" else f"{title}: {m.name}", fontsize=9.5)
         ax.grid(True, which="both", alpha=0.25)
