@@ -297,6 +297,30 @@ def test_study_with_an_effects_axis_runs_each_variant_and_tables_it(tmp_path):
     assert [r["resumed"] for r in again.runs] == [True]
 
 
+def test_overrides_reach_every_run_after_the_study_s_own_keys(tmp_path):
+    """--set on the built-in cases: a key the study does not set (the density limit) and one it
+    does (the integrator's Courant number follows it), in every run and in study.json; the
+    study's own axis values stay the study's."""
+    res = S.run_study(tmp_path, cases=["tank"], resolutions={"tank": [10]}, corrections=[True],
+                      integrators=["rk4"], t_star=0.2, effects=["default", "shifting"],
+                      overrides=[("stability.max_density_deviation", 0.08), ("courant", 0.3)],
+                      serial=True, progress=False, stream=io.StringIO())
+    assert not res.failed and len(res.runs) == 2
+    for r in res.runs:
+        run = weirsph.Result(tmp_path / r["run"])
+        assert run.scene["stability"]["max_density_deviation"] == 0.08 and run.scene["courant"] == 0.3
+        assert run.scene["resolution"] == 10 and run.scene["integrator"] == "rk4"
+    settings = json.loads((tmp_path / "study.json").read_text(encoding="utf-8"))["accuracy_cost"]
+    assert settings["set"] == {"stability.max_density_deviation": 0.08, "courant": 0.3}
+    # other overrides are other scenes: the runs are run again, not read
+    again = S.run_study(tmp_path, cases=["tank"], resolutions={"tank": [10]}, corrections=[True],
+                        integrators=["rk4"], t_star=0.2, overrides=[("courant", 0.3)], serial=True, progress=False,
+                        stream=io.StringIO())
+    assert [r["resumed"] for r in again.runs] == [False]
+    with pytest.raises(weirsph.SceneError, match="no_such_key"):
+        S.study_tasks(tmp_path / "never", cases=["tank"], resolutions={"tank": [10]}, overrides=[("no_such_key", 1)])
+
+
 # ---------------------------------------------------------------------------- the measurements
 class _FakeDrain:
     """What drain_figures reads of a draining_tank run: scene, parameters and the level gauge."""
@@ -389,6 +413,9 @@ def test_command_line_study(tmp_path):
     (["--integrators", "euler"], "unknown integrator 'euler'"),
     (["--corrections", "maybe"], "invalid choice: 'maybe'"),
     (["--effects", "bubbles"], "unknown effect 'bubbles'"),
+    (["--cases", "tank", "--set", "resolution"], "expected KEY=VALUE"),
+    (["--cases", "tank", "--set", "stability.max_density_deviation=-1"], "max_density_deviation"),
+    (["--cases", "tank", "--measure", "head"], "--measure goes with --scene"),
     (["--effects", "default", "sps+turbulence"], "unknown effect 'turbulence'"),
     (["--scene", "hydrostatic_tank", "--resolutions", "10", "12", "14", "--effects", "shifting"],
      "--effects goes with the built-in cases"),
@@ -402,7 +429,7 @@ def test_bad_arguments_are_refused_before_anything_is_written(argv, fragment, tm
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("weirsph: error:"), proc.stderr
     assert fragment in lines[0], lines[0]
-    if "H/dx = 2" in lines[0] or "particle spacing" in lines[0]:
+    if "H/dx = 2," in lines[0] or "particle spacing" in lines[0]:
         assert re.search(r"study run \(tank, H/dx = 2,", lines[0])  # names the run
     assert not out.exists()
 

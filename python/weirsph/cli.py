@@ -43,12 +43,13 @@ on a Dask LocalCluster, an existing Dask cluster (``--scheduler``) or one run af
 (``--serial``), skips runs already complete in DIR, and writes DIR/summary.csv, summary.md
 and summary.png (:mod:`weirsph.runs`).  ``rating-curve`` is the built-in sweep of the
 sharp-crested weir: Cd against h0/w and the nappe apex (:mod:`weirsph.studies.rating`).
-``study accuracy-cost`` runs the benchmark cases over resolution, hydrostatic correction
-and integrator and writes the error against CPU time with its Pareto front, DIR/study.csv,
-study.md and study.png (:mod:`weirsph.studies.accuracy_cost`); with ``--scene`` it runs the
-user's own scene over the resolutions and reports the quantity measured, its observed order,
-extrapolated value and grid convergence index with the cost of halving it, DIR/ladder.csv,
-ladder.md and ladder.png (:mod:`weirsph.studies.scene_ladder`).  ``study validation`` runs
+``study accuracy-cost`` runs the benchmark cases over resolution, hydrostatic correction,
+integrator and (``--effects``) the optional effects and writes the error against CPU time
+with its Pareto front, DIR/study.csv, study.md and study.png
+(:mod:`weirsph.studies.accuracy_cost`); with ``--scene`` it runs the user's own scene over
+the resolutions and reports the quantity measured, its observed order, extrapolated value
+and grid convergence index with the cost of halving it, DIR/ladder.csv, ladder.md and
+ladder.png (:mod:`weirsph.studies.scene_ladder`).  ``study validation`` runs
 the hydraulics validation cases against their references and writes DIR/validation.csv,
 validation.md and a figure per case (:mod:`weirsph.studies.validation`).  ``study ogee`` runs
 the ogee spillway over He/Hd: Cd against USBR's and the crest pressure (:mod:`weirsph.studies.ogee`).
@@ -257,7 +258,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="error against CPU time of the benchmark cases over resolution, correction and integrator",
         description="Run each case (tank: still tank, E_pot drift at t*; drain: draining tank against Gamma; "
                     "weir: sharp-crested weir against Lodomez and q = 0.203) at each resolution H/dx, with the "
-                    "hydrostatic correction on and off and with each integrator, single-threaded, each run into "
+                    "hydrostatic correction on and off, with each integrator and with each --effects variant, single-threaded, each run into "
                     "DIR/<case>/<run>/run.h5 (runs already complete are not run again). Writes DIR/study.csv, "
                     "DIR/study.md (a table per case, Pareto-optimal rows marked) and DIR/study.png (error against "
                     "CPU time, log-log, the Pareto front as a step line). CPU time = wall time of the "
@@ -273,7 +274,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="with --scene: the quantity 'weirsph analyse' reports to measure, e.g. cd, head, "
                          "structures.gate.cd, levels.h_up, discharges.balance (default cd)")
     ac.add_argument("--set", "-s", metavar="KEY=VALUE", action="append", default=[], dest="assignments",
-                    help="with --scene: override a scene value in every run, as for 'weirsph run'; repeatable")
+                    help="override a scene value in every run, as for 'weirsph run' (the built-in cases: after the "
+                         "study's own keys, e.g. --set stability.max_density_deviation=0.08); repeatable")
     ac.add_argument("--cases", metavar="CASE", nargs="+", default=None,
                     help="cases to run: tank, drain, weir (default: all three)")
     ac.add_argument("--resolutions", "-r", metavar="R", nargs="+", default=None,
@@ -685,8 +687,16 @@ def _cmd_study(args) -> int:
             raise SceneError("--effects goes with the built-in cases; with --scene switch effects by --set "
                              "(e.g. --set effects.particle_shifting=true)")
         return _cmd_scene_ladder(args)
-    if args.assignments or args.measure != "cd":
-        raise SceneError("--set and --measure go with --scene (the user's scene); the built-in cases take neither")
+    if args.measure != "cd":
+        raise SceneError("--measure goes with --scene (the user's scene); the built-in cases have their own errors")
+    from .scene import parse_value
+
+    overrides = []
+    for a in args.assignments:
+        if "=" not in a:
+            raise SceneError(f"--set {a!r}: expected KEY=VALUE")
+        k, v = a.split("=", 1)
+        overrides.append((k.strip(), parse_value(v.strip())))
     cases = list(dict.fromkeys(args.cases or CASES))
     for c in cases:
         if c not in CASES:
@@ -701,7 +711,7 @@ def _cmd_study(args) -> int:
     result = run_study(args.out, cases=cases, resolutions=_study_resolutions(args.resolutions, cases),
                        corrections=[{"on": True, "off": False}[v] for v in dict.fromkeys(args.corrections)],
                        integrators=integrators, t_star=args.t_star or DEFAULT_T_STAR,
-                       effects=args.effects or ["default"], scheduler=args.scheduler,
+                       effects=args.effects or ["default"], overrides=overrides, scheduler=args.scheduler,
                        workers=args.workers, serial=args.serial, progress=args.progress)
     return _report_study(result)
 

@@ -583,7 +583,7 @@ def _check_choices(cases, resolutions, corrections, integrators, t_star,
 
 def study_tasks(out, cases=tuple(CASES), resolutions: dict | None = None, corrections=(True, False),
                 integrators=tuple(INTEGRATORS), t_star: float = DEFAULT_T_STAR,
-                effects=(DEFAULT_EFFECTS,)) -> list[Task]:
+                effects=(DEFAULT_EFFECTS,), overrides=()) -> list[Task]:
     """Make the tasks (:class:`weirsph.runs.Task`) of every run of the study, each single-threaded.
 
     Every scene is validated here: the first that cannot run raises SceneError naming the
@@ -609,6 +609,9 @@ def study_tasks(out, cases=tuple(CASES), resolutions: dict | None = None, correc
     effects : sequence of str, default ('default',)
         The effects variants (:func:`effect_keys`): ``default`` and/or names of
         :data:`EFFECT_CHOICES` joined by '+'.
+    overrides : sequence of (key, value), optional
+        Scene keys set in every run after the study's own (``--set``), e.g.
+        ``[("stability.max_density_deviation", 0.08)]``.
 
     Returns
     -------
@@ -640,7 +643,7 @@ def study_tasks(out, cases=tuple(CASES), resolutions: dict | None = None, correc
                         data = copy.deepcopy(base)
                         values = {**fixed, "resolution": r, "hydrostatic_correction": corr, "integrator": integ,
                                   **effect_keys(eff)}
-                        for k, v in values.items():
+                        for k, v in (*values.items(), *overrides):
                             set_key(data, k, v)
                         label = {"case": c, "resolution": r, "correction": corr, "integrator": integ,
                                  "effects": eff}
@@ -1049,7 +1052,7 @@ class StudyResult:
 
 def run_study(out, cases=tuple(CASES), resolutions: dict | None = None, corrections=(True, False),
               integrators=tuple(INTEGRATORS), t_star: float = DEFAULT_T_STAR, effects=(DEFAULT_EFFECTS,),
-              scheduler: str | None = None,
+              overrides=(), scheduler: str | None = None,
               workers: int | None = None, serial: bool = False, client=None, progress: bool | None = None,
               stream=None) -> StudyResult:
     """Run the accuracy-cost study into ``out`` and write its table and figure there.
@@ -1078,6 +1081,9 @@ def run_study(out, cases=tuple(CASES), resolutions: dict | None = None, correcti
         The effects variants (:func:`effect_keys`): ``default`` (the scene's own effects)
         and/or names of :data:`EFFECT_CHOICES` joined by '+', e.g. ``("default",
         "shifting")`` for particle shifting off and on.
+    overrides : sequence of (key, value), optional
+        Scene keys set in every run after the study's own (``--set KEY=VALUE``); a study
+        with other overrides is other scenes, so its runs are run again.
     scheduler : str, optional
         Address of a running Dask scheduler to run on.
     workers : int, optional
@@ -1110,7 +1116,8 @@ def run_study(out, cases=tuple(CASES), resolutions: dict | None = None, correcti
     ...                   serial=True)
     >>> print(study.markdown)
     """
-    tasks = study_tasks(out, cases, resolutions, corrections, integrators, t_star, effects)
+    overrides = [tuple(kv) for kv in overrides]
+    tasks = study_tasks(out, cases, resolutions, corrections, integrators, t_star, effects, overrides)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     cases_run = list(dict.fromkeys(t.values["case"] for t in tasks))
@@ -1120,7 +1127,8 @@ def run_study(out, cases=tuple(CASES), resolutions: dict | None = None, correcti
         "corrections": list(dict.fromkeys(t.values["correction"] for t in tasks)),
         "integrators": list(dict.fromkeys(t.values["integrator"] for t in tasks)),
         "effects": {e: effect_keys(e) for e in dict.fromkeys(t.values["effects"] for t in tasks)},
-        "t_star": t_star if "tank" in cases_run else None, "threads": 1}}, indent=2) + "\n", encoding="utf-8")
+        "t_star": t_star if "tank" in cases_run else None, "threads": 1,
+        "set": {k: v for k, v in overrides}}}, indent=2) + "\n", encoding="utf-8")
     run_rows = execute(tasks, scheduler=scheduler, workers=workers, serial=serial, client=client, progress=progress,
                        stream=stream)
     ts = t_star if "tank" in cases_run else None
