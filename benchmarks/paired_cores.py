@@ -36,7 +36,7 @@ def load_other(path):
 
 
 def sizes(core):
-    s = np.zeros(9, dtype=np.int32)
+    s = np.zeros(wcore.LAYOUT_ENTRIES, dtype=np.int32)
     core.core_sizes(s)
     return s
 

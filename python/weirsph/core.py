@@ -67,8 +67,13 @@ __all__ = [
 ]
 
 
+#: entries of the core's layout (core_sizes in fortran/api.f90): n_par, n_flags, nstate, naux,
+#: max_thin_plates, the names' width, lanes, n_packed, n_schemes, n_turb
+LAYOUT_ENTRIES = 10
+
+
 def _layout():
-    sizes = np.zeros(10, dtype=np.int32)
+    sizes = np.zeros(LAYOUT_ENTRIES, dtype=np.int32)
     kappa = float(_core.core_sizes(sizes))
     n_par, n_flags, nstate, naux, max_plates, width, lanes, n_packed, n_schemes, n_turb = (int(v) for v in sizes)
     owners = np.zeros(n_par, dtype=np.int32)
