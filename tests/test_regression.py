@@ -88,8 +88,9 @@ CASES = {
     # suction it bounds, and thin plates whose face dummies mirror to their own side
     "ogee_mdbc": ("ogee_spillway", {"resolution": 10, "mdbc": True, "wall_suction": True}, 100),
     "weir_gate_mdbc": ("weir_gate", {"resolution": 20, "mdbc": True}, 100),
-    # the centripetal wall pressure (effects.wall_curvature) on the ogee's curved crest and toe
-    "ogee_curvature": ("ogee_spillway", {"resolution": 10, "wall_curvature": True}, 100),
+    # the ogee without its centripetal wall pressure (effects.wall_curvature, on in its scene):
+    # the dummies' default extrapolation on a curved polygon wall
+    "ogee_flat_wall_pressure": ("ogee_spillway", {"resolution": 10, "wall_curvature": False}, 200),
 }
 
 #: sha256 (first 16 hex digits) of each case's state, recorded with commit 82190be's code;
@@ -155,7 +156,12 @@ CASES = {
 #: modified dynamic boundary condition (fortran/boundary_pressure.f90, the store's ghost
 #: column): every other digest unchanged; ogee_curvature added with the centripetal wall
 #: pressure (the ghost's third column, the wall's curvature, its lengths and angles by
-#: weirsph.portable so that no libm reaches it): every other digest unchanged
+#: weirsph.portable so that no libm reaches it): every other digest unchanged;
+#: ogee_spillway, ogee_suction and ogee_mdbc (and ogee_spillway's unordered digest) updated
+#: when the ogee's scene switched the centripetal wall pressure on: ogee_spillway after 100
+#: steps is bitwise the former ogee_curvature (5a2b4edd6d0f0791), which became
+#: ogee_flat_wall_pressure, the scene with the term off, bitwise the former ogee_spillway
+#: (9bf6df47de8a3747); every other digest unchanged
 DIGESTS = {
     "bevelled_weir": "2c939f904cc7c905",
     "broad_crested_weir": "bdcdd71de1f58154",
@@ -167,7 +173,7 @@ DIGESTS = {
     "hydraulic_jump": "ea6aecf3749f7a28",
     "hydrostatic_tank": "ffb8d96bcdcccca1",
     "hydrostatic_tank_uncorrected": "71d648b445089d60",
-    "ogee_spillway": "9bf6df47de8a3747",
+    "ogee_spillway": "28bb4af04161fdf1",
     "open_channel": "9794e6d320c98799",
     "sharp_crested_weir": "c936a5c963440ae3",
     "sloped_tank": "9087304b3b87a2dc",
@@ -176,7 +182,7 @@ DIGESTS = {
     "weir_gate": "07719786536c5c61",
     "tank_viscous": "97eed3c0c0de8950",
     "weir_gate_viscous": "fa15fb87f001a37a",
-    "ogee_suction": "b3098165c012faa6",
+    "ogee_suction": "e422ff7476b52ad6",
     "dam_break_shifting": "4476a029c14c8c79",
     "weir_gate_shifting": "b91c69e11a830f67",
     "hydraulic_jump_sps": "38f714782703b64d",
@@ -184,9 +190,9 @@ DIGESTS = {
     "rough_channel": "9fdeba45d6aefc5b",
     "rough_channel_held": "b5c4192090be8279",
     "rough_channel_interval": "5bebe59d0887f6d4",
-    "ogee_mdbc": "260a5cb688c7ec75",
+    "ogee_mdbc": "bc6b0abfd733290b",
     "weir_gate_mdbc": "4ccc3447a836ccc5",
-    "ogee_curvature": "5a2b4edd6d0f0791",
+    "ogee_flat_wall_pressure": "9bf6df47de8a3747",
 }
 
 #: the committed moments of each case's state (python tests/test_regression.py --moments)
@@ -275,9 +281,10 @@ def committed_moments() -> dict:
 
 #: digests with the store never re-ordered (cell_order_interval = 0), so the path without the
 #: re-ordering is guarded bit for bit as well (sharp_crested_weir updated with DIGESTS' when the
-#: lattice's origin began to follow the structures)
+#: lattice's origin began to follow the structures, ogee_spillway when its scene switched the
+#: centripetal wall pressure on)
 UNORDERED = {"hydrostatic_tank": "2a0f10754aa3a708", "sharp_crested_weir": "76f348c676f3f365",
-             "ogee_spillway": "00bd22af9ddec1c5"}
+             "ogee_spillway": "eb27fcf990bc007c"}
 
 
 @pytest.mark.parametrize("case", sorted(UNORDERED))
