@@ -50,7 +50,6 @@ class CentripetalWallPressure(Term):
     order = 13
     scene_keys = ("effects.wall_curvature",)
     terms = frozenset({"wall_curvature"})
-    example = ("ogee_spillway", {"effects.wall_curvature": True})
 
     @classmethod
     def enabled(cls, scene, store, plates) -> bool:
