@@ -12,8 +12,9 @@ cores sweep the same state. Prints each core's median time per sweep, the ratio 
 medians and the median (and quartiles) of the rounds' own ratios: on a shared machine whose
 speed drifts, the paired ratio is the figure to trust (benchmarks/README.md).
 
-Both cores must have the same layout (``core_sizes``): a build of this issue's code or of
-its parent, not of an older layout.
+Both cores must have the same layout (``core_sizes``, ``weirsph.core.LAYOUT_ENTRIES``
+entries): a build of this checkout's code or of one with the same store and records, not of
+an older layout.
 """
 
 import argparse

@@ -28,6 +28,8 @@ import math
 import numpy as np
 
 KAPPA = 3.0  #: the kernel's support in units of d (METHOD §1)
+#: the support's test as the solver's: a pair at exactly 3 d is outside
+R2_MAX = KAPPA**2 * (1.0 - 1e-12)
 PHI = 1.0 / (math.pi * (1.0 - (1.0 + KAPPA**2) * math.exp(-KAPPA**2)))  #: the 2-D normalisation, d = 1
 G = 9.81
 
@@ -35,13 +37,13 @@ G = 9.81
 def kernel(s):
     """W(s) d^2 of METHOD §1, the truncated Gaussian."""
     s = np.asarray(s, dtype=float)
-    return np.where(s <= KAPPA, PHI * (np.exp(-s * s) - math.exp(-KAPPA**2)), 0.0)
+    return np.where(s * s < R2_MAX, PHI * (np.exp(-s * s) - math.exp(-KAPPA**2)), 0.0)
 
 
 def kernel_hessian(x, z):
     """The Hessian of W(|(x, z)|) d^2 at each point (zero beyond the support)."""
     r2 = x * x + z * z
-    e = PHI * np.exp(-r2) * (r2 <= KAPPA**2)
+    e = PHI * np.exp(-r2) * (r2 < R2_MAX)
     h = np.empty((len(x), 2, 2))
     h[:, 0, 0] = (4 * x * x - 2) * e
     h[:, 1, 1] = (4 * z * z - 2) * e
@@ -54,7 +56,7 @@ def neighbours(a1, a2, reach: int = 8) -> np.ndarray:
     pts = [i * np.asarray(a1) + j * np.asarray(a2) for i in range(-reach, reach + 1) for j in range(-reach, reach + 1)]
     pts = np.array(pts, dtype=float)
     r2 = (pts**2).sum(1)
-    return pts[(r2 > 0) & (r2 <= KAPPA**2)]
+    return pts[(r2 > 0) & (r2 < R2_MAX)]
 
 
 def least_curvature(a1, a2, n: int = 81) -> tuple[float, tuple[float, float]]:
@@ -71,9 +73,14 @@ def least_curvature(a1, a2, n: int = 81) -> tuple[float, tuple[float, float]]:
     return best
 
 
+def lattice_energy(a1, a2) -> float:
+    """E of a particle of a lattice, sum_j W(r_j) d^2 over its neighbours and itself."""
+    return float(kernel(np.sqrt((neighbours(a1, a2) ** 2).sum(1))).sum() + kernel(0.0))
+
+
 def row_slide_energy(shift: float) -> float:
     """E of one particle of a square lattice whose row has slid by ``shift`` (units of dx)
-    against the rows above and below."""
+    against all the other rows."""
     m = np.arange(-8, 9)
     n = np.array([k for k in range(-4, 5) if k != 0])
     mm, nn = np.meshgrid(m, n)
@@ -95,11 +102,16 @@ def main(argv=None) -> int:
         lam, q = least_curvature(a1, a2)
         lam_square = lam if lam_square is None else lam_square
         print(f"  {name:30s} {lam:+.3e}   at q dx = ({q[0]:+.2f}, {q[1]:+.2f})")
-    released = row_slide_energy(0.0) - row_slide_energy(0.5)
     g_h = G * args.depth
-    print(f"square lattice: E(0) - E(dx/2) = {released:.3e} per particle")
-    print(f"  at the bed (p/rho = g H): speed of that energy, sqrt(2 * 2 g H dE) = "
-          f"{math.sqrt(4 * g_h * released) / math.sqrt(g_h):.4f} sqrt(g H)")
+    # the energy per unit mass of a particle is (2 p/rho) E: at the bed 2 g H E, so an energy
+    # dE given up goes to a speed sqrt(2 * 2 g H dE)
+    one_row = row_slide_energy(0.0) - row_slide_energy(0.5)
+    all_rows = lattice_energy((1.0, 0.0), (0.0, 1.0)) - lattice_energy((1.0, 0.0), (0.5, 1.0))
+    print(f"square lattice: one row slid by dx/2 against the others gives up {one_row:.3e} per particle, "
+          f"every other row slid (the staggered lattice) {all_rows:.3e}")
+    for name, d_e in (("one row", one_row), ("every other row", all_rows)):
+        print(f"  at the bed (p/rho = g H), {name}: the speed of that energy, sqrt(2 * 2 g H dE) = "
+              f"{math.sqrt(4 * g_h * d_e) / math.sqrt(g_h):.4f} sqrt(g H)")
     for res in args.resolutions:
         dx = args.depth / res
         gamma = math.sqrt(2 * g_h * abs(min(lam_square, 0.0))) / dx

@@ -290,7 +290,12 @@ def test_study_with_an_effects_axis_runs_each_variant_and_tables_it(tmp_path):
     assert settings["effects"] == {"default": {}, "shifting": {"effects.particle_shifting": True},
                                    "shifting+tensile": {"effects.particle_shifting": True,
                                                         "effects.tensile_instability_control": True}}
-    assert (tmp_path / "study.png").read_bytes()[:8] == PNG_MAGIC
+    # two panels (the drift and the speed) and a legend of the three variants and the front in
+    # two columns: 9.2 x (3.6 + 0.2 + 2 x 0.2) in at 90 dpi
+    data = (tmp_path / "study.png").read_bytes()
+    assert data[:8] == PNG_MAGIC
+    width, height = struct.unpack(">II", data[16:24])
+    assert abs(width - 9.2 * 90) <= 1 and abs(height - 4.2 * 90) <= 1, (width, height)
     # the default variant is the run without the axis: a study without it finds it finished
     again = S.run_study(tmp_path, cases=["tank"], resolutions={"tank": [10]}, corrections=[True],
                         integrators=["rk4"], t_star=0.5, serial=True, progress=False, stream=io.StringIO())
@@ -319,6 +324,34 @@ def test_overrides_reach_every_run_after_the_study_s_own_keys(tmp_path):
     assert [r["resumed"] for r in again.runs] == [False]
     with pytest.raises(weirsph.SceneError, match="no_such_key"):
         S.study_tasks(tmp_path / "never", cases=["tank"], resolutions={"tank": [10]}, overrides=[("no_such_key", 1)])
+    # a mapping serves as well as pairs
+    tasks = S.study_tasks(tmp_path / "never", cases=["tank"], resolutions={"tank": [10]}, corrections=[True],
+                          integrators=["rk4"], overrides={"courant": 0.3})
+    assert tasks[0].scene["courant"] == 0.3
+
+
+@pytest.mark.parametrize("key, owner", [
+    ("resolution", "the resolutions"), ("hydrostatic_correction", "the corrections"),
+    ("effects.hydrostatic_correction", "the corrections"), ("integrator", "the integrators"),
+    ("particle_shifting", "the effects variant 'shifting'"), ("t_end", "the tank's t*"),
+])
+def test_an_override_of_a_key_the_study_sets_is_refused(key, owner, tmp_path):
+    """An override of the study's own keys would run another scene than the one its row and
+    its directory name (a bare effect name is effects.<name>, as for 'weirsph run')."""
+    with pytest.raises(weirsph.SceneError, match=re.escape(f"--set {key}: the study sets it itself ({owner})")):
+        S.run_study(tmp_path / "never", cases=["tank"], resolutions={"tank": [10]}, effects=["default", "shifting"],
+                    overrides=[(key, 12)], serial=True, progress=False, stream=io.StringIO())
+    assert not (tmp_path / "never").exists()
+    with pytest.raises(weirsph.SceneError, match=re.escape("the drain case")):
+        S.study_tasks(tmp_path / "never", cases=["drain"], resolutions={"drain": [10]}, overrides=[("t_end", 1.0)])
+    with pytest.raises(weirsph.SceneError, match="effects None"):
+        S.study_tasks(tmp_path / "never", cases=["tank"], effects=None)
+
+
+def test_two_effect_names_setting_one_key_are_refused(monkeypatch):
+    monkeypatch.setitem(S.EFFECT_CHOICES, "smagorinsky", {"effects.turbulence": "sps"})
+    with pytest.raises(weirsph.SceneError, match="'sps' and 'smagorinsky' both set effects.turbulence"):
+        S.effect_keys("sps+smagorinsky")
 
 
 # ---------------------------------------------------------------------------- the measurements
@@ -400,6 +433,16 @@ def test_command_line_study(tmp_path):
     rows = _csv(out / "study.csv")
     assert [r["effects"] for r in rows if r["metric"] == "largest_speed"] == ["default", "shifting"]
     assert (out / "tank" / "res10_correction-on_rk4_effects-shifting" / "run.h5").is_file()
+    # --set on the built-in cases from the command line
+    out = tmp_path / "cli_set"
+    proc = run_cli("study", "accuracy-cost", "--cases", "tank", "--resolutions", "10", "--t-star", "0.2",
+                   "--corrections", "on", "--integrators", "rk4", "--set", "stability.max_density_deviation=0.08",
+                   "--serial", "--no-progress", "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((out / "study.json").read_text(encoding="utf-8"))["accuracy_cost"]["set"] == \
+        {"stability.max_density_deviation": 0.08}
+    run = weirsph.Result(out / "tank" / "res10_correction-on_rk4")
+    assert run.scene["stability"]["max_density_deviation"] == 0.08
 
 
 @pytest.mark.parametrize("argv, fragment", [
@@ -414,6 +457,7 @@ def test_command_line_study(tmp_path):
     (["--corrections", "maybe"], "invalid choice: 'maybe'"),
     (["--effects", "bubbles"], "unknown effect 'bubbles'"),
     (["--cases", "tank", "--set", "resolution"], "expected KEY=VALUE"),
+    (["--cases", "tank", "--set", "resolution=30"], "--set resolution: the study sets it itself"),
     (["--cases", "tank", "--set", "stability.max_density_deviation=-1"], "max_density_deviation"),
     (["--cases", "tank", "--measure", "head"], "--measure goes with --scene"),
     (["--effects", "default", "sps+turbulence"], "unknown effect 'turbulence'"),

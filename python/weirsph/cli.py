@@ -255,10 +255,11 @@ def build_parser() -> argparse.ArgumentParser:
     studies = st.add_subparsers(dest="study", metavar="STUDY", parser_class=_Parser)
     ac = studies.add_parser(
         "accuracy-cost",
-        help="error against CPU time of the benchmark cases over resolution, correction and integrator",
-        description="Run each case (tank: still tank, E_pot drift at t*; drain: draining tank against Gamma; "
-                    "weir: sharp-crested weir against Lodomez and q = 0.203) at each resolution H/dx, with the "
-                    "hydrostatic correction on and off, with each integrator and with each --effects variant, single-threaded, each run into "
+        help="error against CPU time of the benchmark cases over resolution, correction, integrator and effects",
+        description="Run each case (tank: still tank, E_pot drift and largest speed at t*; drain: draining tank "
+                    "against Gamma; weir: sharp-crested weir against Lodomez and q = 0.203) at each resolution H/dx, "
+                    "with the hydrostatic correction on and off, with each integrator and with each --effects "
+                    "variant, single-threaded, each run into "
                     "DIR/<case>/<run>/run.h5 (runs already complete are not run again). Writes DIR/study.csv, "
                     "DIR/study.md (a table per case, Pareto-optimal rows marked) and DIR/study.png (error against "
                     "CPU time, log-log, the Pareto front as a step line). CPU time = wall time of the "

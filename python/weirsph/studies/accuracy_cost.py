@@ -458,7 +458,7 @@ def effect_keys(variant: str) -> dict:
     ------
     SceneError
         If a name is not one of :data:`EFFECT_CHOICES`, is given twice, or two names set the
-        same key (``sps+mixing_length``).
+        same key.
     """
     if not isinstance(variant, str) or not variant.strip():
         raise SceneError(f"study: effects {variant!r}: give 'default' or names joined by '+' "
@@ -506,6 +506,46 @@ def effects_name(variant: str) -> str:
         return DEFAULT_EFFECTS
     names = {n.strip() for n in variant.split("+")}
     return "+".join(n for n in EFFECT_CHOICES if n in names)
+
+
+def _key_name(key: str) -> str:
+    """A scene key as :func:`weirsph.scene.set_key` reads it: a bare effect name is
+    ``effects.<name>``."""
+    from ..scene.schema import EFFECTS, TOP
+
+    key = str(key).strip()
+    return f"effects.{key}" if "." not in key and key not in TOP and key in EFFECTS else key
+
+
+def _check_overrides(overrides, cases, effects) -> list[tuple[str, object]]:
+    """The overrides as (key, value) pairs; SceneError for a key the study sets itself (its
+    axes, an effects variant's keys, a case's fixed keys), which would run a scene other
+    than the one its row and directory name."""
+    if overrides is None:
+        return []
+    if isinstance(overrides, dict):
+        overrides = list(overrides.items())
+    pairs = []
+    for item in overrides:
+        if isinstance(item, str) or not hasattr(item, "__len__") or len(item) != 2:
+            raise SceneError(f"study: override {item!r}: give (key, value) pairs or a mapping")
+        pairs.append((str(item[0]), item[1]))
+    own = {"resolution": "the resolutions", "effects.hydrostatic_correction": "the corrections",
+           "integrator": "the integrators"}
+    for v in effects:
+        for k in effect_keys(v):
+            own.setdefault(k, f"the effects variant {v!r}")
+    for c in cases:
+        for k in CASES[c].fixed:
+            own.setdefault(_key_name(k), f"the {c} case")
+        if c == "tank":
+            for k in ("t_end", "output_interval", "series_interval"):
+                own.setdefault(k, "the tank's t*")
+    for k, _ in pairs:
+        if _key_name(k) in own:
+            raise SceneError(f"study: --set {k}: the study sets it itself ({own[_key_name(k)]}); "
+                             "change it there, not by an override")
+    return pairs
 
 
 def _resolution_name(r: float) -> str:
@@ -572,6 +612,8 @@ def _check_choices(cases, resolutions, corrections, integrators, t_star,
             raise SceneError(f"study: integrator {i!r}: must be one of {', '.join(INTEGRATORS)}")
     if not (isinstance(t_star, (int, float)) and math.isfinite(t_star) and t_star > 0):
         raise SceneError(f"study: t* = {t_star!r}: must be a number > 0")
+    if effects is None:
+        raise SceneError(f"study: effects None: give {DEFAULT_EFFECTS!r} and/or names of {', '.join(EFFECT_CHOICES)}")
     if isinstance(effects, str):
         effects = [effects]
     effects = list(dict.fromkeys(effects_name(v) for v in effects))
@@ -609,9 +651,11 @@ def study_tasks(out, cases=tuple(CASES), resolutions: dict | None = None, correc
     effects : sequence of str, default ('default',)
         The effects variants (:func:`effect_keys`): ``default`` and/or names of
         :data:`EFFECT_CHOICES` joined by '+'.
-    overrides : sequence of (key, value), optional
+    overrides : sequence of (key, value) or mapping, optional
         Scene keys set in every run after the study's own (``--set``), e.g.
-        ``[("stability.max_density_deviation", 0.08)]``.
+        ``[("stability.max_density_deviation", 0.08)]``; not a key the study sets itself
+        (the resolution, the correction, the integrator, an effects variant's keys, a case's
+        fixed keys: SceneError).
 
     Returns
     -------
@@ -626,6 +670,7 @@ def study_tasks(out, cases=tuple(CASES), resolutions: dict | None = None, correc
     """
     cases, res, corrections, integrators, effects = _check_choices(cases, resolutions, corrections, integrators,
                                                                    t_star, effects)
+    overrides = _check_overrides(overrides, cases, effects)
     tasks = []
     for c in cases:
         case = CASES[c]
@@ -808,8 +853,9 @@ def case_note(case: str, rows: list[dict], t_star: float | None) -> str:
     until = ", ".join(f"{t:g}" for t in ends) or "?"
     if case == "tank":
         return (f"Still water H = 0.5 m in a 1 m tank, run to t* = t sqrt(g/H) = {t_star:g} "
-                f"(t = {tank_t_end(t_star):.4g} s); error: the E_pot drift at t* = {t_star:g}, "
-                "[E_pot(t*) - E_pot(0)]/E_pot(0) (its magnitude ranks the runs).")
+                f"(t = {tank_t_end(t_star):.4g} s); errors: the E_pot drift at t* = {t_star:g}, "
+                "[E_pot(t*) - E_pot(0)]/E_pot(0) (its magnitude ranks the runs), and the water's "
+                "largest speed then, in units of sqrt(g H) (still water has none).")
     if case == "drain":
         t_gamma = float(draining_tank_time(DRAIN_HEAD_FRACTION * 0.1, 1.0, 0.4, 0.1))
         period = float(sloshing_period(1.0, 0.4))
@@ -1116,8 +1162,8 @@ def run_study(out, cases=tuple(CASES), resolutions: dict | None = None, correcti
     ...                   serial=True)
     >>> print(study.markdown)
     """
-    overrides = [tuple(kv) for kv in overrides]
     tasks = study_tasks(out, cases, resolutions, corrections, integrators, t_star, effects, overrides)
+    overrides = _check_overrides(overrides, [], [])
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     cases_run = list(dict.fromkeys(t.values["case"] for t in tasks))
