@@ -690,14 +690,7 @@ def _cmd_study(args) -> int:
         return _cmd_scene_ladder(args)
     if args.measure != "cd":
         raise SceneError("--measure goes with --scene (the user's scene); the built-in cases have their own errors")
-    from .scene import parse_value
-
-    overrides = []
-    for a in args.assignments:
-        if "=" not in a:
-            raise SceneError(f"--set {a!r}: expected KEY=VALUE")
-        k, v = a.split("=", 1)
-        overrides.append((k.strip(), parse_value(v.strip())))
+    overrides = _study_overrides(args.assignments)
     cases = list(dict.fromkeys(args.cases or CASES))
     for c in cases:
         if c not in CASES:
@@ -717,6 +710,20 @@ def _cmd_study(args) -> int:
     return _report_study(result)
 
 
+def _study_overrides(assignments) -> list[tuple[str, object]]:
+    """A study's --set KEY=VALUE arguments as (key, value) pairs, each value parsed as
+    'weirsph run --set' parses it (the study checks the keys)."""
+    from .scene import SceneError, parse_value
+
+    overrides = []
+    for a in assignments:
+        if "=" not in a:
+            raise SceneError(f"--set {a!r}: expected KEY=VALUE")
+        k, v = a.split("=", 1)
+        overrides.append((k.strip(), parse_value(v.strip())))
+    return overrides
+
+
 def _report_study(result) -> int:
     """Print a study's table and files; exit status 1 (naming them) if any run failed."""
     print(result.markdown)
@@ -734,15 +741,8 @@ def _report_study(result) -> int:
 def _cmd_validation(args) -> int:
     from .studies.validation import CASES, DEFAULT_CASES, run_validation
 
-    from .scene import SceneError, parse_value
-
     cases = list(dict.fromkeys(args.cases or DEFAULT_CASES))  # unknown cases: validation_tasks refuses them
-    overrides = []
-    for a in args.assignments:
-        if "=" not in a:
-            raise SceneError(f"--set {a!r}: expected KEY=VALUE")
-        k, v = a.split("=", 1)
-        overrides.append((k.strip(), parse_value(v.strip())))
+    overrides = _study_overrides(args.assignments)
     result = run_validation(args.out, cases=cases, resolutions=_study_resolutions(args.resolutions, cases, CASES),
                             scheduler=args.scheduler, workers=args.workers, serial=args.serial,
                             progress=args.progress, overrides=overrides)
