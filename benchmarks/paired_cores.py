@@ -27,6 +27,7 @@ import numpy as np
 
 import weirsph
 import weirsph.core as wcore
+from weirsph.cli import _study_overrides
 
 
 def load_other(path):
@@ -52,6 +53,8 @@ def main(argv=None):
     ap.add_argument("t0", type=float, help="time [s] to step the scene to before timing")
     ap.add_argument("--sweeps", type=int, default=20, help="sweeps per core per round")
     ap.add_argument("--rounds", type=int, default=30)
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a scene key set as 'weirsph run --set' sets it (e.g. turbulence=sps), repeatable")
     a = ap.parse_args(argv)
 
     mine = wcore._core
@@ -59,7 +62,8 @@ def main(argv=None):
     first = load_other(a.this) if a.this else mine
     if not (np.array_equal(sizes(mine), sizes(other)) and np.array_equal(sizes(mine), sizes(first))):
         sys.exit(f"paired_cores: the layouts differ ({sizes(mine)} here, {sizes(other)} there)")
-    sim = weirsph.Simulation(weirsph.compile_scene(weirsph.load_scene(a.scene, resolution=a.resolution)))
+    overrides = dict(_study_overrides(a.set))
+    sim = weirsph.Simulation(weirsph.compile_scene(weirsph.load_scene(a.scene, resolution=a.resolution, **overrides)))
     while sim.t < a.t0:
         sim.step(1.0)
 

@@ -23,6 +23,16 @@ module weirsph_time_stages
   private
   public :: rk4_step, symplectic_step, stable_dt, stage_update, scheme_layout
 
+  !> C of the eddy viscosity's step limit dt <= C d^2/max nu_t (k dt for a closure held over k
+  !> steps). The closure's sum (turbulence.f90, walk 2; the walls take no part) has the largest
+  !> eigenvalue 3.85 nu/d^2 on the square lattice and on a jump's disordered water alike
+  !> (scripts/viscous_stability.py), and nu_t varying below its largest only lowers it: an
+  !> explicit Euler step of it (the held closure; the symplectic step too) is stable up to
+  !> C = 2/3.85 = 0.519, RK4 up to 0.723. C = 0.25 keeps a factor of two below the first. The
+  !> laminar viscosity keeps Morris et al.'s 0.125: its no-slip dummies make the sum stiffer at a
+  !> wall, which that analysis does not cover.
+  real(dp), parameter, public :: eddy_diffusion_number = 0.25_dp
+
   !> status codes returned by rk4_step and symplectic_step
   integer(ik), parameter, public :: step_ok = 0, step_left_grid = 1, step_not_finite = 2
   !> the integrators of a step call (api.f90: time_step), by code
@@ -201,12 +211,12 @@ contains
       return
     end if
     call stable_dt(store%cap, store%n, store%state, store%kind, store%rates, prm, courant, dt_max, dt, bad)
-    ! the eddy viscosity's diffusion, as the laminar one's: dt <= 0.125 d^2/nu_t (turbulence.f90);
-    ! a held closure that serves k steps is an explicit step of k dt for it: k dt <= 0.125 d^2/nu_t
+    ! the eddy viscosity's diffusion: dt <= C d^2/nu_t (eddy_diffusion_number C); a held closure
+    ! that serves k steps is an explicit step of k dt for it: k dt <= C d^2/nu_t
     if (bad == 0 .and. flag_on(prm, flag_turbulence)) then
       numax = largest_eddy_viscosity(store, search, work%ldt, work%turb, flag_on(prm, flag_turbulence_held))
       if (flag_on(prm, flag_turbulence_held)) numax = max(1.0_dp, prm%v(par_eddy_interval))*numax
-      if (numax > 0.0_dp) dt = min(dt, 0.125_dp*prm%v(par_dx)**2/numax)
+      if (numax > 0.0_dp) dt = min(dt, eddy_diffusion_number*prm%v(par_dx)**2/numax)
     end if
     status = step_ok
     if (bad /= 0) status = step_not_finite

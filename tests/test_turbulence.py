@@ -352,13 +352,71 @@ def test_constant_eddy_viscosity_decays_the_free_slip_mode():
 
 
 def test_eddy_viscous_step_limit():
-    """dt <= 0.125 dx^2/max nu_t: a constant nu_t large enough to bind sets the step."""
+    """dt <= 0.25 dx^2/max nu_t (fortran/time_stages.f90: eddy_diffusion_number, half the
+    explicit Euler step's bound, test_viscous_sum_eigenvalue_on_the_lattice): a constant nu_t
+    large enough to bind sets the step."""
     scene = free_slip_box(10) | {"eddy_viscosity": 1.0}
     sim = weirsph.Simulation(weirsph.compile_scene(weirsph.load_scene(scene)))
     s = sim.store
     s.state[: s.n, 2][s.mask(FLUID)] = 1e-3
     sim.step(1.0)
-    assert sim.last_dt == pytest.approx(0.125 * (H / 10) ** 2 / 1.0, rel=1e-12)
+    assert sim.last_dt == pytest.approx(0.25 * (H / 10) ** 2 / 1.0, rel=1e-12)
+
+
+def viscous_stability():
+    """scripts/viscous_stability.py as a module."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "viscous_stability.py"
+    spec = importlib.util.spec_from_file_location("viscous_stability", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.mark.parametrize("k", [(math.pi, math.pi), (math.pi, 0.0), (0.5 * math.pi, 0.25 * math.pi)],
+                         ids=["checkerboard", "rows", "oblique"])
+def test_viscous_sum_eigenvalue_on_the_lattice(k):
+    """The core's closure sum with a constant nu_t, on a lattice block without walls, turns the
+    plane wave u_j = cos(k . r_j) into du_i/dt = -lambda(k) u_i at every particle a support
+    or more from the block's edges, lambda(k) the eigenvalue scripts/viscous_stability.py
+    gives (to 1e-9): the analysis behind the step limit is of the core's own sum. Its largest,
+    3.85 nu/dx^2, is at the checkerboard (pi, pi), so the explicit Euler step of it is stable
+    for dt <= 0.519 dx^2/nu, and the step limit's 0.25 is within that by a factor of two."""
+    vs = viscous_stability()
+    nu, n = 1e-3, 24
+    ii, kk = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    store = ParticleStore(64)
+    store.add(ii.ravel() * DX, kk.ravel() * DX, 0.0, 0.0, 1000.0, 1000.0 * DX * DX, FLUID)
+    fl = store.kind[: store.n] == FLUID
+    phase = k[0] * ii.ravel() + k[1] * kk.ravel()
+    store.state[: store.n, 2][fl] = np.cos(phase)
+    phys = Physics(dx=DX, gz=0.0, turbulence=1, eddy_nu0=nu)
+    _, part = closure_part(store, phys)
+    inner = ((ii.ravel() >= 3) & (ii.ravel() < n - 3) & (kk.ravel() >= 3) & (kk.ravel() < n - 3))
+    lam = float(vs.lattice_eigenvalue(k[0], k[1])) * nu / DX**2
+    np.testing.assert_allclose(part[inner, 0], -lam * np.cos(phase[inner]), rtol=0, atol=1e-9 * lam)
+    assert np.abs(part[:, 1]).max() == 0.0
+    lam_max, at = vs.lattice_lambda_max("square")
+    assert lam_max == pytest.approx(3.8518, abs=1e-4)
+    assert abs(abs(at[0]) - math.pi) < 1e-9 and abs(abs(at[1]) - math.pi) < 1e-9
+    assert float(vs.lattice_eigenvalue(*k)) <= lam_max * (1 + 1e-12)
+
+
+def test_viscous_sum_power_iteration_finds_the_lattice_eigenvalue():
+    """The script's power iteration on a lattice block's own pairs (the frame path) finds the
+    largest eigenvalue the plane waves give, within 2 % (the block's edges lower it: fewer
+    neighbours), and below it: it measures the bound, it does not guess it."""
+    vs = viscous_stability()
+    n = 40
+    ii, kk = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    x, z = ii.ravel() * DX, kk.ravel() * DX
+    moving = np.ones(x.size, dtype=bool)
+    rows, cols, coef = vs.operator_pairs(x, z, np.full(x.size, DX * DX), moving, moving, DX)
+    lam = vs.operator_lambda_max(rows, cols, coef * DX * DX, moving)
+    lam_max, _ = vs.lattice_lambda_max("square")
+    assert 0.98 * lam_max < lam <= lam_max * (1 + 1e-9)
 
 
 # ------------------------------------------------------------------ the scene's keys
@@ -482,7 +540,7 @@ def test_closure_held_over_steps_lags_as_predicted(integrator):
     the next: for the viscous decay each run of steps from a walk to the next multiplies the
     mode by 1 - r T (T their summed dt) instead of exp(-r T), so at t = tau the amplitude is
     the every-sweep one's times prod (1 - r T) exp(r T) over the runs, within 1 % of that
-    deviation; the step limit takes 4 dt <= 0.125 dx^2/nu_t; the closure walks every 4th step,
+    deviation; the step limit takes 4 dt <= 0.25 dx^2/nu_t; the closure walks every 4th step,
     the re-orderings of the store by cell (every 25 steps) carrying the held rows along."""
     _, amp_sweep, _ = decayed_mode_error(20, "sweep", integrator)
     _, _, dts1 = decayed_mode_error(20, "step", integrator)
