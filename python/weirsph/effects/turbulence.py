@@ -16,7 +16,8 @@ by ``[effects] turbulence``, one of
 
 |S| = sqrt(2 S:S) from a consistent (renormalised) velocity gradient; the stress enters as
 the Morris et al. (1997) sum with mu = rho nu_t, the walls free-slip for it (no stress
-through a wall); the step obeys dt <= 0.125 dx^2 / max nu_t.  With ``wall_roughness`` ks > 0
+through a wall); the step obeys dt <= 0.25 dx^2 / max nu_t (half the explicit Euler step's bound for
+the sum, scripts/viscous_stability.py).  With ``wall_roughness`` ks > 0
 the walls are rough instead: a log-law wall function gives the water next to them the bed
 shear rho u*^2, u* from |u_t|/u* = ln(30 y/ks)/kappa.  Off by default: a scene without it
 runs none of it.

@@ -271,7 +271,7 @@ TOP = {
                                doc="steps a held closure's accelerations serve (with turbulence_update = \"step\"): "
                                    "the closure walks in the first sweep of every turbulence_interval-th step and its "
                                    "accelerations are held over the steps between, a lag of up to that many steps in "
-                                   "the turbulent stresses; the step obeys turbulence_interval dt <= 0.125 dx^2/max "
+                                   "the turbulent stresses; the step obeys turbulence_interval dt <= 0.25 dx^2/max "
                                    "nu_t (so it pays only where the acoustic limit is the smaller by that factor); the "
                                    "held accelerations move with their particles (the store's deletes and "
                                    "re-orderings), the inflow buffer's included, and a step walks early where a water "
@@ -354,7 +354,7 @@ EFFECTS = {
                           "sps_isotropic_coefficient; \"mixing_length\", Prandtl's nu_t = l^2 |S| with l = min("
                           "mixing_length, von_karman y); \"constant\", nu_t = eddy_viscosity; |S| from a consistent "
                           "(renormalised) velocity gradient, the stress by the Morris et al. (1997) sum with mu = rho "
-                          "nu_t, the walls free-slip for it, and dt <= 0.125 dx^2/max nu_t; \"none\": no closure",
+                          "nu_t, the walls free-slip for it, and dt <= 0.25 dx^2/max nu_t; \"none\": no closure",
                       effect="turbulence closure (effects/turbulence.py, Turbulence), when not \"none\""),
     "mdbc": Key((bool,), False,
                 doc="the walls' dummies take their pressure by the modified dynamic boundary condition (English "
