@@ -33,7 +33,15 @@
 !> linear field exactly, so the wall holds the pressure gradient the water has near it (along
 !> a curved wall the centripetal one, which the hydrostatic term does not know). Where det A
 !> is below mdbc_det_min (the ghost's support too empty: a free surface, a corner) or the ghost
-!> lies off the grid, the hydrostatic extrapolation above serves. The no-slip velocity is then
+!> lies off the grid, the hydrostatic extrapolation above serves. The extrapolated p_b is at most
+!> the largest of the sources' hydrostatic values at b, max_f (p_f + rho_f g . (x_b - x_f)): where
+!> falling water strikes a wall, the pressure rises towards the wall by far more than gravity's
+!> rho g over a few dx, and carried unbounded to the deeper dummies (up to 7 dx past the ghost)
+!> that gradient gave them 1.6 times the pressure of the water on the wall, which compressed the
+!> water against them (the weir at H/dx = 40, RK4: 6.2 % at t = 0.44 s, where the Rehbock
+!> start's water strikes the bed at the plate's foot; 3.5 % bounded, 2.3 % without mdbc). A
+!> pressure falling towards the wall (a convex wall's centripetal gradient, a suction) and any
+!> field that rises into the wall no faster than hydrostatically are kept exactly. The no-slip velocity is then
 !> minus the Shepard mean at the ghost, the fluid's velocity mirrored through the face. With
 !> wall_suction a pressure below zero is kept down to the least of the ghost's sources', not
 !> below it.
@@ -213,7 +221,8 @@ contains
 
   !> The modified dynamic boundary condition's pressure p of wall dummy b (module header) and,
   !> if velocity, the Shepard mean (u, w) of the fluid's velocity at b's ghost point, with pmin
-  !> the least pressure among the sources; found =
+  !> the least pressure among the sources; p is at most the largest of the sources' hydrostatic
+  !> values at b (module header); found =
   !> .false. (p = u = w = 0) where the ghost is off the grid or det A < mdbc_det_min. The
   !> sources are the fluid sources around the ghost that see it from b's side of a plate.
   pure subroutine mirrored_extrapolation(b, store, prm, search, velocity, p, u, w, pmin, found)
@@ -225,7 +234,7 @@ contains
     real(dp), intent(out) :: p, u, w, pmin
     logical, intent(out) :: found
     integer(ik) :: j, m, fb
-    real(dp) :: xg, zg, dx, phi, inv_d2, r2max, e, wv, fx, fz, xf, zf, vj, pj, det
+    real(dp) :: xg, zg, dx, phi, inv_d2, r2max, e, wv, fx, fz, xf, zf, vj, pj, det, gx, gz, obx, obz, pmax
     real(dp) :: a(3, 3), rhs(3), sol(3), su, sw
     type(walk_cursor) :: walk
     type(neighbour_list) :: list
@@ -250,6 +259,12 @@ contains
     rhs = 0.0_dp
     su = 0.0_dp
     sw = 0.0_dp
+    gx = prm%v(par_gx)
+    gz = prm%v(par_gz)
+    ! b's offset from its ghost: a source's x_b - x_f is this plus the list's x_gf
+    obx = store%state(b, ix) - xg
+    obz = store%state(b, iz) - zg
+    pmax = -huge(1.0_dp)
     do
       call next_neighbours(search, walk, fluid_sources, r2max, store%state(:, ix), store%state(:, iz), &
                            store%kind, store%face, list)
@@ -277,6 +292,7 @@ contains
         rhs(2) = rhs(2) + pj*fx
         rhs(3) = rhs(3) + pj*fz
         pmin = min(pmin, pj)
+        pmax = max(pmax, pj + store%state(j, irho)*(gx*(obx + list%xij(m)) + gz*(obz + list%zij(m))))
         if (velocity) then
           su = su + store%state(j, iu)*wv
           sw = sw + store%state(j, iw)*wv
@@ -295,7 +311,9 @@ contains
               + a(1, 3)*(a(2, 1)*rhs(3) - rhs(2)*a(3, 1)))/det
     sol(3) = (a(1, 1)*(a(2, 2)*rhs(3) - rhs(2)*a(3, 2)) - a(1, 2)*(a(2, 1)*rhs(3) - rhs(2)*a(3, 1)) &
               + rhs(1)*(a(2, 1)*a(3, 2) - a(2, 2)*a(3, 1)))/det
-    p = sol(1) + sol(2)*(store%state(b, ix) - xg) + sol(3)*(store%state(b, iz) - zg)
+    p = sol(1) + sol(2)*obx + sol(3)*obz
+    ! no more than the most pressed source's hydrostatic value at b (module header)
+    p = min(p, pmax)
     if (velocity) then
       u = su/a(1, 1)
       w = sw/a(1, 1)

@@ -257,7 +257,7 @@ def force_sweep(
         if plates is not None and len(plates):
             raise NotImplementedError("the reference's mdbc takes no thin plates")
         p_m, u_m, w_m, mirrored, p_least = mdbc_pressure(x, z, u, w, p, m / rho, source, is_wall,
-                                                         np.asarray(ghost), d)
+                                                         np.asarray(ghost), d, rho=rho, g=(gx, gz))
         if suction:  # a suction no deeper than the least of the ghost's sources'
             p_m = np.maximum(p_m, np.minimum(0.0, p_least))
         p_wall[mirrored] = p_m[mirrored]
@@ -519,14 +519,15 @@ SURFACE_INTERIOR, SURFACE_NEAR, SURFACE_FREE = 0, 1, 2
 MDBC_DET_MIN = 0.1
 
 
-def mdbc_pressure(x, z, u, w, p, vol, source, is_wall, ghost, d: float):
+def mdbc_pressure(x, z, u, w, p, vol, source, is_wall, ghost, d: float, rho=None, g=(0.0, 0.0)):
     """The modified dynamic boundary condition (English et al. 2021) of each wall particle b:
 
         [p_g, dp/dx, dp/dz] = A^-1 sum_f p_f V_f [W_gf, grad_g W_gf],
         A = sum_f V_f [W_gf, grad_g W_gf] (1, x_f - x_g, z_f - z_g),
 
     over the sources f (``source``) within the support of b's ghost point g = ``ghost[b]``,
-    and p_b = p_g + grad p_g . (x_b - x_g), taken where det A >= MDBC_DET_MIN.  Returns
+    and p_b = p_g + grad p_g . (x_b - x_g), at most max_f (p_f + rho_f g . (x_b - x_f)) (the
+    sources' hydrostatic values at b; with ``rho`` given), taken where det A >= MDBC_DET_MIN.  Returns
     (p, u_g, w_g, taken, p_least): the pressure, the Shepard mean (weights V W) of the
     sources' velocity at the ghost, where the first-order form was taken, and the least
     pressure among the ghost's sources."""
@@ -553,6 +554,8 @@ def mdbc_pressure(x, z, u, w, p, vol, source, is_wall, ghost, d: float):
             continue
         sol = np.linalg.solve(A, basis @ p[f])
         out_p[b] = sol[0] + sol[1] * (x[b] - xg) + sol[2] * (z[b] - zg)
+        if rho is not None:
+            out_p[b] = min(out_p[b], np.max(p[f] + rho[f] * (g[0] * (x[b] - x[f]) + g[1] * (z[b] - z[f]))))
         out_u[b] = np.sum(wv * u[f]) / np.sum(wv)
         out_w[b] = np.sum(wv * w[f]) / np.sum(wv)
         taken[b] = True

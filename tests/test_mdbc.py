@@ -128,6 +128,30 @@ def test_linear_pressure_carried_into_the_wall(grad, tilt):
         assert miss >= 0.5 * dev * phys.dx
 
 
+@pytest.mark.parametrize("tilt", [0.0, 0.2], ids=["lattice", "jittered"])
+def test_pressure_rising_into_the_wall_is_bounded(tilt):
+    """Where the pressure rises into the wall faster than hydrostatically (falling water striking
+    a bed: here three times rho g), the linear field carried to the dummies would give them more
+    than the water on the wall bears; each dummy takes at most its sources' largest hydrostatic
+    value at it. So under the water's middle every layer is held below the field (the first by
+    about 2 rho g dx, the sources' steepest excess over gravity's), and above the field at its
+    ghost carried hydrostatically down to it (the ghost's sources below it bear more)."""
+    phys = Physics(mdbc=1, suction=1, wall_repulsion=0)
+    rho_g = phys.rho0 * 9.81
+    grad = (0.0, -3.0 * rho_g)
+    store, walls, field_at = linear_field_store(phys, grad, tilt)
+    sweep(store, phys)
+    under = walls & (np.abs(store.x) <= 4 * phys.dx)
+    pb, zb = store.p[under], store.z[under]
+    exact = field_at(store.x[under], zb)
+    assert np.all(pb < exact - 0.5 * rho_g * phys.dx)
+    zg = store.ghost[: store.n][under, 1]
+    assert np.all(pb >= field_at(store.x[under], zg) + 0.99 * rho_g * (zg - zb))
+    # a field rising into the wall no faster than hydrostatically is kept (the other cases:
+    # test_linear_pressure_carried_into_the_wall); this one is not, in every layer
+    assert np.all(np.abs(pb - exact) > 1e-3 * 5000.0)
+
+
 def test_ghost_without_water_falls_back_to_the_default():
     """A dummy whose ghost has no water in reach, or too little for a regular system, takes the
     hydrostatic extrapolation: bitwise the default's value."""
