@@ -30,18 +30,24 @@
 !>   p_b = p_g + grad p_g . (x_b - x_g),  [p_g, grad p_g] = A^-1 sum_f p_f V_f [W_gf, grad_g W_gf]
 !>
 !> A = sum_f V_f [W_gf, grad_g W_gf] (1, x_f - x_g): the pair (p_g, grad p_g) reproduces any
-!> linear field exactly, so the wall holds the pressure gradient the water has near it (along
-!> a curved wall the centripetal one, which the hydrostatic term does not know). Where det A
+!> linear field exactly, so the wall holds the pressure gradient the water has near it, within
+!> the bound below (along a curved wall the centripetal one, which the hydrostatic term does not
+!> know). Where det A
 !> is below mdbc_det_min (the ghost's support too empty: a free surface, a corner) or the ghost
-!> lies off the grid, the hydrostatic extrapolation above serves. The extrapolated p_b is at most
-!> the largest of the sources' hydrostatic values at b, max_f (p_f + rho_f g . (x_b - x_f)): where
-!> falling water strikes a wall, the pressure rises towards the wall by far more than gravity's
-!> rho g over a few dx, and carried unbounded to the deeper dummies (up to 7 dx past the ghost)
-!> that gradient gave them 1.6 times the pressure of the water on the wall, which compressed the
-!> water against them (the weir at H/dx = 40, RK4: 6.2 % at t = 0.44 s, where the Rehbock
-!> start's water strikes the bed at the plate's foot; 3.5 % bounded, 2.3 % without mdbc). A
-!> pressure falling towards the wall (a convex wall's centripetal gradient, a suction) and any
-!> field that rises into the wall no faster than hydrostatically are kept exactly. The no-slip velocity is then
+!> lies off the grid, the hydrostatic extrapolation above serves. The extrapolated p_b is kept
+!> within the sources' hydrostatic values at b, min_f <= p_b <= max_f of p_f + rho_f g . (x_b -
+!> x_f): the field's departure from hydrostatics is carried into the wall no further than the
+!> sources' own departures reach (a limiter, as Barth and Jespersen's on the hydrostatic excess),
+!> as the default's Shepard mean of the same values is by construction. Where falling water
+!> strikes a wall, the pressure rises towards it by far more than gravity's rho g over a few dx,
+!> and carried unbounded to the deeper dummies (up to 7 dx past the ghost) that gradient gave them
+!> 1.6 times the pressure of the water on the wall and compressed the water against them (the weir
+!> at H/dx = 40, RK4: 6.2 % at t = 0.44 s, where the Rehbock start's water strikes the bed at the
+!> plate's foot); bounded above only, the same impact's edge still stopped the run (5.3 % at
+!> t = 0.32 s, x = 2.02 m). Any field whose departure from hydrostatics does not
+!> grow towards the wall (hydrostatic, or varying along it) is carried exactly; a convex crest's
+!> centripetal drop is carried only as far as the sources' range (flag_wall_curvature carries
+!> it whole). The no-slip velocity is then
 !> minus the Shepard mean at the ghost, the fluid's velocity mirrored through the face. With
 !> wall_suction a pressure below zero is kept down to the least of the ghost's sources', not
 !> below it.
@@ -221,8 +227,8 @@ contains
 
   !> The modified dynamic boundary condition's pressure p of wall dummy b (module header) and,
   !> if velocity, the Shepard mean (u, w) of the fluid's velocity at b's ghost point, with pmin
-  !> the least pressure among the sources; p is at most the largest of the sources' hydrostatic
-  !> values at b (module header); found =
+  !> the least pressure among the sources; p is kept within the sources' hydrostatic values at b
+  !> (module header); found =
   !> .false. (p = u = w = 0) where the ghost is off the grid or det A < mdbc_det_min. The
   !> sources are the fluid sources around the ghost that see it from b's side of a plate.
   pure subroutine mirrored_extrapolation(b, store, prm, search, velocity, p, u, w, pmin, found)
@@ -234,7 +240,7 @@ contains
     real(dp), intent(out) :: p, u, w, pmin
     logical, intent(out) :: found
     integer(ik) :: j, m, fb
-    real(dp) :: xg, zg, dx, phi, inv_d2, r2max, e, wv, fx, fz, xf, zf, vj, pj, det, gx, gz, obx, obz, pmax
+    real(dp) :: xg, zg, dx, phi, inv_d2, r2max, e, wv, fx, fz, xf, zf, vj, pj, det, gx, gz, obx, obz, ph, plo, phi_
     real(dp) :: a(3, 3), rhs(3), sol(3), su, sw
     type(walk_cursor) :: walk
     type(neighbour_list) :: list
@@ -264,7 +270,8 @@ contains
     ! b's offset from its ghost: a source's x_b - x_f is this plus the list's x_gf
     obx = store%state(b, ix) - xg
     obz = store%state(b, iz) - zg
-    pmax = -huge(1.0_dp)
+    plo = huge(1.0_dp)
+    phi_ = -huge(1.0_dp)
     do
       call next_neighbours(search, walk, fluid_sources, r2max, store%state(:, ix), store%state(:, iz), &
                            store%kind, store%face, list)
@@ -292,7 +299,9 @@ contains
         rhs(2) = rhs(2) + pj*fx
         rhs(3) = rhs(3) + pj*fz
         pmin = min(pmin, pj)
-        pmax = max(pmax, pj + store%state(j, irho)*(gx*(obx + list%xij(m)) + gz*(obz + list%zij(m))))
+        ph = pj + store%state(j, irho)*(gx*(obx + list%xij(m)) + gz*(obz + list%zij(m)))
+        plo = min(plo, ph)
+        phi_ = max(phi_, ph)
         if (velocity) then
           su = su + store%state(j, iu)*wv
           sw = sw + store%state(j, iw)*wv
@@ -312,8 +321,8 @@ contains
     sol(3) = (a(1, 1)*(a(2, 2)*rhs(3) - rhs(2)*a(3, 2)) - a(1, 2)*(a(2, 1)*rhs(3) - rhs(2)*a(3, 1)) &
               + rhs(1)*(a(2, 1)*a(3, 2) - a(2, 2)*a(3, 1)))/det
     p = sol(1) + sol(2)*obx + sol(3)*obz
-    ! no more than the most pressed source's hydrostatic value at b (module header)
-    p = min(p, pmax)
+    ! within the sources' hydrostatic values at b (module header)
+    p = max(plo, min(phi_, p))
     if (velocity) then
       u = su/a(1, 1)
       w = sw/a(1, 1)

@@ -526,8 +526,9 @@ def mdbc_pressure(x, z, u, w, p, vol, source, is_wall, ghost, d: float, rho=None
         A = sum_f V_f [W_gf, grad_g W_gf] (1, x_f - x_g, z_f - z_g),
 
     over the sources f (``source``) within the support of b's ghost point g = ``ghost[b]``,
-    and p_b = p_g + grad p_g . (x_b - x_g), at most max_f (p_f + rho_f g . (x_b - x_f)) (the
-    sources' hydrostatic values at b; with ``rho`` given), taken where det A >= MDBC_DET_MIN.  Returns
+    and p_b = p_g + grad p_g . (x_b - x_g), kept within min_f and max_f of p_f + rho_f g . (x_b -
+    x_f) (the sources' hydrostatic values at b; with ``rho`` given), taken where det A >=
+    MDBC_DET_MIN.  Returns
     (p, u_g, w_g, taken, p_least): the pressure, the Shepard mean (weights V W) of the
     sources' velocity at the ghost, where the first-order form was taken, and the least
     pressure among the ghost's sources."""
@@ -555,7 +556,8 @@ def mdbc_pressure(x, z, u, w, p, vol, source, is_wall, ghost, d: float, rho=None
         sol = np.linalg.solve(A, basis @ p[f])
         out_p[b] = sol[0] + sol[1] * (x[b] - xg) + sol[2] * (z[b] - zg)
         if rho is not None:
-            out_p[b] = min(out_p[b], np.max(p[f] + rho[f] * (g[0] * (x[b] - x[f]) + g[1] * (z[b] - z[f]))))
+            held = p[f] + rho[f] * (g[0] * (x[b] - x[f]) + g[1] * (z[b] - z[f]))
+            out_p[b] = min(max(out_p[b], held.min()), held.max())
         out_u[b] = np.sum(wv * u[f]) / np.sum(wv)
         out_w[b] = np.sum(wv * w[f]) / np.sum(wv)
         taken[b] = True

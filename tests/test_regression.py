@@ -162,7 +162,7 @@ CASES = {
 #: steps is bitwise the former ogee_curvature (5a2b4edd6d0f0791), which became
 #: ogee_flat_wall_pressure, the scene with the term off, bitwise the former ogee_spillway
 #: (9bf6df47de8a3747); every other digest unchanged; ogee_mdbc and weir_gate_mdbc updated when
-#: the modified dynamic boundary condition's extrapolated pressure was bounded above by its
+#: the modified dynamic boundary condition's extrapolated pressure was kept within its
 #: sources' hydrostatic values at the dummy (fortran/boundary_pressure.f90): every other digest
 #: unchanged
 DIGESTS = {
@@ -193,8 +193,8 @@ DIGESTS = {
     "rough_channel": "9fdeba45d6aefc5b",
     "rough_channel_held": "b5c4192090be8279",
     "rough_channel_interval": "5bebe59d0887f6d4",
-    "ogee_mdbc": "a0cd7a3680aa6b1c",
-    "weir_gate_mdbc": "52e36e734ada537f",
+    "ogee_mdbc": "7729095ca6c6075b",
+    "weir_gate_mdbc": "fc967f1481c9cad3",
     "ogee_flat_wall_pressure": "9bf6df47de8a3747",
 }
 
