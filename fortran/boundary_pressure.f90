@@ -30,24 +30,25 @@
 !>   p_b = p_g + grad p_g . (x_b - x_g),  [p_g, grad p_g] = A^-1 sum_f p_f V_f [W_gf, grad_g W_gf]
 !>
 !> A = sum_f V_f [W_gf, grad_g W_gf] (1, x_f - x_g): the pair (p_g, grad p_g) reproduces any
-!> linear field exactly, so the wall holds the pressure gradient the water has near it, within
-!> the bound below (along a curved wall the centripetal one, which the hydrostatic term does not
-!> know). Where det A
+!> linear field exactly, and the wall holds the pressure gradient the water has near it as far as
+!> the bound below lets it. Where det A
 !> is below mdbc_det_min (the ghost's support too empty: a free surface, a corner) or the ghost
 !> lies off the grid, the hydrostatic extrapolation above serves. The extrapolated p_b is kept
-!> within the sources' hydrostatic values at b, min_f <= p_b <= max_f of p_f + rho_f g . (x_b -
-!> x_f): the field's departure from hydrostatics is carried into the wall no further than the
-!> sources' own departures reach (a limiter, as Barth and Jespersen's on the hydrostatic excess),
-!> as the default's Shepard mean of the same values is by construction. Where falling water
-!> strikes a wall, the pressure rises towards it by far more than gravity's rho g over a few dx,
-!> and carried unbounded to the deeper dummies (up to 7 dx past the ghost) that gradient gave them
-!> 1.6 times the pressure of the water on the wall and compressed the water against them (the weir
-!> at H/dx = 40, RK4: 6.2 % at t = 0.44 s, where the Rehbock start's water strikes the bed at the
-!> plate's foot); bounded above only, the same impact's edge still stopped the run (5.3 % at
-!> t = 0.32 s, x = 2.02 m). Any field whose departure from hydrostatics does not
-!> grow towards the wall (hydrostatic, or varying along it) is carried exactly; a convex crest's
-!> centripetal drop is carried only as far as the sources' range (flag_wall_curvature carries
-!> it whole). The no-slip velocity is then
+!> within the values the default extrapolation averages, min_f <= p_b <= max_f of p_f + rho_f g .
+!> (x_b - x_f) (with flag_wall_curvature, plus each source's centripetal term below) over the
+!> ghost's sources: the field's departure from them goes into the wall no further than the
+!> sources' own departures reach (a limiter on the excess over the hydrostatic extrapolation, as
+!> Barth and Jespersen's on a reconstruction). Where falling water strikes a wall the pressure
+!> rises towards it by far more than gravity's rho g over a few dx, and carried unbounded to the
+!> deeper dummies (up to 7 dx past the ghost) that gradient gave them far more than the water on
+!> the wall bears (83 kPa under water at 51 kPa at the weir's first impact, H/dx = 40, x = 2.1 m,
+!> t = 0.33 s): the water rebounded, and where that jet met the plate's foot the run stopped on
+!> the 5 % density limit (RK4: 6.2 % at t = 0.44 s); bounded above only, it stopped at the first
+!> impact itself (5.3 % at t = 0.32 s, x = 2.02 m); bounded both ways it ran (3.0 % at most). A
+!> field hydrostatic at the sources' own rho_f g, or whose departure from that varies only along
+!> the wall, is carried exactly; a departure that grows or falls towards the wall (an impact, a
+!> convex crest's centripetal drop) only as far as the sources' range, which with
+!> flag_wall_curvature holds the centripetal term. The no-slip velocity is then
 !> minus the Shepard mean at the ghost, the fluid's velocity mirrored through the face. With
 !> wall_suction a pressure below zero is kept down to the least of the ghost's sources', not
 !> below it.
@@ -119,7 +120,7 @@ contains
       end if
       found = .false.
       if (mdbc .and. .not. buffer) then
-        call mirrored_extrapolation(i, store, prm, search, no_slip, pb, ub, wb, pmin, found)
+        call mirrored_extrapolation(i, store, prm, search, no_slip, curved, pb, ub, wb, pmin, found)
         ! a suction no deeper than the water's own around the ghost: the extrapolation, which
         ! a cut support can carry far below it, pulls no water into the wall
         if (found .and. suction) pb = max(pb, min(0.0_dp, pmin))
@@ -231,16 +232,18 @@ contains
   !> (module header); found =
   !> .false. (p = u = w = 0) where the ghost is off the grid or det A < mdbc_det_min. The
   !> sources are the fluid sources around the ghost that see it from b's side of a plate.
-  pure subroutine mirrored_extrapolation(b, store, prm, search, velocity, p, u, w, pmin, found)
+  pure subroutine mirrored_extrapolation(b, store, prm, search, velocity, curved, p, u, w, pmin, found)
     integer(ik), intent(in) :: b
     type(particle_store), intent(in) :: store
     type(physics), intent(in) :: prm
     type(neighbour_search), intent(in) :: search
-    logical, intent(in) :: velocity
+    logical, intent(in) :: velocity, curved
     real(dp), intent(out) :: p, u, w, pmin
     logical, intent(out) :: found
     integer(ik) :: j, m, fb
-    real(dp) :: xg, zg, dx, phi, inv_d2, r2max, e, wv, fx, fz, xf, zf, vj, pj, det, gx, gz, obx, obz, ph, plo, phi_
+    real(dp) :: xg, zg, dx, phi, inv_d2, r2max, e, wv, fx, fz, xf, zf, vj, pj, det
+    real(dp) :: gx, gz, obx, obz, ph, plo, phmax, kap, nx, nz, nn, un, ut2
+    logical :: turning
     real(dp) :: a(3, 3), rhs(3), sol(3), su, sw
     type(walk_cursor) :: walk
     type(neighbour_list) :: list
@@ -271,7 +274,20 @@ contains
     obx = store%state(b, ix) - xg
     obz = store%state(b, iz) - zg
     plo = huge(1.0_dp)
-    phi_ = -huge(1.0_dp)
+    phmax = -huge(1.0_dp)
+    ! the centripetal term of the bound's values, as hydrostatic_extrapolation has it
+    turning = .false.
+    if (curved) then
+      kap = store%ghost(b, 3)
+      nx = xg - store%state(b, ix)
+      nz = zg - store%state(b, iz)
+      nn = sqrt(nx*nx + nz*nz)
+      turning = kap /= 0.0_dp .and. nn > 0.0_dp
+      if (turning) then
+        nx = nx/nn
+        nz = nz/nn
+      end if
+    end if
     do
       call next_neighbours(search, walk, fluid_sources, r2max, store%state(:, ix), store%state(:, iz), &
                            store%kind, store%face, list)
@@ -300,8 +316,13 @@ contains
         rhs(3) = rhs(3) + pj*fz
         pmin = min(pmin, pj)
         ph = pj + store%state(j, irho)*(gx*(obx + list%xij(m)) + gz*(obz + list%zij(m)))
+        if (turning) then
+          un = store%state(j, iu)*nx + store%state(j, iw)*nz
+          ut2 = store%state(j, iu)*store%state(j, iu) + store%state(j, iw)*store%state(j, iw) - un*un
+          ph = ph + store%state(j, irho)*kap*ut2*(nx*(obx + list%xij(m)) + nz*(obz + list%zij(m)))
+        end if
         plo = min(plo, ph)
-        phi_ = max(phi_, ph)
+        phmax = max(phmax, ph)
         if (velocity) then
           su = su + store%state(j, iu)*wv
           sw = sw + store%state(j, iw)*wv
@@ -322,7 +343,7 @@ contains
               + rhs(1)*(a(2, 1)*a(3, 2) - a(2, 2)*a(3, 1)))/det
     p = sol(1) + sol(2)*obx + sol(3)*obz
     ! within the sources' hydrostatic values at b (module header)
-    p = max(plo, min(phi_, p))
+    p = max(plo, min(phmax, p))
     if (velocity) then
       u = su/a(1, 1)
       w = sw/a(1, 1)

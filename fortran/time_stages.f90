@@ -25,10 +25,11 @@ module weirsph_time_stages
 
   !> C of the eddy viscosity's step limit dt <= C d^2/max nu_t (k dt for a closure held over k
   !> steps). The closure's sum (turbulence.f90, walk 2; the walls take no part) has the largest
-  !> eigenvalue 3.85 nu/d^2 on the square lattice and on a jump's disordered water alike
-  !> (scripts/viscous_stability.py), and nu_t varying below its largest only lowers it: an
-  !> explicit Euler step of it (the held closure; the symplectic step too) is stable up to
-  !> C = 2/3.85 = 0.519, RK4 up to 0.723. C = 0.25 keeps a factor of two below the first. The
+  !> eigenvalue 3.85 nu/d^2 on the square lattice, 3.85 on a jump's disordered water and 4.01 on
+  !> the steady weir's at H/dx = 40 (scripts/viscous_stability.py), and nu_t varying below its
+  !> largest only lowers it: an explicit Euler step of it (the held closure; the symplectic step
+  !> too) is stable up to C = 2/3.85 = 0.519 (0.499 on the weir), RK4 up to 0.723. C = 0.25
+  !> keeps a factor of two below the first. The
   !> laminar viscosity keeps Morris et al.'s 0.125: its no-slip dummies make the sum stiffer at a
   !> wall, which that analysis does not cover.
   real(dp), parameter, public :: eddy_diffusion_number = 0.25_dp

@@ -564,7 +564,8 @@ contains
     !$omp end parallel do
   end subroutine held_eddy_rates
 
-  !> The largest nu_t of the water [m^2/s], for the step limit dt <= 0.25 d^2/nu_t: from the
+  !> The largest nu_t of the water [m^2/s], for the step limit dt <= C d^2/nu_t (time_stages.f90:
+  !> eddy_diffusion_number): from the
   !> rows in cell order of this sweep's walk, or with held (flag_turbulence_held) from the held
   !> column in the store's order, which a step that reuses the last walk's (whose cell list
   !> has changed since) reads as well (the same particles, the same largest value).

@@ -26,6 +26,8 @@ volumes, which gives the bound on the geometry the run really has.
 
     python scripts/viscous_stability.py [--run DIR [--frame K] [--dx DX]]
 
+(the cells of the frame's search are Python loops: a few seconds for a few thousand particles)
+
 prints lambda_max d^2/nu and the bounds C for the square and hexagonal lattices and, with
 --run, for the frame.
 """
@@ -87,11 +89,12 @@ def lattice_lambda_max(kind: str = "square", n: int = 121) -> tuple[float, tuple
     return float(lam[j]), (float(kx[j]), float(kz[j]))
 
 
-def operator_pairs(x, z, vol, moving, source, d: float):
+def operator_pairs(x, z, vol, moving, source, d: float, rho=None):
     """The pairs (i, j, c_ij) of A with nu = 1: i a particle whose velocity the sum moves
-    (water), j any particle that takes part (water and buffers), c_ij = 2 V_j |F| r^2/(r^2 +
-    0.01 d^2), by cells of the support."""
+    (water), j any particle that takes part (water and buffers), c_ij = V_j (rho_i + rho_j)/rho_i
+    |F| r^2/(r^2 + 0.01 d^2) (2 V_j |F| ... without ``rho``), by cells of the support."""
     x, z, vol = (np.asarray(a, dtype=float) for a in (x, z, vol))
+    rho = np.ones_like(x) if rho is None else np.asarray(rho, dtype=float)
     rows, cols, coef = [], [], []
     cell = KAPPA * d
     cx = np.floor((x - x.min()) / cell).astype(int)
@@ -108,7 +111,7 @@ def operator_pairs(x, z, vol, moving, source, d: float):
         j = np.concatenate(cand)
         j = j[j != i]
         r2 = (x[i] - x[j]) ** 2 + (z[i] - z[j]) ** 2
-        c = 2.0 * vol[j] * pair_weight(r2, d)
+        c = vol[j] * ((rho[i] + rho[j]) / rho[i]) * pair_weight(r2, d)
         keep = c > 0
         rows.append(np.full(keep.sum(), i))
         cols.append(j[keep])
@@ -116,9 +119,11 @@ def operator_pairs(x, z, vol, moving, source, d: float):
     return np.concatenate(rows), np.concatenate(cols), np.concatenate(coef)
 
 
-def operator_lambda_max(rows, cols, coef, moving, iterations: int = 2000, seed: int = 0) -> float:
+def operator_lambda_max(rows, cols, coef, moving, iterations: int = 2000, seed: int = 0,
+                        residual: bool = False):
     """The largest eigenvalue of (A u)_i = sum_j c_ij (u_i - u_j) over the moving particles
-    (u_j = 0 for the others: prescribed), by power iteration from a random start."""
+    (u_j = 0 for the others: prescribed), by power iteration from a random start; with
+    ``residual``, also |A u - lambda u|/|A u| of the last iterate (small: converged)."""
     n = moving.size
     diag = np.bincount(rows, weights=coef, minlength=n)
     inner = moving[cols]
@@ -129,15 +134,16 @@ def operator_lambda_max(rows, cols, coef, moving, iterations: int = 2000, seed: 
         au = diag * u - np.bincount(rows[inner], weights=coef[inner] * u[cols[inner]], minlength=n)
         au[~moving] = 0.0
         lam = float(np.dot(u, au) / np.dot(u, u))
+        res = float(np.linalg.norm(au - lam * u) / np.linalg.norm(au))
         u = au / np.linalg.norm(au)
-    return lam
+    return (lam, res) if residual else lam
 
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--run", help="a run directory: the eigenvalue on one of its frames too")
     ap.add_argument("--frame", type=int, default=-1, help="the frame (default the last)")
-    ap.add_argument("--dx", type=float, help="the run's dx [m] (default: sqrt of a water particle's m/rho0)")
+    ap.add_argument("--dx", type=float, help="the run's dx [m] (default: its scene's)")
     a = ap.parse_args(argv)
     print("the viscous sum's largest eigenvalue lambda_max [nu/dx^2] and the step limit dt <= C dx^2/nu it allows")
     print("| particles | lambda_max dx^2/nu | at k [1/dx] | C, explicit Euler (held closure) | C, RK4 every sweep |")
@@ -155,15 +161,14 @@ def main(argv=None) -> None:
         kind = np.asarray(f.kind)
         water = kind == FLUID
         source = water | (kind == INFLOW) | (kind == OUTFLOW)
-        rho0 = float(np.median(f.rho[water]))
-        dx = a.dx
-        if dx is None:
-            raise SystemExit("viscous_stability: give the run's --dx (the frames carry no mass)")
+        rho0 = float(r.scene["rho0"])
+        dx = a.dx if a.dx is not None else float(r.scene.dx)
+        # the water's and the buffers' mass is rho0 dx^2 (the lattice they start on): V = m/rho
         vol = dx * dx * rho0 / np.asarray(f.rho)
-        rows, cols, coef = operator_pairs(f.x, f.z, vol, water, source, dx)
-        lam = operator_lambda_max(rows, cols, coef * dx * dx, water)
-        print(f"| {a.run}, frame {k} (t = {f.time:.3f} s, {water.sum()} water) | {lam:.4f} | - | "
-              f"{EULER / lam:.4f} | {RK4 / lam:.4f} |")
+        rows, cols, coef = operator_pairs(f.x, f.z, vol, water, source, dx, rho=f.rho)
+        lam, res = operator_lambda_max(rows, cols, coef * dx * dx, water, residual=True)
+        print(f"| {a.run}, frame {k} (t = {f.time:.3f} s, {water.sum()} water; power iteration's "
+              f"residual {res:.1e}) | {lam:.4f} | - | {EULER / lam:.4f} | {RK4 / lam:.4f} |")
 
 
 if __name__ == "__main__":

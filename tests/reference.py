@@ -257,7 +257,8 @@ def force_sweep(
         if plates is not None and len(plates):
             raise NotImplementedError("the reference's mdbc takes no thin plates")
         p_m, u_m, w_m, mirrored, p_least = mdbc_pressure(x, z, u, w, p, m / rho, source, is_wall,
-                                                         np.asarray(ghost), d, rho=rho, g=(gx, gz))
+                                                         np.asarray(ghost), d, rho=rho, g=(gx, gz),
+                                                         curvature=wall_curvature)
         if suction:  # a suction no deeper than the least of the ghost's sources'
             p_m = np.maximum(p_m, np.minimum(0.0, p_least))
         p_wall[mirrored] = p_m[mirrored]
@@ -519,7 +520,7 @@ SURFACE_INTERIOR, SURFACE_NEAR, SURFACE_FREE = 0, 1, 2
 MDBC_DET_MIN = 0.1
 
 
-def mdbc_pressure(x, z, u, w, p, vol, source, is_wall, ghost, d: float, rho=None, g=(0.0, 0.0)):
+def mdbc_pressure(x, z, u, w, p, vol, source, is_wall, ghost, d: float, rho=None, g=(0.0, 0.0), curvature=False):
     """The modified dynamic boundary condition (English et al. 2021) of each wall particle b:
 
         [p_g, dp/dx, dp/dz] = A^-1 sum_f p_f V_f [W_gf, grad_g W_gf],
@@ -527,8 +528,9 @@ def mdbc_pressure(x, z, u, w, p, vol, source, is_wall, ghost, d: float, rho=None
 
     over the sources f (``source``) within the support of b's ghost point g = ``ghost[b]``,
     and p_b = p_g + grad p_g . (x_b - x_g), kept within min_f and max_f of p_f + rho_f g . (x_b -
-    x_f) (the sources' hydrostatic values at b; with ``rho`` given), taken where det A >=
-    MDBC_DET_MIN.  Returns
+    x_f) (the sources' hydrostatic values at b; with ``rho`` given; with ``curvature``, plus each
+    source's centripetal term rho_f kappa u_t^2 n . (x_b - x_f), kappa = ghost[b][2], n the unit
+    vector from b to its ghost), taken where det A >= MDBC_DET_MIN.  Returns
     (p, u_g, w_g, taken, p_least): the pressure, the Shepard mean (weights V W) of the
     sources' velocity at the ghost, where the first-order form was taken, and the least
     pressure among the ghost's sources."""
@@ -557,6 +559,14 @@ def mdbc_pressure(x, z, u, w, p, vol, source, is_wall, ghost, d: float, rho=None
         out_p[b] = sol[0] + sol[1] * (x[b] - xg) + sol[2] * (z[b] - zg)
         if rho is not None:
             held = p[f] + rho[f] * (g[0] * (x[b] - x[f]) + g[1] * (z[b] - z[f]))
+            kap = ghost[b][2] if curvature else 0.0
+            nx, nz = xg - x[b], zg - z[b]
+            nn = np.hypot(nx, nz)
+            if kap != 0.0 and nn > 0:
+                nx, nz = nx / nn, nz / nn
+                un = u[f] * nx + w[f] * nz
+                ut2 = u[f] ** 2 + w[f] ** 2 - un * un
+                held = held + rho[f] * kap * ut2 * (nx * (x[b] - x[f]) + nz * (z[b] - z[f]))
             out_p[b] = min(max(out_p[b], held.min()), held.max())
         out_u[b] = np.sum(wv * u[f]) / np.sum(wv)
         out_w[b] = np.sum(wv * w[f]) / np.sum(wv)

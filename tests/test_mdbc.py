@@ -1,7 +1,8 @@
 """The modified dynamic boundary condition (``effects.mdbc``; English et al. 2021): the walls'
 ghost points (``compile.wall_ghosts``), the dummies' pressure against the NumPy reference, and
-the property that makes it worth having, a linear pressure field of any gradient carried into
-the wall exactly, where the default extrapolation carries gravity's gradient alone."""
+the property that makes it worth having, a linear pressure field carried into the wall exactly
+within its sources' hydrostatic values (the bound), where the default extrapolation carries
+gravity's gradient alone."""
 
 import math
 
@@ -96,26 +97,49 @@ def linear_field_store(phys, grad, tilt=0.0):
     return store, walls, (lambda xb, zb: 5000.0 + grad[0] * xb + grad[1] * (zb - 6 * dx))
 
 
-@pytest.mark.parametrize("grad", [(0.0, -9810.0), (3000.0, -9810.0), (0.0, 25000.0), (-8000.0, 4000.0)],
-                         ids=["hydrostatic", "sloped", "centripetal", "oblique"])
+def sources_bound(store, walls, phys):
+    """Each wall particle's bound, (min, max) over the water within the support of its ghost of
+    p_f + rho_f g . (x_b - x_f), computed here apart from the core and the reference."""
+    n = store.n
+    water = np.flatnonzero(store.kinds == FLUID)
+    lo, hi = np.full(n, np.nan), np.full(n, np.nan)
+    for b in np.flatnonzero(walls):
+        xg, zg = store.ghost[b, 0], store.ghost[b, 1]
+        near = water[(store.x[water] - xg) ** 2 + (store.z[water] - zg) ** 2 < (3 * phys.dx) ** 2 * (1 - 1e-12)]
+        if near.size == 0:
+            continue
+        held = store.p[near] + store.rho[near] * (phys.gx * (store.x[b] - store.x[near])
+                                                  + phys.gz * (store.z[b] - store.z[near]))
+        lo[b], hi[b] = held.min(), held.max()
+    return lo, hi
+
+
+@pytest.mark.parametrize("grad, gravity", [((0.0, -9810.0), -9.81), ((3000.0, -9810.0), -9.81), ((0.0, 25000.0), -9.81),
+                                           ((-8000.0, 4000.0), -9.81), ((3000.0, 0.0), 0.0)],
+                         ids=["hydrostatic", "sloped", "centripetal", "oblique", "along_the_wall"])
 @pytest.mark.parametrize("tilt", [0.0, 0.2], ids=["lattice", "jittered"])
-def test_linear_pressure_carried_into_the_wall(grad, tilt):
-    """Under the water's middle (the ghost's support full) the dummies hold the linear field's
-    own value to round-off where its departure from hydrostatics does not change towards the
-    wall (hydrostatic, or sloped along it: the bound does not bind); a normal departure is
-    held to the bound (test_normal_departure_from_hydrostatics_is_bounded). The default
-    extrapolation holds the field only where the normal gradient is gravity's (rho g), and
-    misses a centripetal one by about its size times the offset."""
-    phys = Physics(mdbc=1, suction=1, wall_repulsion=0)
+def test_linear_pressure_carried_into_the_wall(grad, gravity, tilt):
+    """Under the water's middle (the ghost's support full) each dummy holds the linear field's
+    own value clipped to its bound, the water's values around its ghost carried to it
+    hydrostatically (computed apart here), to round-off: the first-order interpolation is exact
+    for a linear field. Without gravity, a field varying along the wall lies within the bound
+    and is carried exactly; with it, the sources carry their own rho_f g (rho_f = 1.01 rho0 here)
+    where the field's gradient is rho0 g, and the bound binds by that much. The default
+    extrapolation holds the field only where the normal gradient is gravity's (rho g), and misses
+    a centripetal one by about its size times the offset."""
+    phys = Physics(mdbc=1, suction=1, wall_repulsion=0, gz=gravity)
     store, walls, field_at = linear_field_store(phys, grad, tilt)
     sweep(store, phys)
     under = walls & (np.abs(store.x) <= 4 * phys.dx)
     exact = field_at(store.x[under], store.z[under])
-    if grad[1] == -9810.0:
-        # the sources' hydrostatic values carry their own rho_f g (rho_f = 1.012 rho0 at these
-        # pressures), where the field's gradient is rho0 g: the bound takes the water's own
-        zg = store.ghost[: store.n][under, 1]
-        assert np.all(np.abs(store.p[under] - exact) <= 0.02 * phys.rho0 * 9.81 * (zg - store.z[under]))
+    lo, hi = sources_bound(store, walls, phys)
+    np.testing.assert_allclose(store.p[under], np.clip(exact, lo[under], hi[under]), rtol=0, atol=1e-8 * 5000.0)
+    if gravity == 0.0:
+        assert np.max(np.abs(store.p[under] - exact)) <= 1e-8 * 5000.0
+    if grad == (0.0, 25000.0):   # a departure falling towards the wall, no spread along it: held above
+        assert np.all(store.p[under] > exact + 0.5 * phys.rho0 * 9.81 * phys.dx)
+    if gravity == 0.0:
+        return
 
     # the default: the two layers that water reaches within the support (deeper ones have no
     # source and stay at zero, where the ghosts, 7 dx above, reach it)
@@ -144,7 +168,7 @@ def test_normal_departure_from_hydrostatics_is_bounded(excess, tilt):
     each takes its sources' hydrostatic values at it as bounds. So under the water's middle
     every dummy lies between the linear field (exclusive: the bound binds in every layer) and
     the field at its ghost carried down hydrostatically (the ghost's sources below and above it
-    reach past that value: within 2 % of rho g times the offset, rho within 1.5 % of rho0)."""
+    reach past that value: within 2 % of rho g times the offset, rho within 2 % of rho0)."""
     phys = Physics(mdbc=1, suction=1, wall_repulsion=0)
     rho_g = phys.rho0 * 9.81
     grad = (0.0, (excess - 1.0) * rho_g)
@@ -274,10 +298,12 @@ def test_effect_on_only_when_asked():
 
 @pytest.mark.parametrize("seed", [3, 4])
 @pytest.mark.parametrize("gravity", [(0.0, -9.81), (1.7, -9.6)], ids=["g_down", "g_tilted"])
-def test_curvature_term_matches_reference(seed, gravity):
+@pytest.mark.parametrize("mdbc", [0, 1], ids=["hydrostatic", "mdbc"])
+def test_curvature_term_matches_reference(seed, gravity, mdbc):
     """Random curvatures on random_scene's walls: the walls' pressures and every rate as the
-    reference's to 1e-10, and a change from the flat-wall extrapolation that is not round-off."""
-    phys = Physics(gx=gravity[0], gz=gravity[1], wall_curvature=1)
+    reference's to 1e-10, and a change from the flat-wall extrapolation that is not round-off;
+    with the mirrored condition too, whose bound takes each source's centripetal term."""
+    phys = Physics(gx=gravity[0], gz=gravity[1], wall_curvature=1, mdbc=mdbc)
     rng = np.random.default_rng(seed)
     store = random_scene(rng, phys)
     n = store.n
@@ -289,7 +315,7 @@ def test_curvature_term_matches_reference(seed, gravity):
                                ghost=store.ghost[:n].copy())
     flat = store.copy()
     sweep(store, phys)
-    sweep(flat, Physics(gx=gravity[0], gz=gravity[1]))
+    sweep(flat, Physics(gx=gravity[0], gz=gravity[1], mdbc=mdbc))
     scale = np.sqrt(np.mean(expected["p"][walls] ** 2))
     assert np.max(np.abs(store.p[walls] - expected["p"][walls])) <= TOL * scale
     fluid = store.kinds == FLUID
@@ -358,6 +384,7 @@ def test_centripetal_wall_pressure_around_a_disc():
     # the vortex's drop towards the disc lies below it: no better than the flat extrapolation
     # here (the centripetal term is the convex wall's), and no worse
     assert errors["mdbc"] <= errors["flat"] * (1 + 1e-9)
+    assert errors["mdbc"] >= 0.9 * errors["flat"]
 
 
 def test_face_curvature_of_a_circle_a_line_and_a_corner():

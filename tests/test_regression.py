@@ -163,8 +163,9 @@ CASES = {
 #: ogee_flat_wall_pressure, the scene with the term off, bitwise the former ogee_spillway
 #: (9bf6df47de8a3747); every other digest unchanged; ogee_mdbc and weir_gate_mdbc updated when
 #: the modified dynamic boundary condition's extrapolated pressure was kept within its
-#: sources' hydrostatic values at the dummy (fortran/boundary_pressure.f90): every other digest
-#: unchanged
+#: sources' hydrostatic values at the dummy (fortran/boundary_pressure.f90; ogee_mdbc, whose
+#: scene has the centripetal wall pressure on, with each source's centripetal term in them):
+#: every other digest unchanged
 DIGESTS = {
     "bevelled_weir": "2c939f904cc7c905",
     "broad_crested_weir": "bdcdd71de1f58154",
@@ -193,7 +194,7 @@ DIGESTS = {
     "rough_channel": "9fdeba45d6aefc5b",
     "rough_channel_held": "b5c4192090be8279",
     "rough_channel_interval": "5bebe59d0887f6d4",
-    "ogee_mdbc": "7729095ca6c6075b",
+    "ogee_mdbc": "d407304aa68a49eb",
     "weir_gate_mdbc": "fc967f1481c9cad3",
     "ogee_flat_wall_pressure": "9bf6df47de8a3747",
 }

@@ -400,6 +400,9 @@ def test_viscous_sum_eigenvalue_on_the_lattice(k):
     assert np.abs(part[:, 1]).max() == 0.0
     lam_max, at = vs.lattice_lambda_max("square")
     assert lam_max == pytest.approx(3.8518, abs=1e-4)
+    # the step limit's C (fortran/time_stages.f90: eddy_diffusion_number, 0.25; the step limit's
+    # own test, test_eddy_viscous_step_limit) is at least a factor of two within the Euler bound
+    assert 2.0 / lam_max >= 2.0 * 0.25
     assert abs(abs(at[0]) - math.pi) < 1e-9 and abs(abs(at[1]) - math.pi) < 1e-9
     assert float(vs.lattice_eigenvalue(*k)) <= lam_max * (1 + 1e-12)
 

@@ -24,10 +24,10 @@ class WallPressure(Term):
 class MirroredWallPressure(Term):
     """The modified dynamic boundary condition (English et al. 2021): each wall dummy's
     pressure extrapolated linearly from the first-order consistent interpolation at its ghost
-    point across the wall's face (``fortran/boundary_pressure.f90``), so that the wall carries
-    the water's own pressure gradient (along a curved wall the centripetal one) where the
-    hydrostatic extrapolation knows gravity alone; on where the scene asks for it and has wall
-    dummies."""
+    point across the wall's face (``fortran/boundary_pressure.f90``), kept within the values the
+    hydrostatic extrapolation averages, so that the wall carries the water's own pressure
+    gradient as far as the water's values reach, where the hydrostatic extrapolation knows
+    gravity alone; on where the scene asks for it and has wall dummies."""
 
     name = "mdbc"
     order = 12

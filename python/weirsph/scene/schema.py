@@ -360,10 +360,11 @@ EFFECTS = {
                 doc="the walls' dummies take their pressure by the modified dynamic boundary condition (English "
                     "et al. 2021; fortran/boundary_pressure.f90): the water's pressure and its gradient at each "
                     "dummy's mirror point across the wall's face, by a first-order consistent interpolation, "
-                    "extrapolated to the dummy, so that a wall carries the pressure gradient of the water beside "
-                    "it (along a curved wall the centripetal one) where the default extrapolation carries "
-                    "gravity's alone; where the mirror point's support is too empty (a free surface, a corner) the "
-                    "default serves",
+                    "extrapolated to the dummy and kept within the values the default extrapolation averages "
+                    "(each source's pressure carried to the dummy hydrostatically), so that a wall carries the "
+                    "pressure gradient of the water beside it as far as the water's own values reach, where the "
+                    "default carries gravity's alone; where the mirror point's support is too empty (a free "
+                    "surface, a corner) the default serves",
                 effect="modified dynamic boundary condition (effects/terms.py, MirroredWallPressure), when true "
                        "and the scene has walls"),
     "wall_curvature": Key((bool,), False,
