@@ -48,17 +48,47 @@ def paired_step_times(sims: dict, steps: int, rounds: int) -> dict[str, list[flo
     return times
 
 
+def state_simulation(path, effects: dict):
+    """A Simulation of a checkpoint's scene with ``effects`` set in its ``[effects]`` table,
+    restored to the checkpoint's state (made by ``make_states.py``: a developed flow, not a
+    start) and put in cell order as a run keeps it."""
+    import tomllib
+
+    from weirsph.io import checkpoint
+    from weirsph.scene import validate
+
+    ckpt = checkpoint.load(path)
+    data = tomllib.loads(ckpt.scene_toml)
+    data["effects"] = {**data.get("effects", {}), **effects}
+    scene = validate(data, source=ckpt.scene_source, origin=ckpt.scene_origin)
+    sim = weirsph.Simulation(weirsph.compile_scene(scene))
+    # an effect the state's run did not have starts from its own fresh state
+    for e in sim.effects:
+        if e.checkpointed and e.name not in ckpt.effects:
+            ckpt.effects[e.name] = e.state_dict()
+    checkpoint.restore(ckpt, sim)
+    if scene["cell_order_interval"] > 0:
+        sim.order_by_cell()
+    return sim, scene
+
+
 def effect_variants_table(scene: str, resolution: float, variants: dict, steps: int, rounds: int, warmup: int,
-                          label: str) -> str:
+                          label: str, state=None) -> str:
     """A Markdown table of the median step of each variant of ``scene`` (name -> its
     ``[effects]`` overrides; the first is the baseline) and its ratio to the first, stepped in
     turn (:func:`paired_step_times`) after ``warmup`` steps each, with a header line naming the
     problem, the threads and the machine.  Each variant is a fresh Simulation (which has put its
-    effects' initial particles, an inflow buffer's, in place)."""
+    effects' initial particles, an inflow buffer's, in place), or with ``state`` (a
+    checkpoint's path) one restored to that state (:func:`state_simulation`; scene and
+    resolution are then the checkpoint's)."""
     sims = {}
     for name, over in variants.items():
-        sc = weirsph.load_scene(scene, resolution=resolution, t_end=100.0, output_interval=100.0, effects=over)
-        sim = weirsph.Simulation(weirsph.compile_scene(sc))
+        if state is None:
+            sc = weirsph.load_scene(scene, resolution=resolution, t_end=100.0, output_interval=100.0, effects=over)
+            sim = weirsph.Simulation(weirsph.compile_scene(sc))
+        else:
+            sim, sc = state_simulation(state, over)
+            scene, resolution = sc.name, float(sc["resolution"])
         for _ in range(warmup):
             sim.step(1.0)
         sims[name] = sim
@@ -66,7 +96,8 @@ def effect_variants_table(scene: str, resolution: float, variants: dict, steps: 
     first = next(iter(variants))
     base = statistics.median(times[first])
     s = sims[first].store
-    lines = [f"{scene} at resolution {resolution:g}: {s.n} particles ({s.n - s.count(0)} not water), {rounds} rounds "
+    where = f" from the state at t = {sims[first].t:.2f} s" if state is not None else ""
+    lines = [f"{scene} at resolution {resolution:g}{where}: {s.n} particles ({s.n - s.count(0)} not water), {rounds} rounds "
              f"of {steps} steps each, {weirsph.core.threads(0)} thread(s), {machine()}",
              f"| {label} | median step [ms] | against {first} |", "|---|---|---|"]
     for name in variants:

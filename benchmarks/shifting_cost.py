@@ -23,13 +23,15 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=200, help="steps of each variant per round")
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--warmup", type=int, default=50, help="steps of each variant before timing")
+    ap.add_argument("--state", metavar="CHECKPOINT",
+                    help="start every variant from this checkpoint's state (make_states.py), not the scene's start")
     a = ap.parse_args()
     variants = {
         "plain": {},
         "shifting": {"particle_shifting": True},
         "shifting + tensile control": {"particle_shifting": True, "tensile_instability_control": True},
     }
-    print(effect_variants_table(a.scene, a.resolution, variants, a.steps, a.rounds, a.warmup, "variant"))
+    print(effect_variants_table(a.scene, a.resolution, variants, a.steps, a.rounds, a.warmup, "variant", state=a.state))
 
 
 if __name__ == "__main__":

@@ -24,9 +24,12 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=40, help="steps of each variant per round")
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--warmup", type=int, default=10, help="steps of each variant before timing")
+    ap.add_argument("--state", metavar="CHECKPOINT",
+                    help="start every variant from this checkpoint's state (make_states.py), not the scene's start")
     a = ap.parse_args()
     variants = {"default": {}, "mdbc": {"mdbc": True}, "wall_curvature": {"wall_curvature": True}}
-    print(effect_variants_table(a.scene, a.resolution, variants, a.steps, a.rounds, a.warmup, "wall pressure"))
+    print(effect_variants_table(a.scene, a.resolution, variants, a.steps, a.rounds, a.warmup, "wall pressure",
+                                state=a.state))
 
 
 if __name__ == "__main__":
