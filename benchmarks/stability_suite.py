@@ -3,6 +3,7 @@ steps, max |rho/rho0 - 1|, energy change and wall time, and the case meant to fa
 
     python benchmarks/stability_suite.py            # the short cases of the default suite
     python benchmarks/stability_suite.py --long     # the long ones (tests marked slow)
+    python benchmarks/stability_suite.py --set effects.mdbc=true   # every case with a key set
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
 import weirsph  # noqa: E402
+from weirsph.cli import _study_overrides  # noqa: E402
 from test_stability import SHORT, assert_stable, dam_break_on_a_thin_plate  # noqa: E402
 
 LONG = {
@@ -46,13 +48,21 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--long", action="store_true")
     ap.add_argument("--out", default="runs/stability")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a scene key set in every case as 'weirsph run --set' sets it (repeatable)")
     a = ap.parse_args()
+    overrides = dict(_study_overrides(a.set))
+
+    def scene_of(sc):
+        """The case's scene with the --set keys, validated again."""
+        return weirsph.load_scene(sc.data, **overrides) if overrides else sc
+
     cases = LONG if a.long else SHORT
     print("| case | particles | steps | max abs(rho/rho0 - 1) | energy change (of initial E_pot above the lowest particle) | wall [s] | result |")
     print("|---|---|---|---|---|---|---|")
     for name, make in cases.items():
         t0 = time.perf_counter()
-        r = weirsph.run(make(), out=f"{a.out}/{name}", quiet=True, overwrite=True)
+        r = weirsph.run(scene_of(make()), out=f"{a.out}/{name}", quiet=True, overwrite=True)
         wall = time.perf_counter() - t0
         try:
             assert_stable(r)
@@ -65,7 +75,7 @@ def main() -> None:
     for name, make in MEANT_TO_FAIL.items():
         t0 = time.perf_counter()
         try:
-            weirsph.run(make(None if a.long else 6.0), out=f"{a.out}/{name}", quiet=True, overwrite=True)
+            weirsph.run(scene_of(make(None if a.long else 6.0)), out=f"{a.out}/{name}", quiet=True, overwrite=True)
             verdict = "not stopped"
         except weirsph.InstabilityError as e:
             verdict = f"stopped: {e}".split("; frames")[0]
