@@ -165,7 +165,7 @@ contains
     real(dp), intent(out) :: p, u, w
     logical, intent(out) :: found
     integer(ik) :: j, m
-    real(dp) :: wbj, sw, swp, swu, sww, phi, inv_d2, r2max, dx, gx, gz, kap, nx, nz, nn, un, ut2
+    real(dp) :: wbj, sw, swp, swu, sww, phi, inv_d2, r2max, dx, gx, gz, kap, nx, nz
     logical :: turning
     type(walk_cursor) :: walk
     type(neighbour_list) :: list
@@ -181,17 +181,7 @@ contains
     swu = 0.0_dp
     sww = 0.0_dp
     turning = .false.
-    if (curved) then
-      kap = store%ghost(b, 3)
-      nx = store%ghost(b, 1) - store%state(b, ix)
-      nz = store%ghost(b, 2) - store%state(b, iz)
-      nn = sqrt(nx*nx + nz*nz)
-      turning = kap /= 0.0_dp .and. nn > 0.0_dp
-      if (turning) then
-        nx = nx/nn
-        nz = nz/nn
-      end if
-    end if
+    if (curved) call wall_turn(b, store, kap, nx, nz, turning)
     call start_walk(search, b, store%state(b, ix), store%state(b, iz), walk)
     do
       call next_neighbours(search, walk, fluid_sources, r2max, store%state(:, ix), store%state(:, iz), &
@@ -204,9 +194,7 @@ contains
         swp = swp + (store%aux(ip, j) + store%state(j, irho)*(gx*list%xij(m) + gz*list%zij(m)))*wbj
         if (turning) then
           ! grad p = rho (g - a) with a = -kappa u_t^2 n, the water's turn along the wall
-          un = store%state(j, iu)*nx + store%state(j, iw)*nz
-          ut2 = store%state(j, iu)*store%state(j, iu) + store%state(j, iw)*store%state(j, iw) - un*un
-          swp = swp + store%state(j, irho)*kap*ut2*(nx*list%xij(m) + nz*list%zij(m))*wbj
+          swp = swp + centripetal_head(j, store, kap, nx, nz, list%xij(m), list%zij(m))*wbj
         end if
         if (velocity) then
           swu = swu + store%state(j, iu)*wbj
@@ -242,7 +230,7 @@ contains
     logical, intent(out) :: found
     integer(ik) :: j, m, fb
     real(dp) :: xg, zg, dx, phi, inv_d2, r2max, e, wv, fx, fz, xf, zf, vj, pj, det
-    real(dp) :: gx, gz, obx, obz, ph, plo, phmax, kap, nx, nz, nn, un, ut2
+    real(dp) :: gx, gz, obx, obz, ph, plo, phmax, kap, nx, nz
     logical :: turning
     real(dp) :: a(3, 3), rhs(3), sol(3), su, sw
     type(walk_cursor) :: walk
@@ -277,17 +265,7 @@ contains
     phmax = -huge(1.0_dp)
     ! the centripetal term of the bound's values, as hydrostatic_extrapolation has it
     turning = .false.
-    if (curved) then
-      kap = store%ghost(b, 3)
-      nx = xg - store%state(b, ix)
-      nz = zg - store%state(b, iz)
-      nn = sqrt(nx*nx + nz*nz)
-      turning = kap /= 0.0_dp .and. nn > 0.0_dp
-      if (turning) then
-        nx = nx/nn
-        nz = nz/nn
-      end if
-    end if
+    if (curved) call wall_turn(b, store, kap, nx, nz, turning)
     do
       call next_neighbours(search, walk, fluid_sources, r2max, store%state(:, ix), store%state(:, iz), &
                            store%kind, store%face, list)
@@ -317,9 +295,7 @@ contains
         pmin = min(pmin, pj)
         ph = pj + store%state(j, irho)*(gx*(obx + list%xij(m)) + gz*(obz + list%zij(m)))
         if (turning) then
-          un = store%state(j, iu)*nx + store%state(j, iw)*nz
-          ut2 = store%state(j, iu)*store%state(j, iu) + store%state(j, iw)*store%state(j, iw) - un*un
-          ph = ph + store%state(j, irho)*kap*ut2*(nx*(obx + list%xij(m)) + nz*(obz + list%zij(m)))
+          ph = ph + centripetal_head(j, store, kap, nx, nz, obx + list%xij(m), obz + list%zij(m))
         end if
         plo = min(plo, ph)
         phmax = max(phmax, ph)
@@ -349,4 +325,36 @@ contains
       w = sw/a(1, 1)
     end if
   end subroutine mirrored_extrapolation
+
+  !> The wall's curvature kap at dummy b's mirror point and the unit normal (nx, nz) from b
+  !> towards it, into the water (store%ghost), for the centripetal term; turning = .false.
+  !> where the wall is flat there or b lies on its ghost.
+  pure subroutine wall_turn(b, store, kap, nx, nz, turning)
+    integer(ik), intent(in) :: b
+    type(particle_store), intent(in) :: store
+    real(dp), intent(out) :: kap, nx, nz
+    logical, intent(out) :: turning
+    real(dp) :: nn
+    kap = store%ghost(b, 3)
+    nx = store%ghost(b, 1) - store%state(b, ix)
+    nz = store%ghost(b, 2) - store%state(b, iz)
+    nn = sqrt(nx*nx + nz*nz)
+    turning = kap /= 0.0_dp .and. nn > 0.0_dp
+    if (turning) then
+      nx = nx/nn
+      nz = nz/nn
+    end if
+  end subroutine wall_turn
+
+  !> Source j's centripetal share of a dummy's pressure, rho_j kap u_t^2 n . (ox, oz), with
+  !> (ox, oz) = x_b - x_j and u_t the source's velocity along the wall (module header).
+  pure real(dp) function centripetal_head(j, store, kap, nx, nz, ox, oz) result(h)
+    integer(ik), intent(in) :: j
+    type(particle_store), intent(in) :: store
+    real(dp), intent(in) :: kap, nx, nz, ox, oz
+    real(dp) :: un, ut2
+    un = store%state(j, iu)*nx + store%state(j, iw)*nz
+    ut2 = store%state(j, iu)*store%state(j, iu) + store%state(j, iw)*store%state(j, iw) - un*un
+    h = store%state(j, irho)*kap*ut2*(nx*ox + nz*oz)
+  end function centripetal_head
 end module weirsph_boundary_pressure
